@@ -1,0 +1,1 @@
+"""auvbench.agents: PPO agents (stable-baselines3)."""

@@ -1,0 +1,1 @@
+"""auvbench.baselines: scripted planners (APF, MPF-VS, ablations, reference)."""

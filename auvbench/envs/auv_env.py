@@ -1,0 +1,140 @@
+"""The Gymnasium environment: one AUV, the paper's world, a 240-beam sonar as observation."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from auvbench.envs import physics
+from auvbench.envs.tasks import Scene, Task, make_task
+
+FloatArray = NDArray[np.float64]
+
+
+class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
+    """3D path planning of an AUV in a time-varying current (the MPF-VS paper's world).
+
+    ## Description
+    A vehicle moving at constant speed through the water must reach the goal G from the start
+    X through static obstacles while a meandering jet (paper eq. 17-18) carries it sideways. The
+    agent steers pitch and heading; it sees the world through a multi-beam forward-looking sonar.
+
+    ## Action space
+    ``Box(-1, 1, (2,), float32)``: ``[pitch change, heading change]`` as fractions of the largest
+    change per step, ``max_rate * dt`` (pi per step when ``max_rate=None``). Out-of-range actions
+    are clipped (counted in ``info["action_clipped"]``); a non-finite action raises ``ValueError``.
+
+    ## Observation space (``Dict``, all float32)
+    | key | shape | meaning | range |
+    |---|---|---|---|
+    | ``sonar`` | (10, 24) | beam range / 10 m; rows top to bottom, port to starboard | [0, 1] |
+    | ``goal`` | (5,) | unit vector to G, body frame (3); distance / domain diagonal; | [-1, 1] |
+    |  |  | exp(-distance / 1 m) |  |
+    | ``current`` | (3,) | current in the body frame / speed (measured by DVL/ADCP) | [-3, 3] |
+    | ``attitude`` | (4,) | sin theta, cos theta, sin psi, cos psi | [-1, 1] |
+
+    ## Dynamics
+    Paper eq. (1) with its typo fixed: ``x' = u cos psi cos theta``, ``y' = u sin psi cos theta``,
+    ``z' = -u sin theta`` (w = 0 by default), plus the current; pitch limited to 60 deg; rates to
+    ``max_rate``. Each step is a straight segment integrated with the midpoint rule for the
+    current (:func:`auvbench.envs.kinematics.integrate`); goal and collision tests are swept
+    along that segment, so nothing tunnels at any speed or ``dt``.
+
+    ## Reward
+    Sum of the named terms in ``info["reward_terms"]`` (weights in :class:`RewardWeights`):
+    ``progress`` (+1 per metre closer to G), ``success`` (+50 once), ``collision`` (-50 once),
+    ``clearance`` (-0.1 per step at zero clearance, linear to 0 at 1 m), ``time`` (-0.1 per s).
+
+    ## Starting state
+    The task's start (jittered by up to 0.5 m per axis in the randomised form), pointing at G
+    (heading jitter up to 0.3 rad), with the current's phase drawn uniformly in [0, 2 pi).
+
+    ## Episode end
+    Terminated: the swept step passes within ``goal_tolerance`` of G (success; 0.02 m for the
+    paper tasks), or touches an obstacle (collision; whichever comes first along the segment).
+    Truncated: the time limit (3x the straight-line time + 20 s by default) or leaving the
+    domain box.
+
+    ## Arguments
+    ``gymnasium.make("auvbench/GNRON-v0", render_mode=None, **overrides)``: ``overrides`` replace
+    fields of the task dataclass (:class:`auvbench.envs.tasks.Task`; an unknown key raises
+    ``TypeError``), e.g. ``randomize=False`` for the paper-exact form, ``max_rate=None`` for the
+    paper's point-mass setting.
+
+    ## Version history
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self, task: Task | str = "GNRON", render_mode: str | None = None, **overrides: Any
+    ) -> None:
+        """:param task: a :class:`Task` or a registered task name.
+        :param render_mode: ``None`` or ``"rgb_array"``.
+        :param overrides: task fields to replace.
+        """
+        if isinstance(task, str):
+            task = make_task(task, **overrides)
+        elif overrides:
+            task = task.replace(**overrides)
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.task = task
+        self.render_mode = render_mode
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.observation_space = physics.observation_space(task)
+        self._diag = physics.domain_diagonal(task)
+        self.scene: Scene | None = None
+        self._core: physics.Batch | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start an episode; ``options={"scene": Scene}`` replays a given scene."""
+        super().reset(seed=seed)
+        scene = (options or {}).get("scene") or self.task.sample(self.np_random)
+        self.scene = scene
+        self._core = physics.Batch.start(self.task, [scene], [self.np_random])
+        self._path = [self._core.state[0, :3].copy()]
+        obs = self._core.observation(0)
+        return obs, self._core.info(0)
+
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """Advance one ``dt``."""
+        if self._core is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64).reshape(1, 2)
+        result = self._core.step(a)
+        self._path.append(self._core.state[0, :3].copy())
+        return (
+            self._core.observation(0),
+            float(result.reward[0]),
+            bool(result.terminated[0]),
+            bool(result.truncated[0]),
+            self._core.info(0),
+        )
+
+    @property
+    def path(self) -> FloatArray:
+        """Positions visited this episode, (T + 1, 3)."""
+        return np.asarray(self._path)
+
+    def render(self) -> np.ndarray | None:
+        """An RGB picture of obstacles, the path so far and current arrows."""
+        if self.render_mode != "rgb_array" or self.scene is None:
+            return None
+        from auvbench.envs.render import render_rgb
+
+        t = 0.0 if self._core is None else float(self._core.time[0])
+        return render_rgb(self.task, self.scene, {"AUV": self.path}, t=t)
+
+    def close(self) -> None:
+        """Nothing to release (figures are closed after each render)."""
+        return None

@@ -1,0 +1,157 @@
+"""4-DOF AUV kinematics, paper eq. (1) with its typo fixed, and the batched integrator.
+
+State ``eta = [x, y, z, theta, psi]`` (m, m, m, rad, rad), earth frame x north, y east, z down;
+pitch theta positive nose up, heading psi from x towards y. Body velocity ``nu = [u, w, q, r]``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auvbench.envs._validate import check_finite, check_positive
+from auvbench.envs.current import CurrentField
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Kinematic limits of the vehicle."""
+
+    speed: float = 1.5
+    """Constant surge speed u through the water, m/s."""
+    heave: float = 0.0
+    """Constant heave speed w through the water, m/s (paper: 0)."""
+    max_rate: float | None = 1.0
+    """Largest pitch rate and heading rate, rad/s; ``None`` sets the direction instantly
+    (the paper's point-mass setting)."""
+    max_pitch: float = math.radians(60.0)
+    """Pitch limit |theta| <= max_pitch, rad."""
+
+    def __post_init__(self) -> None:
+        check_positive("Vehicle.speed", self.speed)
+        check_finite("Vehicle.heave", self.heave)
+        if self.max_rate is not None:
+            check_positive("Vehicle.max_rate", self.max_rate)
+        check_positive("Vehicle.max_pitch", self.max_pitch)
+        if self.max_pitch >= math.pi / 2:
+            raise ValueError(f"Vehicle.max_pitch must be < pi/2, got {self.max_pitch}")
+
+    def max_change(self, dt: float) -> float:
+        """Largest change of pitch or heading in one step of ``dt`` seconds, rad."""
+        return math.pi if self.max_rate is None else self.max_rate * dt
+
+
+def body_velocity_to_earth(theta: FloatArray, psi: FloatArray, u: float, w: float) -> FloatArray:
+    """Translational part of paper eq. (1), with row 3 corrected (``cos theta``, not ``cos psi``).
+
+    ``x' = u cos psi cos theta + w cos psi sin theta``,
+    ``y' = u sin psi cos theta + w sin psi sin theta``,
+    ``z' = -u sin theta + w cos theta``.
+
+    :param theta: (N,) pitch, rad.
+    :param psi: (N,) heading, rad.
+    :param u: surge speed, m/s.
+    :param w: heave speed, m/s.
+    :return: (N, 3) water-relative velocity in the earth frame, m/s.
+    """
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    out = np.empty((np.shape(theta)[0], 3))
+    out[:, 0] = cp * (u * ct + w * st)
+    out[:, 1] = sp * (u * ct + w * st)
+    out[:, 2] = -u * st + w * ct
+    return out
+
+
+def body_to_earth(theta: FloatArray, psi: FloatArray) -> FloatArray:
+    """Rotation matrices from the body frame (x forward, y starboard, z down) to the earth frame.
+
+    ``R = Rz(psi) Ry(theta)``, consistent with eq. (1): ``R @ [u, 0, w]`` is the translational
+    velocity of :func:`body_velocity_to_earth`.
+
+    :param theta: (N,) pitch, rad.
+    :param psi: (N,) heading, rad.
+    :return: (N, 3, 3).
+    """
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    rot = np.empty((np.shape(theta)[0], 3, 3))
+    rot[:, 0, 0] = cp * ct
+    rot[:, 0, 1] = -sp
+    rot[:, 0, 2] = cp * st
+    rot[:, 1, 0] = sp * ct
+    rot[:, 1, 1] = cp
+    rot[:, 1, 2] = sp * st
+    rot[:, 2, 0] = -st
+    rot[:, 2, 1] = 0.0
+    rot[:, 2, 2] = ct
+    return rot
+
+
+def wrap_angle(a: FloatArray) -> FloatArray:
+    """Wrap angles to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def integrate(
+    state: FloatArray,
+    action: FloatArray,
+    field: CurrentField,
+    t: FloatArray,
+    dt: float,
+    vehicle: Vehicle,
+    phase: FloatArray | None = None,
+) -> FloatArray:
+    """Advance N vehicles by one step of ``dt``: the one integrator of the project, eq. (1).
+
+    The action is ``[pitch change, heading change]`` as fractions in [-1, 1] of
+    ``vehicle.max_change(dt)``; it is applied first (so the pitch rate is
+    ``q = a0 * max_rate`` and the heading rate ``psi' = a1 * max_rate``, which keeps
+    ``|r| = |psi' cos theta| <= max_rate``), then the position moves along a straight segment
+    with the new attitude's water-relative velocity (eq. 1) plus the current, taken at the
+    midpoint of the step (second-order in the current; exact for a uniform current).
+
+    :param state: (N, 5) ``[x, y, z, theta, psi]``.
+    :param action: (N, 2) in [-1, 1] (the caller clips).
+    :param field: current field.
+    :param t: (N,) time at the start of the step, s.
+    :param dt: step, s.
+    :param vehicle: kinematic limits.
+    :param phase: optional per-vehicle current phase (N,) for a :class:`MeanderingJet`.
+    :return: (N, 5) new state.
+    """
+    big = vehicle.max_change(dt)
+    theta = np.clip(state[:, 3] + action[:, 0] * big, -vehicle.max_pitch, vehicle.max_pitch)
+    psi = wrap_angle(state[:, 4] + action[:, 1] * big)
+    v_water = body_velocity_to_earth(theta, psi, vehicle.speed, vehicle.heave)
+    pos = state[:, :3]
+    c0 = field.velocity(pos, t, phase)
+    mid = pos + 0.5 * dt * (v_water + c0)
+    c_mid = field.velocity(mid, t + 0.5 * dt, phase)
+    out = np.empty_like(state)
+    out[:, :3] = pos + dt * (v_water + c_mid)
+    out[:, 3] = theta
+    out[:, 4] = psi
+    return out
+
+
+def segment_point_distance(p0: FloatArray, p1: FloatArray, point: FloatArray) -> tuple:
+    """Distance from ``point`` to each segment p0 -> p1 and the segment parameter of the closest
+    point (0 at p0, 1 at p1): the swept goal test.
+
+    :param p0: (N, 3) segment starts.
+    :param p1: (N, 3) segment ends.
+    :param point: (3,) or (N, 3).
+    :return: ``(distance (N,), s (N,))``.
+    """
+    d = p1 - p0
+    dd = np.einsum("ij,ij->i", d, d)
+    s = np.where(dd > 0, np.einsum("ij,ij->i", point - p0, d) / np.where(dd > 0, dd, 1.0), 0.0)
+    s = np.clip(s, 0.0, 1.0)
+    closest = p0 + s[:, None] * d
+    return np.linalg.norm(point - closest, axis=1), s

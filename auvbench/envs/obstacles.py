@@ -1,0 +1,746 @@
+"""Obstacles of the world model: spheres, oriented boxes and U-shaped traps (paper Assumptions 1-2).
+
+Frame: earth-fixed, x north, y east, z down; all lengths in metres.
+
+Every obstacle is a frozen, hashable dataclass that validates itself on construction and carries
+the paper's descriptors (Assumptions 1-2): the geometric ``centroid``, the radius
+``bounding_radius`` R (the largest distance from the centroid to any point of the obstacle) and
+the influence distance ``influence`` d_o of the potential field.
+
+The geometry is evaluated by module-level kernels over a :class:`PackedObstacles` scene: all
+primitives (spheres and oriented boxes) flattened into arrays, so that one call handles
+N vehicles x B beams x M primitives by broadcasting. The per-obstacle methods
+(``Sphere.raycast`` ...) delegate to the same kernels; there is no second copy of any test.
+
+Conventions shared by all queries:
+
+- obstacles are closed sets: a point on the surface counts as touching;
+- signed distances are negative inside;
+- a ray whose origin is inside (or on) an obstacle has range 0;
+- ray directions must be unit vectors (ranges are then in metres).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+Vec3 = tuple[float, float, float]
+Mat3 = tuple[Vec3, Vec3, Vec3]
+
+_IDENTITY: Mat3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+_ROTATION_TOL = 1e-9
+#: Centre coordinate of the inactive primitives that :func:`stack_packed` pads with, m.
+INACTIVE_CENTER = 1e9
+
+
+# --------------------------------------------------------------------------------------------
+# Validation helpers
+# --------------------------------------------------------------------------------------------
+
+
+def _vec3(owner: str, name: str, value: Any) -> Vec3:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{owner}.{name} must be 3 numbers, got {value!r}") from exc
+    if arr.shape != (3,):
+        raise ValueError(f"{owner}.{name} must have shape (3,), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{owner}.{name} must be finite, got {tuple(arr.tolist())}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def _scalar(owner: str, name: str, value: Any, *, strict: bool) -> float:
+    try:
+        val = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{owner}.{name} must be a number, got {value!r}") from exc
+    if not math.isfinite(val):
+        raise ValueError(f"{owner}.{name} must be finite, got {val}")
+    if strict and not val > 0.0:
+        raise ValueError(f"{owner}.{name} must be > 0, got {val}")
+    if not strict and val < 0.0:
+        raise ValueError(f"{owner}.{name} must be >= 0, got {val}")
+    return val
+
+
+def _rotation(owner: str, name: str, value: Any) -> Mat3:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{owner}.{name} must be a 3x3 matrix, got {value!r}") from exc
+    if arr.shape != (3, 3):
+        raise ValueError(f"{owner}.{name} must have shape (3, 3), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{owner}.{name} must be finite, got {arr.tolist()}")
+    ortho_err = float(np.max(np.abs(arr.T @ arr - np.eye(3))))
+    if ortho_err > _ROTATION_TOL:
+        raise ValueError(
+            f"{owner}.{name} must be orthonormal (R^T R = I within {_ROTATION_TOL}), "
+            f"max error {ortho_err:.3g}"
+        )
+    det = float(np.linalg.det(arr))
+    if abs(det - 1.0) > _ROTATION_TOL:
+        raise ValueError(f"{owner}.{name} must be a proper rotation (det = +1), got det = {det}")
+    return tuple((float(r[0]), float(r[1]), float(r[2])) for r in arr)  # type: ignore[return-value]
+
+
+def _points(points: Any, name: str = "points") -> np.ndarray:
+    arr = np.asarray(points, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (N, 3), got shape {arr.shape}")
+    return arr
+
+
+def _directions(directions: Any, n: int) -> np.ndarray:
+    arr = np.asarray(directions, dtype=float)
+    if arr.ndim != 3 or arr.shape[0] != n or arr.shape[2] != 3:
+        raise ValueError(f"directions must have shape ({n}, B, 3), got shape {arr.shape}")
+    return arr
+
+
+def euler_to_rotation(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> np.ndarray:
+    """Body-to-earth rotation ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (z down, so pitch > 0 is nose up).
+
+    :param yaw: rotation about z (from x towards y), rad
+    :param pitch: rotation about y, rad
+    :param roll: rotation about x, rad
+    :return: the (3, 3) rotation matrix
+    """
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cr, sr = math.cos(roll), math.sin(roll)
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return rz @ ry @ rx
+
+
+# --------------------------------------------------------------------------------------------
+# Obstacles
+# --------------------------------------------------------------------------------------------
+
+
+class _ObstacleQueries:
+    """Vectorised queries shared by every obstacle; they delegate to the packed kernels."""
+
+    def primitives(self) -> tuple[Sphere | Cuboid, ...]:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    @cached_property
+    def packed(self) -> PackedObstacles:
+        """This obstacle alone as a packed scene (computed once, cached on the instance)."""
+        return pack((self,))  # type: ignore[arg-type]
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed Euclidean distance to the obstacle, negative inside.
+
+        :param points: query points, shape (N, 3), m
+        :return: distances, shape (N,), m
+        """
+        return signed_distance(self.packed, points)
+
+    def raycast(self, origins: np.ndarray, directions: np.ndarray, max_range: float) -> np.ndarray:
+        """Distance along each ray to the first surface hit.
+
+        :param origins: ray origins, shape (N, 3), m
+        :param directions: unit ray directions, shape (N, B, 3)
+        :param max_range: range returned when nothing is hit within it, m
+        :return: ranges, shape (N, B), m (0 for origins inside the obstacle)
+        """
+        return raycast(self.packed, origins, directions, max_range)
+
+    def segment_hits(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+        """Whether the closed segment from ``p0`` to ``p1`` touches the obstacle.
+
+        :param p0: segment starts, shape (N, 3), m
+        :param p1: segment ends, shape (N, 3), m
+        :return: hit flags, shape (N,)
+        """
+        return segment_hits(self.packed, p0, p1)
+
+
+@dataclass(frozen=True)
+class Sphere(_ObstacleQueries):
+    """A floating ball.
+
+    :param center: centre (x north, y east, z down), m
+    :param radius: radius, m (> 0)
+    :param influence: influence distance d_o of the potential field, m (>= 0)
+    """
+
+    center: Vec3
+    radius: float
+    influence: float = 3.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vec3("Sphere", "center", self.center))
+        object.__setattr__(self, "radius", _scalar("Sphere", "radius", self.radius, strict=True))
+        object.__setattr__(
+            self, "influence", _scalar("Sphere", "influence", self.influence, strict=False)
+        )
+
+    @property
+    def centroid(self) -> np.ndarray:
+        """Geometric centre, shape (3,), m."""
+        return np.array(self.center)
+
+    @property
+    def bounding_radius(self) -> float:
+        """Largest distance from the centroid to the obstacle (paper's R), m."""
+        return self.radius
+
+    def primitives(self) -> tuple[Sphere, ...]:
+        """The primitives this obstacle is made of: ``(self,)``."""
+        return (self,)
+
+    def closest_point(self, points: np.ndarray) -> np.ndarray:
+        """Closest point on the surface (the centre itself maps to the +x pole).
+
+        :param points: query points, shape (N, 3), m
+        :return: surface points, shape (N, 3), m
+        """
+        p = _points(points)
+        c = np.asarray(self.center)
+        v = p - c
+        norm = np.linalg.norm(v, axis=1, keepdims=True)
+        unit = np.divide(v, norm, out=np.tile([1.0, 0.0, 0.0], (len(p), 1)), where=norm > 0)
+        return c + self.radius * unit
+
+
+@dataclass(frozen=True)
+class Cuboid(_ObstacleQueries):
+    """An oriented box.
+
+    :param center: centre (x north, y east, z down), m
+    :param half_extents: half side lengths along the box axes, m (each > 0)
+    :param rotation: box-to-earth rotation, ``p_earth = center + R @ p_box`` (orthonormal,
+        det +1); rows of a 3x3 matrix
+    :param influence: influence distance d_o of the potential field, m (>= 0)
+    """
+
+    center: Vec3
+    half_extents: Vec3
+    rotation: Mat3 = _IDENTITY
+    influence: float = 3.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vec3("Cuboid", "center", self.center))
+        half = _vec3("Cuboid", "half_extents", self.half_extents)
+        if min(half) <= 0.0:
+            raise ValueError(f"Cuboid.half_extents must be > 0, got {half}")
+        object.__setattr__(self, "half_extents", half)
+        object.__setattr__(self, "rotation", _rotation("Cuboid", "rotation", self.rotation))
+        object.__setattr__(
+            self, "influence", _scalar("Cuboid", "influence", self.influence, strict=False)
+        )
+
+    @classmethod
+    def from_euler(
+        cls,
+        center: Sequence[float],
+        half_extents: Sequence[float],
+        yaw: float = 0.0,
+        pitch: float = 0.0,
+        roll: float = 0.0,
+        influence: float = 3.0,
+    ) -> Cuboid:
+        """Box rotated by ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
+
+        :param center: centre, m
+        :param half_extents: half side lengths along the box axes, m
+        :param yaw: rotation about z, rad
+        :param pitch: rotation about y, rad
+        :param roll: rotation about x, rad
+        :param influence: influence distance d_o, m
+        """
+        rot = euler_to_rotation(yaw, pitch, roll)
+        return cls(tuple(center), tuple(half_extents), rot, influence)  # type: ignore[arg-type]
+
+    @property
+    def rotation_matrix(self) -> np.ndarray:
+        """Box-to-earth rotation as an array, shape (3, 3)."""
+        return np.array(self.rotation)
+
+    @property
+    def centroid(self) -> np.ndarray:
+        """Geometric centre, shape (3,), m."""
+        return np.array(self.center)
+
+    @property
+    def bounding_radius(self) -> float:
+        """Largest distance from the centroid to the obstacle (a corner), m."""
+        return float(np.linalg.norm(self.half_extents))
+
+    def primitives(self) -> tuple[Cuboid, ...]:
+        """The primitives this obstacle is made of: ``(self,)``."""
+        return (self,)
+
+    def closest_point(self, points: np.ndarray) -> np.ndarray:
+        """Closest point on the surface; points inside are pushed to the nearest face.
+
+        :param points: query points, shape (N, 3), m
+        :return: surface points, shape (N, 3), m
+        """
+        p = _points(points)
+        rot = self.rotation_matrix
+        half = np.asarray(self.half_extents)
+        c = np.asarray(self.center)
+        local = (p - c) @ rot  # row-vector form of R^T (p - c)
+        out = np.clip(local, -half, half)
+        inside = np.all(np.abs(local) <= half, axis=1)
+        if inside.any():
+            q = local[inside]
+            axis = np.argmin(half - np.abs(q), axis=1)
+            rows = np.arange(len(q))
+            side = np.where(q[rows, axis] >= 0.0, 1.0, -1.0)
+            q_out = out[inside]
+            q_out[rows, axis] = side * half[axis]
+            out[inside] = q_out
+        return c + out @ rot.T
+
+
+@dataclass(frozen=True)
+class UShape(_ObstacleQueries):
+    """An open cup (a box with one face missing) made of five :class:`Cuboid` walls.
+
+    The cup's axis ``a = -opening`` points from the open face into the cup, towards the back
+    wall. Its frame is (a, width axis, height axis); the height axis is ``up`` made orthogonal to
+    ``a`` (Gram-Schmidt; when ``up`` is parallel to ``a``, the world axis least aligned with ``a``
+    is used instead) and the width axis completes a right-handed frame. The cavity is
+    ``inner_depth`` deep along the axis (from the open face to the back wall's inner face) and
+    ``inner_width`` x ``inner_height`` across; the walls are ``wall`` thick. The outer bounding
+    box is therefore ``inner_depth + wall`` long and ``inner_width + 2 wall`` x
+    ``inner_height + 2 wall`` across, and ``center`` is its centre.
+
+    The walls do not overlap: the back wall spans the full cross-section, the two side walls the
+    full height, the top and bottom walls the inner width.
+
+    :param center: centre of the outer bounding box, m
+    :param opening: direction the open face points to (normalised on construction; non-zero)
+    :param inner_width: cavity width, m (> 0)
+    :param inner_height: cavity height, m (> 0)
+    :param inner_depth: cavity depth along the axis, m (> 0)
+    :param wall: wall thickness, m (> 0)
+    :param influence: influence distance d_o of the potential field, m (>= 0)
+    :param up: direction of the cup's "top" wall (default (0, 0, -1): up, as z is down)
+    """
+
+    center: Vec3
+    opening: Vec3
+    inner_width: float = 4.0
+    inner_height: float = 4.0
+    inner_depth: float = 4.0
+    wall: float = 0.3
+    influence: float = 3.0
+    up: Vec3 = (0.0, 0.0, -1.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vec3("UShape", "center", self.center))
+        opening = np.asarray(_vec3("UShape", "opening", self.opening))
+        norm = float(np.linalg.norm(opening))
+        if not norm > 0.0:
+            raise ValueError(f"UShape.opening must be non-zero, got {tuple(opening.tolist())}")
+        opening = opening / norm
+        object.__setattr__(self, "opening", tuple(float(v) for v in opening))
+        for name in ("inner_width", "inner_height", "inner_depth", "wall"):
+            object.__setattr__(
+                self, name, _scalar("UShape", name, getattr(self, name), strict=True)
+            )
+        object.__setattr__(
+            self, "influence", _scalar("UShape", "influence", self.influence, strict=False)
+        )
+        up = _vec3("UShape", "up", self.up)
+        if not np.linalg.norm(up) > 0.0:
+            raise ValueError(f"UShape.up must be non-zero, got {up}")
+        object.__setattr__(self, "up", up)
+
+    @cached_property
+    def frame(self) -> np.ndarray:
+        """Cup-to-earth rotation, shape (3, 3); columns: axis, width axis, height axis."""
+        axis = -np.asarray(self.opening)
+        up = np.asarray(self.up) / np.linalg.norm(self.up)
+        height = up - (up @ axis) * axis
+        if np.linalg.norm(height) < 1e-9:
+            world = np.eye(3)[int(np.argmin(np.abs(axis)))]
+            height = world - (world @ axis) * axis
+        height = height / np.linalg.norm(height)
+        width = np.cross(height, axis)
+        return np.column_stack([axis, width, height])
+
+    @cached_property
+    def outer_half_extents(self) -> np.ndarray:
+        """Half extents of the outer bounding box in the cup frame (axis, width, height), m."""
+        t = self.wall
+        return 0.5 * np.array(
+            [self.inner_depth + t, self.inner_width + 2.0 * t, self.inner_height + 2.0 * t]
+        )
+
+    @cached_property
+    def walls(self) -> tuple[Cuboid, ...]:
+        """The five walls: back, the two sides (+/- width), top (+height) and bottom."""
+        t, depth = self.wall, self.inner_depth
+        w, h = self.inner_width, self.inner_height
+        # Cup frame coordinates: the open face is at s = -(depth + t) / 2, the back wall's inner
+        # face at s = (depth - t) / 2.
+        side_s = -0.5 * t
+        local = [
+            ((0.5 * depth, 0.0, 0.0), (0.5 * t, 0.5 * w + t, 0.5 * h + t)),
+            ((side_s, 0.5 * (w + t), 0.0), (0.5 * depth, 0.5 * t, 0.5 * h + t)),
+            ((side_s, -0.5 * (w + t), 0.0), (0.5 * depth, 0.5 * t, 0.5 * h + t)),
+            ((side_s, 0.0, 0.5 * (h + t)), (0.5 * depth, 0.5 * w, 0.5 * t)),
+            ((side_s, 0.0, -0.5 * (h + t)), (0.5 * depth, 0.5 * w, 0.5 * t)),
+        ]
+        rot = self.frame
+        c = np.asarray(self.center)
+        return tuple(
+            Cuboid(tuple(c + rot @ np.asarray(pos)), half, rot, self.influence)  # type: ignore[arg-type]
+            for pos, half in local
+        )
+
+    @property
+    def centroid(self) -> np.ndarray:
+        """Centre of the outer bounding box, shape (3,), m."""
+        return np.array(self.center)
+
+    @property
+    def bounding_radius(self) -> float:
+        """Largest distance from the centroid to the obstacle (half-diagonal of the outer box), m."""
+        return float(np.linalg.norm(self.outer_half_extents))
+
+    def primitives(self) -> tuple[Cuboid, ...]:
+        """The primitives this obstacle is made of: its walls."""
+        return self.walls
+
+    def closest_point(self, points: np.ndarray) -> np.ndarray:
+        """Closest point on the surface of the nearest wall.
+
+        Exact for points outside the walls. For a point inside a wall it is the nearest face of
+        that wall, which at a joint between two walls can be a face shared with the neighbour.
+
+        :param points: query points, shape (N, 3), m
+        :return: surface points, shape (N, 3), m
+        """
+        p = _points(points)
+        sdf = np.stack([w.signed_distance(p) for w in self.walls], axis=1)
+        best = np.argmin(sdf, axis=1)
+        cps = np.stack([w.closest_point(p) for w in self.walls], axis=1)
+        return cps[np.arange(len(p)), best]
+
+    def contains_in_envelope(self, points: np.ndarray) -> np.ndarray:
+        """Whether each point is inside the cup's cavity (in the outer box, not in a wall).
+
+        :param points: query points, shape (N, 3), m
+        :return: flags, shape (N,)
+        """
+        p = _points(points)
+        local = (p - np.asarray(self.center)) @ self.frame
+        t = self.wall
+        s0 = -0.5 * (self.inner_depth + t)
+        return (
+            (local[:, 0] >= s0)
+            & (local[:, 0] < s0 + self.inner_depth)
+            & (np.abs(local[:, 1]) < 0.5 * self.inner_width)
+            & (np.abs(local[:, 2]) < 0.5 * self.inner_height)
+        )
+
+
+Obstacle = Sphere | Cuboid | UShape
+
+
+# --------------------------------------------------------------------------------------------
+# Packed scenes and batched kernels
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class PackedObstacles:
+    """All primitives of a scene as arrays; the input of the batched kernels.
+
+    Two forms: *shared* (one scene for every query row; arrays ``(M, ...)``) and *per-slot*
+    (scene i for query row i; arrays ``(N, M, ...)``, built by :func:`stack_packed`). Arrays are
+    stored read-only as float64.
+
+    :param sphere_centers: (Ms, 3) or (N, Ms, 3), m
+    :param sphere_radii: (Ms,) or (N, Ms), m
+    :param box_centers: (Mb, 3) or (N, Mb, 3), m
+    :param box_rotations: box-to-earth rotations, (Mb, 3, 3) or (N, Mb, 3, 3)
+    :param box_half_extents: (Mb, 3) or (N, Mb, 3), m
+    """
+
+    sphere_centers: np.ndarray
+    sphere_radii: np.ndarray
+    box_centers: np.ndarray
+    box_rotations: np.ndarray
+    box_half_extents: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in (
+            "sphere_centers",
+            "sphere_radii",
+            "box_centers",
+            "box_rotations",
+            "box_half_extents",
+        ):
+            arr = np.array(getattr(self, name), dtype=float)  # private copy, then frozen
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        lead = self.sphere_radii.shape[:-1]
+        if self.sphere_radii.ndim not in (1, 2):
+            raise ValueError(
+                f"sphere_radii must be (Ms,) or (N, Ms), got {self.sphere_radii.shape}"
+            )
+        ms = self.sphere_radii.shape[-1]
+        if self.sphere_centers.shape != (*lead, ms, 3):
+            raise ValueError(
+                f"sphere_centers must have shape {(*lead, ms, 3)}, got {self.sphere_centers.shape}"
+            )
+        if self.box_half_extents.ndim != len(lead) + 2 or self.box_half_extents.shape[-1] != 3:
+            raise ValueError(
+                f"box_half_extents must have shape {(*lead, 'Mb', 3)}, "
+                f"got {self.box_half_extents.shape}"
+            )
+        mb = self.box_half_extents.shape[-2]
+        if self.box_centers.shape != (*lead, mb, 3):
+            raise ValueError(
+                f"box_centers must have shape {(*lead, mb, 3)}, got {self.box_centers.shape}"
+            )
+        if self.box_rotations.shape != (*lead, mb, 3, 3):
+            raise ValueError(
+                f"box_rotations must have shape {(*lead, mb, 3, 3)}, got {self.box_rotations.shape}"
+            )
+
+    @property
+    def per_slot(self) -> bool:
+        """True for the per-slot form (N, M, ...), False for the shared form (M, ...)."""
+        return self.sphere_radii.ndim == 2
+
+    @property
+    def num_spheres(self) -> int:
+        """Ms (in the per-slot form, including padding)."""
+        return int(self.sphere_radii.shape[-1])
+
+    @property
+    def num_boxes(self) -> int:
+        """Mb (in the per-slot form, including padding)."""
+        return int(self.box_half_extents.shape[-2])
+
+
+def pack(obstacles: Sequence[Obstacle]) -> PackedObstacles:
+    """Flatten obstacles into their primitives (shared form; empty arrays when there are none).
+
+    :param obstacles: spheres, cuboids and U-shapes
+    :return: the packed scene
+    """
+    spheres: list[Sphere] = []
+    boxes: list[Cuboid] = []
+    for obstacle in obstacles:
+        if not isinstance(obstacle, Sphere | Cuboid | UShape):
+            raise TypeError(f"not an obstacle: {obstacle!r}")
+        for prim in obstacle.primitives():
+            (spheres if isinstance(prim, Sphere) else boxes).append(prim)  # type: ignore[arg-type]
+    return PackedObstacles(
+        sphere_centers=np.array([s.center for s in spheres], dtype=float).reshape(-1, 3),
+        sphere_radii=np.array([s.radius for s in spheres], dtype=float),
+        box_centers=np.array([b.center for b in boxes], dtype=float).reshape(-1, 3),
+        box_rotations=np.array([b.rotation for b in boxes], dtype=float).reshape(-1, 3, 3),
+        box_half_extents=np.array([b.half_extents for b in boxes], dtype=float).reshape(-1, 3),
+    )
+
+
+def stack_packed(packs: Sequence[PackedObstacles]) -> PackedObstacles:
+    """Stack shared-form scenes into one per-slot scene (slot i = ``packs[i]``).
+
+    Slots with fewer primitives are padded with inactive ones: spheres of radius 0 and boxes of
+    half extents 0 (identity rotation), centred at (1e9, 1e9, 1e9) m. They are never hit within
+    any range below about 1.7e9 m and never near (their signed distance is about 1.7e9 m), so
+    every kernel gives slot i the same result as ``packs[i]`` alone.
+
+    :param packs: shared-form packed scenes, one per slot
+    :return: the per-slot packed scene, arrays (N, M, ...)
+    """
+    if len(packs) == 0:
+        raise ValueError("stack_packed needs at least one scene")
+    if any(p.per_slot for p in packs):
+        raise ValueError("stack_packed takes shared-form scenes (arrays (M, ...))")
+    n = len(packs)
+    ms = max(p.num_spheres for p in packs)
+    mb = max(p.num_boxes for p in packs)
+    sphere_centers = np.full((n, ms, 3), INACTIVE_CENTER)
+    sphere_radii = np.zeros((n, ms))
+    box_centers = np.full((n, mb, 3), INACTIVE_CENTER)
+    box_rotations = np.broadcast_to(np.eye(3), (n, mb, 3, 3)).copy()
+    box_half_extents = np.zeros((n, mb, 3))
+    for i, p in enumerate(packs):
+        sphere_centers[i, : p.num_spheres] = p.sphere_centers
+        sphere_radii[i, : p.num_spheres] = p.sphere_radii
+        box_centers[i, : p.num_boxes] = p.box_centers
+        box_rotations[i, : p.num_boxes] = p.box_rotations
+        box_half_extents[i, : p.num_boxes] = p.box_half_extents
+    return PackedObstacles(
+        sphere_centers, sphere_radii, box_centers, box_rotations, box_half_extents
+    )
+
+
+def _ray_spheres(
+    centers: np.ndarray, radii: np.ndarray, o: np.ndarray, dt: np.ndarray
+) -> np.ndarray:
+    """First hit distance of each ray on any sphere, (N, B); a miss is +inf or NaN.
+
+    ``dt`` holds the directions transposed, (N, 3, B): beams on the last, contiguous axis make
+    the reduction over primitives an elementwise one. Needs ``np.errstate``.
+    """
+    if centers.ndim == 2:
+        centers, radii = centers[None], radii[None]
+    oc = o[:, None, :] - centers  # (N, Ms, 3)
+    c = (oc * oc).sum(axis=-1)
+    c -= radii * radii  # <= 0: origin inside or on the sphere
+    b = oc @ dt  # (N, Ms, B): d . (o - centre)
+    # Near root t = -b - sqrt(b^2 - c). Work with s = b + sqrt(b^2 - c) = -t: NaN when the ray
+    # misses, > 0 when the sphere is behind (b > 0), <= 0 for a hit ahead.
+    s = b * b
+    s -= c[:, :, None]
+    np.sqrt(s, out=s)
+    s += b
+    np.copyto(s, -np.inf, where=s > 0.0)
+    t = np.fmax.reduce(s, axis=1)  # skips NaN; all-NaN (every sphere missed) stays NaN
+    np.negative(t, out=t)
+    inside = (c <= 0.0).any(axis=-1)
+    if inside.any():
+        t[inside] = 0.0
+    return t
+
+
+def _ray_boxes(
+    centers: np.ndarray,
+    rotations: np.ndarray,
+    halves: np.ndarray,
+    o: np.ndarray,
+    dt: np.ndarray,
+) -> np.ndarray:
+    """First hit distance of each ray on any box (slab method in the box frame), (N, B).
+
+    A miss is +inf. ``dt`` holds the directions transposed, (N, 3, B). Needs ``np.errstate``:
+    a direction component equal to 0 gives x / 0 = +-inf, and 0 / 0 = NaN when the origin lies exactly on
+    that slab's plane. np.minimum/np.maximum keep such a NaN and the fmax/fmin reductions over
+    the three axes skip it, treating the slab as unconstraining: right, since a ray parallel to
+    a slab whose origin lies on the slab's closed boundary stays inside it.
+    """
+    if centers.ndim == 2:
+        centers, rotations, halves = centers[None], rotations[None], halves[None]
+    n, nb = dt.shape[0], dt.shape[2]
+    mb = centers.shape[1]
+    rel = o[:, None, :] - centers  # (N, Mb, 3)
+    ol = (rel[:, :, None, :] @ rotations)[:, :, 0, :]  # R^T (o - c), (N, Mb, 3)
+    # R^T d for every box and beam in one matmul: flat[m*3 + k, j] = R[m, j, k].
+    flat = rotations.transpose(0, 1, 3, 2).reshape(rotations.shape[0], 3 * mb, 3)
+    dl = (flat @ dt).reshape(n, mb, 3, nb)
+    ta = np.divide((-halves - ol)[..., None], dl)  # (N, Mb, 3, B)
+    tb = np.divide((halves - ol)[..., None], dl, out=dl)
+    tn = np.minimum(ta, tb)
+    tf = np.maximum(ta, tb, out=ta)
+    tnear = np.fmax.reduce(tn, axis=2)
+    tfar = np.fmin.reduce(tf, axis=2)
+    miss = tnear > tfar
+    miss |= tfar < 0.0
+    np.maximum(tnear, 0.0, out=tnear)  # origin inside a box: range 0
+    np.copyto(tnear, np.inf, where=miss)
+    return tnear.min(axis=1)
+
+
+def _first_hit(packed: PackedObstacles, o: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Unclipped first-hit distance, (N, B); a miss is +inf or NaN (NaN compares False)."""
+    t = None
+    dt = np.ascontiguousarray(d.transpose(0, 2, 1))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        if packed.sphere_radii.shape[-1]:
+            t = _ray_spheres(packed.sphere_centers, packed.sphere_radii, o, dt)
+        if packed.box_half_extents.shape[-2]:
+            tb = _ray_boxes(
+                packed.box_centers, packed.box_rotations, packed.box_half_extents, o, dt
+            )
+            t = tb if t is None else np.fmin(t, tb, out=t)
+    if t is None:
+        return np.full(d.shape[:2], np.inf)
+    return t
+
+
+def raycast(
+    packed: PackedObstacles, origins: np.ndarray, directions: np.ndarray, max_range: float
+) -> np.ndarray:
+    """Distance along each ray to the first obstacle surface it hits (the sonar's kernel).
+
+    :param packed: the scene, shared or per-slot form
+    :param origins: ray origins, shape (N, 3), m
+    :param directions: unit ray directions, shape (N, B, 3)
+    :param max_range: range returned when nothing is hit within it, m (> 0; may be inf)
+    :return: ranges, shape (N, B), m; 0 for a ray whose origin is inside or on an obstacle
+    """
+    o = _points(origins, "origins")
+    d = _directions(directions, o.shape[0])
+    if not max_range > 0.0:
+        raise ValueError(f"max_range must be > 0, got {max_range}")
+    t = _first_hit(packed, o, d)
+    return np.fmin(t, max_range, out=t)  # fmin: a NaN miss becomes max_range
+
+
+def signed_distance(packed: PackedObstacles, points: np.ndarray) -> np.ndarray:
+    """Signed distance to the nearest primitive (min over primitives), negative inside.
+
+    Exact outside the obstacles; inside, it is the depth in the deepest primitive.
+
+    :param packed: the scene, shared or per-slot form
+    :param points: query points, shape (N, 3), m
+    :return: distances, shape (N,), m; +inf where the scene is empty
+    """
+    p = _points(points)
+    best = np.full(p.shape[0], np.inf)
+    if packed.sphere_radii.shape[-1]:
+        centers, radii = packed.sphere_centers, packed.sphere_radii
+        if centers.ndim == 2:
+            centers, radii = centers[None], radii[None]
+        diff = p[:, None, :] - centers
+        dist = np.sqrt(np.einsum("nmk,nmk->nm", diff, diff)) - radii
+        np.minimum(best, dist.min(axis=-1), out=best)
+    if packed.box_half_extents.shape[-2]:
+        centers, rots, halves = packed.box_centers, packed.box_rotations, packed.box_half_extents
+        if centers.ndim == 2:
+            centers, rots, halves = centers[None], rots[None], halves[None]
+        rel = p[:, None, :] - centers
+        q = np.abs((rel[:, :, None, :] @ rots)[:, :, 0, :]) - halves  # (N, Mb, 3)
+        outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+        inside = np.minimum(q.max(axis=-1), 0.0)
+        np.minimum(best, (outside + inside).min(axis=-1), out=best)
+    return best
+
+
+def segment_hits(packed: PackedObstacles, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """Whether each closed segment from ``p0`` to ``p1`` touches an obstacle (swept test).
+
+    A ray is cast from ``p0`` towards ``p1`` and hits if its first hit is no farther than the
+    segment length, so a segment can never tunnel through a wall, however long or thin. A
+    segment that starts inside or on an obstacle hits (range 0); one that ends inside hits the
+    surface on its way in. Zero-length segments hit when the point is inside or on an obstacle.
+
+    :param packed: the scene, shared or per-slot form
+    :param p0: segment starts, shape (N, 3), m
+    :param p1: segment ends, shape (N, 3), m
+    :return: hit flags, shape (N,)
+    """
+    a = _points(p0, "p0")
+    b = _points(p1, "p1")
+    if a.shape != b.shape:
+        raise ValueError(f"p0 and p1 must have the same shape, got {a.shape} and {b.shape}")
+    seg = b - a
+    length = np.linalg.norm(seg, axis=1)
+    direction = np.zeros_like(seg)
+    direction[:, 0] = 1.0  # any unit vector will do for a zero-length segment
+    np.divide(seg, length[:, None], out=direction, where=length[:, None] > 0.0)
+    t = _first_hit(packed, a, direction[:, None, :])[:, 0]
+    return t <= length

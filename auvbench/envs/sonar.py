@@ -1,0 +1,136 @@
+"""Multi-beam forward-looking sonar (FLS): 240 beams fixed to the body frame, one batched cast."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auvbench.envs._validate import check_positive
+from auvbench.envs.obstacles import PackedObstacles, raycast
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Sonar:
+    """Beam layout and imperfections of the forward-looking sonar.
+
+    Beams form a grid of ``n_elevation`` rows (top row first, i.e. most nose-up) by
+    ``n_azimuth`` columns (port to starboard); the outermost beams lie on the edges of the field
+    of view. A beam that hits nothing within ``max_range`` reads ``max_range``.
+    """
+
+    n_azimuth: int = 24
+    """Beams across (horizontal)."""
+    n_elevation: int = 10
+    """Beams up-down (vertical)."""
+    fov_azimuth: float = math.radians(120.0)
+    """Horizontal field of view, rad."""
+    fov_elevation: float = math.radians(30.0)
+    """Vertical field of view, rad."""
+    max_range: float = 10.0
+    """Range, m."""
+    noise_std: float = 0.0
+    """Standard deviation of Gaussian range noise, m (0: exact ranges)."""
+    dropout: float = 0.0
+    """Probability that a beam returns no echo (reads ``max_range``), per beam and step."""
+
+    def __post_init__(self) -> None:
+        for name in ("n_azimuth", "n_elevation"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"Sonar.{name} must be a positive integer, got {value!r}")
+        check_positive("Sonar.fov_azimuth", self.fov_azimuth)
+        check_positive("Sonar.fov_elevation", self.fov_elevation)
+        if self.fov_azimuth >= 2 * math.pi or self.fov_elevation >= math.pi:
+            raise ValueError("Sonar.fov_azimuth must be < 2 pi and Sonar.fov_elevation < pi")
+        check_positive("Sonar.max_range", self.max_range)
+        check_positive("Sonar.noise_std", self.noise_std, allow_zero=True)
+        if not 0.0 <= float(self.dropout) < 1.0:
+            raise ValueError(f"Sonar.dropout must be in [0, 1), got {self.dropout!r}")
+
+    @property
+    def n_beams(self) -> int:
+        """Number of beams (default 240)."""
+        return self.n_azimuth * self.n_elevation
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Shape of one scan, ``(n_elevation, n_azimuth)``."""
+        return (self.n_elevation, self.n_azimuth)
+
+    @cached_property
+    def angles(self) -> tuple[FloatArray, FloatArray]:
+        """Beam azimuths (positive to starboard) and elevations (positive nose up), rad."""
+        az = _grid(self.n_azimuth, self.fov_azimuth)
+        el = _grid(self.n_elevation, self.fov_elevation)[::-1]
+        return az, el
+
+    @cached_property
+    def body_directions(self) -> FloatArray:
+        """Unit beam directions in the body frame (x forward, y starboard, z down), (B, 3)."""
+        az, el = self.angles
+        el_g, az_g = np.meshgrid(el, az, indexing="ij")
+        d = np.stack(
+            [np.cos(el_g) * np.cos(az_g), np.cos(el_g) * np.sin(az_g), -np.sin(el_g)], axis=-1
+        )
+        return d.reshape(-1, 3)
+
+    def scan(
+        self,
+        obstacles: PackedObstacles,
+        positions: FloatArray,
+        rotations: FloatArray,
+        rngs: Sequence[np.random.Generator] | None = None,
+    ) -> tuple[FloatArray, FloatArray]:
+        """Cast every beam of N sonars against every obstacle in one call.
+
+        :param obstacles: packed obstacles (shared or per vehicle).
+        :param positions: (N, 3) sonar heads, m.
+        :param rotations: (N, 3, 3) body-to-earth rotations.
+        :param rngs: one generator per vehicle, used only when noise or dropout is on.
+        :return: ``(ranges (N, n_el, n_az) m, true_ranges (N, n_el, n_az) m)``; the first has the
+            configured noise and dropout, the second is exact (for hit points and metrics).
+        """
+        n = positions.shape[0]
+        dirs = np.matmul(rotations[:, None, :, :], self.body_directions[None, :, :, None])[..., 0]
+        true_ranges = raycast(obstacles, positions, dirs, self.max_range).reshape(n, *self.shape)
+        if self.noise_std == 0.0 and self.dropout == 0.0:
+            return true_ranges, true_ranges
+        if rngs is None or len(rngs) != n:
+            raise ValueError("Sonar.scan needs one generator per vehicle when noise is on")
+        measured = true_ranges.copy()
+        for i, rng in enumerate(rngs):
+            hit = true_ranges[i] < self.max_range
+            if self.noise_std > 0.0:
+                noisy = true_ranges[i] + rng.normal(0.0, self.noise_std, self.shape)
+                measured[i] = np.where(hit, np.clip(noisy, 0.0, self.max_range), self.max_range)
+            if self.dropout > 0.0:
+                measured[i][rng.random(self.shape) < self.dropout] = self.max_range
+        return measured, true_ranges
+
+    def hit_points(
+        self, position: FloatArray, rotation: FloatArray, ranges: FloatArray
+    ) -> FloatArray:
+        """Earth-frame points where the beams of one sonar met a surface.
+
+        :param position: (3,) sonar head, m.
+        :param rotation: (3, 3) body-to-earth rotation.
+        :param ranges: (n_el, n_az) exact ranges, m.
+        :return: (K, 3), one row per beam that saw an echo within range (row-major beam order).
+        """
+        r = ranges.reshape(-1)
+        hit = r < self.max_range
+        return position + r[hit, None] * (self.body_directions[hit] @ rotation.T)
+
+
+def _grid(n: int, fov: float) -> FloatArray:
+    """``n`` angles spanning ``[-fov/2, fov/2]`` with the outer beams on the edges."""
+    if n == 1:
+        return np.zeros(1)
+    return np.linspace(-fov / 2.0, fov / 2.0, n)

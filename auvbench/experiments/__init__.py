@@ -1,0 +1,1 @@
+"""auvbench.experiments: evaluation harness, metrics, statistics, tables, figures, CLI."""
