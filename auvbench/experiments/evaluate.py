@@ -1,0 +1,178 @@
+"""One evaluation function for every row of every table: episodes in, per-episode metrics out."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from auvbench.baselines.base import Planner
+from auvbench.envs.tasks import make_task
+
+#: Distance at which the vehicle-scale success is counted, m.
+NEAR_DISTANCE = 0.5
+
+#: Per-episode metrics, in CSV column order (SPEC section 8).
+METRICS: tuple[str, ...] = (
+    "seed",
+    "success",
+    "collision",
+    "timeout",
+    "out_of_domain",
+    "success_near",
+    "time_to_near",
+    "travel_time",
+    "path_length",
+    "straight_line",
+    "path_ratio",
+    "time_ratio",
+    "final_distance",
+    "closest_approach",
+    "min_clearance",
+    "turning_per_m",
+    "turn_sign_changes_per_m",
+    "mean_turn_rate",
+    "heading_effort",
+    "energy_proxy",
+    "steps",
+    "compute_us_per_step",
+    "vs_infeasible_steps",
+)
+
+
+def _turn_angles(directions: np.ndarray) -> np.ndarray:
+    """Angles (rad) between successive unit direction vectors (T, 3)."""
+    if len(directions) < 2:
+        return np.zeros(0)
+    cos = np.einsum("ij,ij->i", directions[:-1], directions[1:])
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+def episode_metrics(
+    trace: dict[str, Any], straight_line: float, speed: float, reference_time: float | None = None
+) -> dict[str, float]:
+    """Metrics of one finished episode from its trace.
+
+    :param trace: ``positions`` (T+1, 3), ``attitudes`` (T+1, 2) [theta, psi], ``times``
+        (T+1,), ``distances`` (T+1,) swept closest approach up to each step, the final ``info``,
+        ``truncated``, ``compute_s`` (planner seconds), ``infeasible`` (count).
+    :param straight_line: start-goal distance, m.
+    :param speed: vehicle speed through the water, m/s.
+    :param reference_time: the reference planner's time for this scene, s (None: unknown).
+    :return: a dict with the keys of :data:`METRICS` (without ``seed``).
+    """
+    info = trace["info"]
+    att, times = trace["attitudes"], trace["times"]
+    steps = len(times) - 1
+    th, ps = att[:, 0], att[:, 1]
+    heading = np.stack([np.cos(ps) * np.cos(th), np.sin(ps) * np.cos(th), -np.sin(th)], axis=1)
+    turns = _turn_angles(heading)
+    path = float(info["path_length"])
+    d_psi = (np.diff(ps) + math.pi) % (2 * math.pi) - math.pi
+    signs = np.sign(d_psi[np.abs(d_psi) > 1e-9])
+    sign_changes = int(np.sum(signs[1:] != signs[:-1])) if len(signs) > 1 else 0
+    dts = np.diff(times)
+    rates = turns / np.where(dts > 0, dts, 1.0)
+    near = np.flatnonzero(trace["distances"] <= NEAR_DISTANCE)
+    success = bool(info["success"])
+    travel = float(info["time"])
+    return {
+        "success": success,
+        "collision": bool(info["collision"]),
+        "timeout": bool(trace["truncated"]) and not bool(info.get("out_of_domain", False)),
+        "out_of_domain": bool(info.get("out_of_domain", False)),
+        "success_near": bool(len(near)),
+        "time_to_near": float(times[near[0]]) if len(near) else math.nan,
+        "travel_time": travel,
+        "path_length": path,
+        "straight_line": straight_line,
+        "path_ratio": path / straight_line if straight_line > 0 else math.nan,
+        "time_ratio": travel / reference_time if (reference_time and success) else math.nan,
+        "final_distance": float(info["distance_to_goal"]),
+        "closest_approach": float(info["closest_approach"]),
+        "min_clearance": float(info["min_clearance"]),
+        "turning_per_m": float(turns.sum() / path) if path > 0 else math.nan,
+        "turn_sign_changes_per_m": sign_changes / path if path > 0 else math.nan,
+        "mean_turn_rate": float(rates.mean()) if len(rates) else 0.0,
+        "heading_effort": float(turns.sum()),
+        "energy_proxy": travel * speed,
+        "steps": steps,
+        "compute_us_per_step": 1e6 * trace["compute_s"] / max(steps, 1),
+        "vs_infeasible_steps": int(trace["infeasible"]),
+    }
+
+
+def run_episode(planner: Planner, env: gym.Env, seed: int) -> dict[str, Any]:
+    """Run one episode of ``planner`` on ``env`` reset with ``seed``; returns its trace."""
+    obs, info = env.reset(seed=seed)
+    core = env.unwrapped
+    planner.reset(core.task, seed=seed, scene=core.scene)
+    positions, attitudes, times = [info["position"]], [info["state"][3:]], [info["time"]]
+    distances = [info["closest_approach"]]
+    compute, infeasible = 0.0, 0
+    truncated = False
+    while True:
+        t0 = time.perf_counter()
+        action, _ = planner.predict(obs, deterministic=True, info=info)
+        compute += time.perf_counter() - t0
+        obs, _, terminated, truncated, info = env.step(action)
+        infeasible += int(bool(info.get("vs_infeasible", False)))
+        positions.append(info["position"])
+        attitudes.append(info["state"][3:])
+        times.append(info["time"])
+        distances.append(info["closest_approach"])
+        if terminated or truncated:
+            break
+    trace = {
+        "positions": np.asarray(positions),
+        "attitudes": np.asarray(attitudes),
+        "times": np.asarray(times),
+        "distances": np.asarray(distances),
+        "info": info,
+        "truncated": truncated,
+        "compute_s": compute,
+        "infeasible": infeasible,
+    }
+    return trace
+
+
+def evaluate(
+    planner: Planner | str,
+    task_id: str,
+    seeds: Iterable[int],
+    reference_times: dict[int, float] | None = None,
+    paths: dict[int, np.ndarray] | None = None,
+    **env_overrides: Any,
+) -> list[dict[str, Any]]:
+    """Evaluate ``planner`` on ``task_id`` over episodes reset with ``seeds``.
+
+    :param planner: a :class:`Planner` or a registered planner name.
+    :param task_id: ``"auvbench/GNRON-v0"`` or ``"GNRON"``.
+    :param seeds: reset seeds (use ``EVAL_SEEDS`` for tables).
+    :param reference_times: reference time per seed, s, for the ``time_ratio`` column.
+    :param paths: if given, filled with each episode's positions (T+1, 3) by seed.
+    :param env_overrides: task fields to override (e.g. ``randomize=False``, ``max_rate=None``).
+    :return: one dict per episode with the keys of :data:`METRICS`.
+    """
+    if isinstance(planner, str):
+        from auvbench.baselines.registry import make_planner
+
+        planner = make_planner(planner)
+    task = make_task(task_id, **env_overrides)
+    env = gym.make(task.id, **env_overrides)
+    rows = []
+    for seed in seeds:
+        trace = run_episode(planner, env, int(seed))
+        if paths is not None:
+            paths[int(seed)] = trace["positions"]
+        scene = env.unwrapped.scene
+        ref = (reference_times or {}).get(int(seed))
+        row = {"seed": int(seed)}
+        row.update(episode_metrics(trace, scene.straight_line, task.speed, ref))
+        rows.append(row)
+    env.close()
+    return rows

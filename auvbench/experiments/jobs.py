@@ -1,0 +1,163 @@
+"""Jobs: each a pure function of a JSON-serialisable spec, run by a local pool or by Ray.
+
+A job evaluates one planner (one training seed, for PPO) on one task over a list of episode seeds
+and writes ``runs/<task>__<planner>__<seed>/`` atomically. A rerun skips complete folders, so an
+interrupted job list loses only the jobs in flight.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+from auvbench.experiments.runs import clean_partial, is_complete, run_name, write_run
+
+#: Keys every job spec has.
+SPEC_KEYS = ("task", "planner", "label", "seed", "params", "episodes", "env", "save_paths")
+
+
+def job_spec(
+    task: str,
+    planner: str,
+    episodes: Sequence[int],
+    seed: int = 0,
+    params: dict[str, Any] | None = None,
+    env: dict[str, Any] | None = None,
+    label: str | None = None,
+    save_paths: bool = False,
+) -> dict[str, Any]:
+    """A job spec (plain JSON data).
+
+    :param task: task name (``"GNRON"``).
+    :param planner: registered planner name.
+    :param episodes: episode reset seeds.
+    :param seed: run seed (the training seed of a PPO agent; 0 for scripted planners).
+    :param params: planner parameters (``make_planner(planner, **params)``).
+    :param env: env overrides (task fields).
+    :param label: name of the run folder's planner part (default: ``planner``).
+    :param save_paths: also save each episode's trajectory (for figures).
+    """
+    spec = {
+        "task": task,
+        "planner": planner,
+        "label": label or planner,
+        "seed": int(seed),
+        "params": dict(params or {}),
+        "episodes": [int(s) for s in episodes],
+        "env": dict(env or {}),
+        "save_paths": bool(save_paths),
+    }
+    json.dumps(spec)  # must be JSON-serialisable
+    return spec
+
+
+def job_dir(runs_dir: Path, spec: dict[str, Any]) -> Path:
+    """Folder of a job's run."""
+    return Path(runs_dir) / run_name(spec["task"], spec["label"], spec["seed"])
+
+
+def run_job(spec: dict[str, Any], runs_dir: str) -> str:
+    """Run one job (if not complete) and return its folder. Pure function of ``spec``."""
+    out = job_dir(Path(runs_dir), spec)
+    if is_complete(out):
+        return str(out)
+    import torch
+
+    torch.set_num_threads(1)
+    from auvbench.baselines.registry import make_planner
+    from auvbench.experiments.evaluate import evaluate
+
+    planner = make_planner(spec["planner"], **spec["params"])
+    paths: dict[int, Any] | None = {} if spec.get("save_paths") else None
+    rows = evaluate(planner, spec["task"], spec["episodes"], paths=paths, **spec["env"])
+    write_run(Path(runs_dir), out.name, rows, {"spec": spec}, paths=paths)
+    return str(out)
+
+
+def run_jobs(
+    specs: Sequence[dict[str, Any]],
+    runs_dir: str | Path,
+    backend: str = "local",
+    jobs: int = 1,
+    ray_address: str | None = None,
+    progress: bool = True,
+    on_done: Callable[[str], None] | None = None,
+) -> list[str]:
+    """Run every job not yet complete; returns the folders of all jobs.
+
+    :param specs: job specs.
+    :param runs_dir: the runs folder.
+    :param backend: ``"local"`` (a process pool; ``jobs=1`` runs in this process) or ``"ray"``.
+    :param jobs: worker processes for the local backend.
+    :param ray_address: Ray cluster address (None: start Ray on this machine).
+    :param progress: show a progress bar.
+    :param on_done: called with each finished folder.
+    """
+    runs_dir = str(runs_dir)
+    clean_partial(Path(runs_dir))
+    todo = [s for s in specs if not is_complete(job_dir(Path(runs_dir), s))]
+    bar = _progress(len(todo), progress)
+    done: list[str] = []
+
+    def finish(path: str) -> None:
+        done.append(path)
+        bar.update(1)
+        if on_done:
+            on_done(path)
+
+    if backend == "ray":
+        _run_ray(todo, runs_dir, ray_address, finish)
+    elif backend != "local":
+        raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
+    elif jobs <= 1:
+        for spec in todo:
+            finish(run_job(spec, runs_dir))
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(run_job, spec, runs_dir) for spec in todo]
+            for fut in as_completed(futures):
+                finish(fut.result())
+    bar.close()
+    return [str(job_dir(Path(runs_dir), s)) for s in specs]
+
+
+def _run_ray(
+    todo: Sequence[dict[str, Any]], runs_dir: str, address: str | None, finish: Callable
+) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError("the Ray backend needs the extra: pip install 'auvbench[ray]'") from None
+    started = False
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1)(run_job)
+        pending = [remote.remote(spec, runs_dir) for spec in todo]
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            finish(ray.get(ready[0]))
+    finally:
+        if started:
+            ray.shutdown()
+
+
+class _NullBar:
+    def update(self, n: int) -> None:
+        return None
+
+    def close(self) -> None:
+        return None
+
+
+def _progress(total: int, enabled: bool) -> Any:
+    if not enabled or total == 0 or os.environ.get("CI"):
+        return _NullBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="jobs", unit="job")

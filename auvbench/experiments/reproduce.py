@@ -1,0 +1,225 @@
+"""``auvbench reproduce``: rebuild ``results/`` (tables, figures, README summary) from nothing.
+
+Three conditions, each its own runs folder and table:
+
+- ``paper``: the paper-exact scenes in the paper's point-mass setting (``randomize=False``,
+  ``max_rate=None``), one episode each, trajectories saved for the figures;
+- ``vehicle``: the paper-exact scenes with the default rate-limited vehicle;
+- ``eval``: the randomised tasks on the fixed evaluation seeds with the default vehicle.
+
+Every figure and table is built from the run folders only.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from auvbench.envs.tasks import EVAL_SEEDS, TRAIN_SEEDS
+from auvbench.experiments.jobs import job_dir, job_spec, run_jobs
+from auvbench.experiments.runs import write_text_atomic
+from auvbench.experiments.tables import build_tables, load_cells
+
+PAPER_TASKS = ("GNRON", "UTrap", "Clutter")
+SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs")
+CONDITIONS = {
+    "paper": {"randomize": False, "max_rate": None},
+    "vehicle": {"randomize": False},
+    "eval": {},
+}
+TITLES = {
+    "paper": "Paper-exact scenes, point-mass vehicle (the paper's setting)",
+    "vehicle": "Paper-exact scenes, rate-limited vehicle (max_rate = 1 rad/s)",
+    "eval": "Randomised tasks on the evaluation seeds, rate-limited vehicle",
+}
+FIGURE_METHODS = {"apf": "APF", "mpf-vs": "MPF-VS", "ppo": "PPO"}
+
+
+@dataclass
+class ReproduceConfig:
+    """Settings of one reproduction."""
+
+    out: Path = Path("results")
+    """Folder of the tables and figures."""
+    runs: Path = Path("runs")
+    """Folder of the run data."""
+    models: Path = Path("models")
+    """Folder of the committed PPO agents (``<task>/seed<k>/``, safe format)."""
+    quick: bool = False
+    """Small budget: a few evaluation episodes."""
+    episodes: int | None = None
+    """Evaluation episodes per cell (default 100; 10 with ``quick``)."""
+    tasks: Sequence[str] = PAPER_TASKS
+    """Tasks."""
+    planners: Sequence[str] = (*SCRIPTED, "ppo")
+    """Methods (``ppo`` rows appear when agents exist)."""
+    jobs: int = 1
+    """Worker processes (local backend)."""
+    backend: str = "local"
+    """``local`` or ``ray``."""
+    ray_address: str | None = None
+    """Ray cluster address (None: local Ray)."""
+    readme: Path | None = None
+    """README whose results block is regenerated (None: leave it)."""
+    progress: bool = True
+    """Show progress bars."""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_episodes(self) -> int:
+        if self.episodes is not None:
+            return self.episodes
+        return 10 if self.quick else 100
+
+
+def ppo_models(models: Path, task: str) -> dict[int, Path]:
+    """Committed safe-format agents of ``task`` by training seed."""
+    found = {}
+    for seed in TRAIN_SEEDS:
+        d = Path(models) / task / f"seed{seed}"
+        if (d / "manifest.json").is_file():
+            found[seed] = d
+    return found
+
+
+def job_list(cfg: ReproduceConfig) -> dict[str, list[dict[str, Any]]]:
+    """The job specs of every condition."""
+    out: dict[str, list[dict[str, Any]]] = {}
+    for cond, env in CONDITIONS.items():
+        episodes = [0] if cond != "eval" else list(EVAL_SEEDS[: cfg.n_episodes])
+        specs = []
+        for task in cfg.tasks:
+            for planner in cfg.planners:
+                if planner == "ppo":
+                    for seed, path in sorted(ppo_models(cfg.models, task).items()):
+                        specs.append(
+                            job_spec(task, "ppo", episodes, seed=seed,
+                                     params={"model": str(path)}, env=env,
+                                     save_paths=cond != "eval")
+                        )  # fmt: skip
+                else:
+                    specs.append(
+                        job_spec(task, planner, episodes, env=env, save_paths=cond != "eval")
+                    )
+        out[cond] = specs
+    return out
+
+
+def trajectory_figure(cfg: ReproduceConfig, runs_dir: Path, task: str) -> Path | None:
+    """APF vs MPF-VS vs PPO on the paper-exact scene (like the paper's Figs. 6-11)."""
+    from auvbench.envs.render import plot_paths
+    from auvbench.envs.tasks import make_task
+
+    paths = {}
+    for method, label in FIGURE_METHODS.items():
+        d = runs_dir / f"{task}__{method}__0"
+        if (d / "paths.npz").is_file():
+            with np.load(d / "paths.npz") as z:
+                paths[label] = z["seed_0"]
+    if not paths:
+        return None
+    t = make_task(task, **CONDITIONS["paper"])
+    scene = t.sample(np.random.default_rng(0))
+    out = cfg.out / "figures" / f"trajectories_{task}.png"
+    fig = plot_paths(t, scene, paths, out, title=f"{t.id}, paper-exact, point mass")
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return out
+
+
+def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
+    """Evaluation success vs training steps of the committed agents, with seed bands."""
+    import matplotlib.pyplot as plt
+
+    curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    for task in cfg.tasks:
+        for seed in TRAIN_SEEDS:
+            f = cfg.models / task / f"seed{seed}" / "curve.json"
+            if f.is_file():
+                data = json.loads(f.read_text())
+                steps = np.array([p["timesteps"] for p in data], float)
+                succ = np.array([p["success_rate"] for p in data], float)
+                curves.setdefault(task, []).append((steps, succ))
+    if not curves:
+        return None
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for task, runs in curves.items():
+        n = min(len(s) for s, _ in runs)
+        steps = runs[0][0][:n]
+        ys = np.stack([y[:n] for _, y in runs])
+        ax.plot(steps, ys.mean(0), label=f"{task} (n={len(runs)})")
+        ax.fill_between(steps, ys.min(0), ys.max(0), alpha=0.2)
+    ax.set_xlabel("training steps")
+    ax.set_ylabel("eval success rate")
+    ax.set_ylim(-0.02, 1.02)
+    ax.legend()
+    fig.tight_layout()
+    out = cfg.out / "figures" / "learning_curves.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(".learning_curves.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, out)
+    plt.close(fig)
+    return out
+
+
+def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
+    """Run every missing job, then rebuild every table and figure. Returns a summary."""
+    t0 = time.perf_counter()
+    jobs = job_list(cfg)
+    summary: dict[str, Any] = {"conditions": {}}
+    methods = list(cfg.planners)
+    for cond, specs in jobs.items():
+        runs_dir = cfg.runs / cond
+        run_jobs(specs, runs_dir, cfg.backend, cfg.jobs, cfg.ray_address, cfg.progress)
+        cells = load_cells(runs_dir)
+        cells = {k: v for k, v in cells.items() if k[0] in cfg.tasks and k[1] in methods}
+        md, csv_text = build_tables(cells, cfg.tasks, methods, TITLES[cond])
+        write_text_atomic(cfg.out / f"{cond}.md", md)
+        write_text_atomic(cfg.out / f"{cond}.csv", csv_text)
+        summary["conditions"][cond] = [str(job_dir(runs_dir, s)) for s in specs]
+    figures = [trajectory_figure(cfg, cfg.runs / "paper", t) for t in cfg.tasks]
+    figures.append(learning_curves_figure(cfg))
+    summary["figures"] = [str(f) for f in figures if f is not None]
+    report = ["# auvbench results", ""]
+    report.append(
+        f"Built by `auvbench reproduce{' --quick' if cfg.quick else ''}` from the run folders; "
+        f"{cfg.n_episodes} evaluation episodes per cell."
+    )
+    for cond in CONDITIONS:
+        report += ["", (cfg.out / f"{cond}.md").read_text().rstrip()]
+    for f in summary["figures"]:
+        report += ["", f"![{Path(f).stem}](figures/{Path(f).name})"]
+    write_text_atomic(cfg.out / "summary.md", "\n".join(report) + "\n")
+    if cfg.readme is not None and cfg.readme.is_file():
+        update_readme(cfg.readme, cfg.out)
+    summary["seconds"] = time.perf_counter() - t0
+    return summary
+
+
+README_START = "<!-- results:start -->"
+README_END = "<!-- results:end -->"
+
+
+def update_readme(readme: Path, out: Path) -> None:
+    """Replace the README's results block with the generated summary tables."""
+    text = readme.read_text()
+    if README_START not in text or README_END not in text:
+        return
+    body = []
+    for cond in CONDITIONS:
+        md = (out / f"{cond}.md").read_text()
+        # the summary table of each condition: heading, note and first table only
+        body.append(md.split("\n### ")[0].strip().replace("## ", "#### ", 1))
+    block = f"{README_START}\n" + "\n\n".join(body) + f"\n{README_END}"
+    pattern = re.compile(re.escape(README_START) + ".*?" + re.escape(README_END), re.S)
+    write_text_atomic(readme, pattern.sub(lambda _: block, text))
