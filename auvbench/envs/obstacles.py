@@ -105,8 +105,15 @@ def _directions(directions: Any, n: int) -> np.ndarray:
     return arr
 
 
+def _check_slots(packed: PackedObstacles, n: int) -> None:
+    if packed.sphere_radii.ndim == 2 and packed.sphere_radii.shape[0] != n:
+        raise ValueError(
+            f"per-slot obstacles hold {packed.sphere_radii.shape[0]} slots, the query has {n} rows"
+        )
+
+
 def euler_to_rotation(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> np.ndarray:
-    """Body-to-earth rotation ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (z down, so pitch > 0 is nose up).
+    """Body-to-earth rotation ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (z down: pitch > 0 is nose up).
 
     :param yaw: rotation about z (from x towards y), rad
     :param pitch: rotation about y, rad
@@ -367,20 +374,26 @@ class UShape(_ObstacleQueries):
         axis = -np.asarray(self.opening)
         up = np.asarray(self.up) / np.linalg.norm(self.up)
         height = up - (up @ axis) * axis
-        if np.linalg.norm(height) < 1e-9:
+        # Nearly parallel: the remainder would be mostly round-off, so take a world axis.
+        if np.linalg.norm(height) < 1e-6:
             world = np.eye(3)[int(np.argmin(np.abs(axis)))]
             height = world - (world @ axis) * axis
         height = height / np.linalg.norm(height)
-        width = np.cross(height, axis)
-        return np.column_stack([axis, width, height])
+        height -= (height @ axis) * axis  # second pass: orthogonal to round-off
+        height /= np.linalg.norm(height)
+        frame = np.column_stack([axis, np.cross(height, axis), height])
+        frame.setflags(write=False)
+        return frame
 
     @cached_property
     def outer_half_extents(self) -> np.ndarray:
         """Half extents of the outer bounding box in the cup frame (axis, width, height), m."""
         t = self.wall
-        return 0.5 * np.array(
+        half = 0.5 * np.array(
             [self.inner_depth + t, self.inner_width + 2.0 * t, self.inner_height + 2.0 * t]
         )
+        half.setflags(write=False)
+        return half
 
     @cached_property
     def walls(self) -> tuple[Cuboid, ...]:
@@ -411,7 +424,7 @@ class UShape(_ObstacleQueries):
 
     @property
     def bounding_radius(self) -> float:
-        """Largest distance from the centroid to the obstacle (half-diagonal of the outer box), m."""
+        """Largest distance from the centroid to the obstacle (outer box half-diagonal), m."""
         return float(np.linalg.norm(self.outer_half_extents))
 
     def primitives(self) -> tuple[Cuboid, ...]:
@@ -627,10 +640,10 @@ def _ray_boxes(
     """First hit distance of each ray on any box (slab method in the box frame), (N, B).
 
     A miss is +inf. ``dt`` holds the directions transposed, (N, 3, B). Needs ``np.errstate``:
-    a direction component equal to 0 gives x / 0 = +-inf, and 0 / 0 = NaN when the origin lies exactly on
-    that slab's plane. np.minimum/np.maximum keep such a NaN and the fmax/fmin reductions over
-    the three axes skip it, treating the slab as unconstraining: right, since a ray parallel to
-    a slab whose origin lies on the slab's closed boundary stays inside it.
+    a direction component equal to 0 gives x / 0 = +-inf, and 0 / 0 = NaN when the origin lies
+    exactly on that slab's plane. np.minimum/np.maximum keep such a NaN and the fmax/fmin
+    reductions over the three axes skip it, treating the slab as unconstraining: right, since a
+    ray parallel to a slab whose origin lies on the slab's closed boundary stays inside it.
     """
     if centers.ndim == 2:
         centers, rotations, halves = centers[None], rotations[None], halves[None]
@@ -684,6 +697,7 @@ def raycast(
     """
     o = _points(origins, "origins")
     d = _directions(directions, o.shape[0])
+    _check_slots(packed, o.shape[0])
     if not max_range > 0.0:
         raise ValueError(f"max_range must be > 0, got {max_range}")
     t = _first_hit(packed, o, d)
@@ -700,6 +714,7 @@ def signed_distance(packed: PackedObstacles, points: np.ndarray) -> np.ndarray:
     :return: distances, shape (N,), m; +inf where the scene is empty
     """
     p = _points(points)
+    _check_slots(packed, p.shape[0])
     best = np.full(p.shape[0], np.inf)
     if packed.sphere_radii.shape[-1]:
         centers, radii = packed.sphere_centers, packed.sphere_radii
@@ -737,6 +752,7 @@ def segment_hits(packed: PackedObstacles, p0: np.ndarray, p1: np.ndarray) -> np.
     b = _points(p1, "p1")
     if a.shape != b.shape:
         raise ValueError(f"p0 and p1 must have the same shape, got {a.shape} and {b.shape}")
+    _check_slots(packed, a.shape[0])
     seg = b - a
     length = np.linalg.norm(seg, axis=1)
     direction = np.zeros_like(seg)

@@ -20,10 +20,9 @@ from numpy.typing import NDArray
 from auvbench.envs._validate import check_finite, check_positive
 from auvbench.envs.current import CurrentField, MeanderingJet
 from auvbench.envs.kinematics import Vehicle
-from auvbench.envs.obstacles import Cuboid, PackedObstacles, Sphere, UShape, pack
+from auvbench.envs.obstacles import Cuboid, Obstacle, PackedObstacles, Sphere, UShape, pack
 from auvbench.envs.sonar import Sonar
 
-Obstacle = Sphere | Cuboid | UShape
 FloatArray = NDArray[np.float64]
 
 #: Seeds of the evaluation episodes, the same for every planner and never used in training.
