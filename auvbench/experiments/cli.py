@@ -1,4 +1,8 @@
-"""The ``auvbench`` command line. Errors are one line on stderr and a non-zero exit."""
+"""The ``auvbench`` command line: demo, plan, train, evaluate, reproduce, plot.
+
+Errors are one line on stderr and exit status 2, never a traceback wall and never a partial
+results folder (every file is written under a temporary name and renamed).
+"""
 
 from __future__ import annotations
 
@@ -14,20 +18,34 @@ class CliError(Exception):
     """A user error: printed as one line, exit status 2."""
 
 
+def check_task(name: str) -> str:
+    """The short task name, or a :class:`CliError` listing the known ones."""
+    from auvbench.envs.tasks import TASKS
+
+    short = name.removeprefix("auvbench/").removesuffix("-v0")
+    if short not in TASKS:
+        raise CliError(f"unknown task {name!r}; known: {', '.join(sorted(TASKS))}")
+    return short
+
+
+def check_planner(name: str) -> str:
+    """The planner name, or a :class:`CliError` listing the registered ones."""
+    from auvbench.baselines.registry import PLANNERS
+
+    if name not in PLANNERS:
+        raise CliError(f"unknown planner {name!r}; known: {', '.join(sorted(PLANNERS))}")
+    return name
+
+
 def _cmd_demo(args: argparse.Namespace) -> None:
-    """Build a task, run a short goal-seeking rollout and save a 3D picture."""
+    """Build a task, run a short straight-line rollout and save a 3D picture."""
     import gymnasium as gym
 
-    import auvbench  # noqa: F401  (registers the ids)
     from auvbench.baselines.steering import steering_action
     from auvbench.envs.render import plot_paths
-    from auvbench.envs.tasks import make_task
 
-    try:
-        make_task(args.task)
-    except KeyError as exc:
-        raise CliError(str(exc.args[0])) from None
-    env = gym.make(f"auvbench/{args.task}-v0", randomize=False)
+    task_name = check_task(args.task)
+    env = gym.make(f"auvbench/{task_name}-v0", randomize=False)
     core = env.unwrapped
     obs, info = env.reset(seed=args.seed)
     task = core.task
@@ -54,26 +72,190 @@ def _cmd_demo(args: argparse.Namespace) -> None:
     )
 
 
+def _cmd_evaluate(args: argparse.Namespace) -> None:
+    """Evaluate one planner on one task and write a run folder."""
+    from auvbench.envs.tasks import EVAL_SEEDS
+    from auvbench.experiments.jobs import job_spec, run_jobs
+    from auvbench.experiments.runs import read_episodes
+    from auvbench.experiments.stats import wilson_interval
+
+    task = check_task(args.task)
+    planner = check_planner(args.planner)
+    params = {}
+    if planner == "ppo":
+        if not args.model:
+            raise CliError("--model is required for --planner ppo")
+        if not Path(args.model).exists():
+            raise CliError(f"model not found: {args.model}")
+        params["model"] = args.model
+        if args.trust_pickle:
+            params["trust_pickle"] = True
+    env: dict = {}
+    if args.paper_exact:
+        env["randomize"] = False
+    if args.point_mass:
+        env["max_rate"] = None
+    if args.episodes < 1 or args.episodes > len(EVAL_SEEDS):
+        raise CliError(f"--episodes must be in 1..{len(EVAL_SEEDS)}, got {args.episodes}")
+    seeds = [0] if args.paper_exact else list(EVAL_SEEDS[: args.episodes])
+    spec = job_spec(task, planner, seeds, seed=args.seed, params=params, env=env)
+    (folder,) = run_jobs([spec], args.runs, progress=False)
+    rows = read_episodes(Path(folder) / "episodes.csv")
+    k, n = sum(r["success"] for r in rows), len(rows)
+    lo, hi = wilson_interval(k, n)
+    print(
+        f"{task} {planner}: success {k}/{n} = {k / n:.0%} [95% CI {lo:.0%}, {hi:.0%}], "
+        f"collisions {sum(r['collision'] for r in rows)} -> {folder}"
+    )
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> None:
+    """Rebuild results/ from the run folders (running the missing jobs)."""
+    from auvbench.experiments.reproduce import PAPER_TASKS, SCRIPTED, ReproduceConfig, reproduce
+
+    tasks = [check_task(t) for t in (args.tasks or PAPER_TASKS)]
+    planners = [check_planner(p) for p in (args.planners or (*SCRIPTED, "ppo"))]
+    if args.jobs < 1:
+        raise CliError(f"--jobs must be >= 1, got {args.jobs}")
+    if args.train:
+        from auvbench.agents.train import train_committed_agents
+
+        train_committed_agents(Path(args.models), tasks, quick=args.quick)
+    cfg = ReproduceConfig(
+        out=Path(args.out),
+        runs=Path(args.runs),
+        models=Path(args.models),
+        quick=args.quick,
+        episodes=args.episodes,
+        tasks=tasks,
+        planners=planners,
+        jobs=args.jobs,
+        backend=args.backend,
+        ray_address=args.ray_address,
+        readme=Path(args.readme) if args.readme else None,
+    )
+    summary = reproduce(cfg)
+    print(
+        f"reproduce: {sum(len(v) for v in summary['conditions'].values())} runs, "
+        f"{len(summary['figures'])} figures, {summary['seconds']:.0f} s -> {cfg.out}"
+    )
+
+
+def _cmd_plot(args: argparse.Namespace) -> None:
+    """Trajectory figures of one run folder, or tables and figures of a runs folder."""
+    import json
+
+    import gymnasium as gym
+    import matplotlib.pyplot as plt
+
+    from auvbench.envs.render import plot_paths
+    from auvbench.experiments.runs import is_complete
+    from auvbench.experiments.tables import build_tables, load_cells
+
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        raise CliError(f"no such folder: {folder}")
+    runs = (
+        [folder] if is_complete(folder) else [d for d in sorted(folder.iterdir()) if is_complete(d)]
+    )
+    if not runs:
+        raise CliError(f"{folder}: no complete run folders")
+    written = []
+    for run in runs:
+        if not (run / "paths.npz").is_file():
+            continue
+        spec = json.loads((run / "config.json").read_text())["spec"]
+        env = gym.make(f"auvbench/{spec['task']}-v0", **spec["env"])
+        with np.load(run / "paths.npz") as z:
+            for key in z.files:
+                env.reset(seed=int(key.removeprefix("seed_")))  # the episode's scene
+                core = env.unwrapped
+                out = Path(args.out or run) / f"{run.name}__{key}.png"
+                fig = plot_paths(core.task, core.scene, {spec["label"]: z[key]}, out, run.name)
+                plt.close(fig)
+                written.append(out)
+    if not is_complete(folder):
+        cells = load_cells(folder)
+        tasks = sorted({t for t, _ in cells})
+        methods = sorted({m for _, m in cells})
+        md, _ = build_tables(cells, tasks, methods, str(folder))
+        print(md)
+    for w in written:
+        print(f"wrote {w}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="auvbench", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
+
     demo = sub.add_parser("demo", help="short rollout on a task, saved as a 3D picture")
     demo.add_argument("--task", default="UTrap", help="task name (GNRON, UTrap, Clutter, Random)")
     demo.add_argument("--steps", type=int, default=400, help="largest number of steps")
     demo.add_argument("--seed", type=int, default=0, help="reset seed")
     demo.add_argument("--out", default="results/demo.png", help="PNG to write")
     demo.set_defaults(func=_cmd_demo)
+
+    try:
+        from auvbench.experiments.plan import add_plan_parser
+
+        add_plan_parser(sub)
+    except ImportError:  # pragma: no cover - the baselines module is part of the package
+        pass
+    try:
+        from auvbench.experiments.train_cli import add_train_parser
+
+        add_train_parser(sub)
+    except ImportError:  # pragma: no cover
+        pass
+
+    ev = sub.add_parser("evaluate", help="evaluate a planner on a task, write a run folder")
+    ev.add_argument("--task", required=True, help="task name")
+    ev.add_argument("--planner", required=True, help="planner name (apf, mpf-vs, ppo, ...)")
+    ev.add_argument("--model", help="PPO agent folder (safe format) or SB3 zip")
+    ev.add_argument("--trust-pickle", action="store_true", help="allow loading a raw SB3 zip")
+    ev.add_argument("--episodes", type=int, default=100, help="evaluation episodes (seeds)")
+    ev.add_argument("--seed", type=int, default=0, help="run seed (PPO training seed)")
+    ev.add_argument("--paper-exact", action="store_true", help="the paper-exact scene, 1 episode")
+    ev.add_argument("--point-mass", action="store_true", help="the paper's point-mass vehicle")
+    ev.add_argument("--runs", default="runs/evaluate", help="runs folder")
+    ev.set_defaults(func=_cmd_evaluate)
+
+    rep = sub.add_parser("reproduce", help="rebuild results/ (tables, figures)")
+    rep.add_argument("--quick", action="store_true", help="small budget (minutes)")
+    rep.add_argument("--train", action="store_true", help="retrain the PPO agents first")
+    rep.add_argument("--episodes", type=int, default=None, help="evaluation episodes per cell")
+    rep.add_argument("--tasks", nargs="+", help="tasks (default: the three paper tasks)")
+    rep.add_argument("--planners", nargs="+", help="methods (default: all)")
+    rep.add_argument("--jobs", type=int, default=1, help="worker processes")
+    rep.add_argument("--backend", choices=("local", "ray"), default="local", help="job backend")
+    rep.add_argument("--ray-address", default=None, help="Ray cluster address")
+    rep.add_argument("--runs", default="runs", help="runs folder")
+    rep.add_argument("--out", default="results", help="results folder")
+    rep.add_argument("--models", default="models", help="committed PPO agents")
+    rep.add_argument("--readme", default=None, help="README whose results block to regenerate")
+    rep.set_defaults(func=_cmd_reproduce)
+
+    plot = sub.add_parser("plot", help="figures of a run folder or a runs folder")
+    plot.add_argument("folder", help="a run folder or a folder of runs")
+    plot.add_argument("--out", default=None, help="folder for the figures")
+    plot.set_defaults(func=_cmd_plot)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``auvbench`` console script."""
+    from auvbench.experiments.runs import RunDataError
+
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except CliError as exc:
+    except (CliError, RunDataError) as exc:
         print(f"auvbench: error: {exc}", file=sys.stderr)
+        return 2
+    except (KeyError, ValueError, TypeError, FileNotFoundError) as exc:
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"auvbench: error: {type(exc).__name__}: {msg}", file=sys.stderr)
         return 2
     return 0
 
