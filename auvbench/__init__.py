@@ -4,10 +4,27 @@
 ``auvbench/Clutter-v0`` and ``auvbench/Random-v0``.
 """
 
+from typing import Any
+
 from auvbench.envs import register_envs
 
 __version__ = "0.1.0"
 
 register_envs()
 
-__all__ = ["__version__", "register_envs"]
+
+def make_planner(name: str, **params: Any) -> Any:
+    """Build a registered planner (see :mod:`auvbench.baselines.registry`)."""
+    from auvbench.baselines.registry import make_planner as _make
+
+    return _make(name, **params)
+
+
+def evaluate(planner: Any, task_id: str, seeds: Any, **env_overrides: Any) -> list[dict]:
+    """Evaluate a planner on a task (see :func:`auvbench.experiments.evaluate.evaluate`)."""
+    from auvbench.experiments.evaluate import evaluate as _evaluate
+
+    return _evaluate(planner, task_id, seeds, **env_overrides)
+
+
+__all__ = ["__version__", "evaluate", "make_planner", "register_envs"]

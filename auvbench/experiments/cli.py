@@ -261,4 +261,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Run the importable module's main, so ``CliError`` raised by other modules (which import
+    # ``auvbench.experiments.cli``) is the same class as the one caught here.
+    from auvbench.experiments.cli import main as _main
+
+    sys.exit(_main())

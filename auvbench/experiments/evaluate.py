@@ -119,8 +119,9 @@ def run_episode(planner: Planner, env: gym.Env, seed: int) -> dict[str, Any]:
         t0 = time.perf_counter()
         action, _ = planner.predict(obs, deterministic=True, info=info)
         compute += time.perf_counter() - t0
-        obs, _, terminated, truncated, info = env.step(action)
+        # scripted planners report velocity-synthesis infeasibility in the info they were given
         infeasible += int(bool(info.get("vs_infeasible", False)))
+        obs, _, terminated, truncated, info = env.step(action)
         positions.append(info["position"])
         attitudes.append(info["state"][3:])
         times.append(info["time"])

@@ -1,0 +1,132 @@
+"""``auvbench plan``: run one planner episode on a task and save a 3D picture of it.
+
+    auvbench plan --task UTrap --planner mpf-vs --point-mass --plot utrap.png
+
+prints one line (outcome, time, path length, closest approach, clearance, planner compute per
+step) and draws the obstacles, the path, start and goal and the current arrows like the paper's
+Figs. 6-11. By default the scene is the task's paper-exact form (``--randomize`` draws one from
+``--seed``) in the default vehicle setting (``--point-mass``: the paper's ``max_rate=None``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from auvbench.experiments.cli import CliError, check_planner, check_task
+
+#: Labels of the paths in the picture (the keys of ``auvbench.envs.render.PATH_COLOURS``).
+LABELS = {"apf": "APF", "mpf-vs": "MPF-VS", "ppo": "PPO"}
+
+
+def add_plan_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``plan`` subcommand to an ``argparse`` subparsers object.
+
+    :param subparsers: what ``ArgumentParser.add_subparsers()`` returned.
+    :return: the new subparser.
+    """
+    plan = subparsers.add_parser(
+        "plan", help="run one planner episode on a task and save a 3D picture"
+    )
+    plan.add_argument("--task", default="GNRON", help="task name (GNRON, UTrap, Clutter, Random)")
+    plan.add_argument("--planner", default="mpf-vs", help="planner name (apf, mpf-vs, ...)")
+    plan.add_argument(
+        "--point-mass", action="store_true", help="the paper's point-mass vehicle (max_rate=None)"
+    )
+    plan.add_argument(
+        "--obstacles", default="map", help="scripted planners' perception: map or sonar"
+    )
+    plan.add_argument("--seed", type=int, default=0, help="env and planner seed")
+    plan.add_argument(
+        "--randomize", action="store_true", help="a randomised scene (default: paper-exact)"
+    )
+    plan.add_argument("--model", default=None, help="PPO agent folder (with --planner ppo)")
+    plan.add_argument("--plot", default=None, help="PNG to write (default: no picture)")
+    plan.set_defaults(func=run_plan)
+    return plan
+
+
+def run_plan(args: argparse.Namespace) -> dict[str, Any]:
+    """Run the episode that ``args`` describe; print the summary line and save the picture.
+
+    :raises CliError: an unknown task, planner or perception mode, or a missing ``--model``.
+    :return: the summary (also printed).
+    """
+    import gymnasium as gym
+
+    import auvbench  # noqa: F401  (registers the ids)
+    from auvbench.baselines.registry import make_planner
+
+    task_name = check_task(args.task)
+    planner_name = check_planner(args.planner)
+    if args.obstacles not in ("map", "sonar"):
+        raise CliError(f"--obstacles must be map or sonar, got {args.obstacles!r}")
+    params: dict[str, Any] = {}
+    if planner_name == "ppo":
+        if not args.model:
+            raise CliError("--model is required for --planner ppo")
+        params["model"] = args.model
+    elif planner_name != "reference":
+        params["obstacles"] = args.obstacles
+    elif args.obstacles != "map":
+        raise CliError(
+            "the reference planner knows the whole map; --obstacles sonar does not apply"
+        )
+    planner = make_planner(planner_name, **params)
+    env_kw: dict[str, Any] = {"randomize": bool(args.randomize)}
+    if args.point_mass:
+        env_kw["max_rate"] = None
+    env = gym.make(f"auvbench/{task_name}-v0", **env_kw)
+    core = env.unwrapped
+    obs, info = env.reset(seed=args.seed)
+    planner.reset(core.task, seed=args.seed, scene=core.scene)
+    compute, steps = 0.0, 0
+    while True:
+        t0 = time.perf_counter()
+        action, _ = planner.predict(obs, deterministic=True, info=info)
+        compute += time.perf_counter() - t0
+        obs, _, terminated, truncated, info = env.step(action)
+        steps += 1
+        if terminated or truncated:
+            break
+    outcome = "success" if info["success"] else "collision" if info["collision"] else "timeout"
+    if info["out_of_domain"]:
+        outcome = "out of domain"
+    summary = {
+        "task": core.task.id,
+        "planner": planner_name,
+        "outcome": outcome,
+        "time": info["time"],
+        "path_length": info["path_length"],
+        "closest_approach": info["closest_approach"],
+        "min_clearance": info["min_clearance"],
+        "us_per_step": 1e6 * compute / max(steps, 1),
+    }
+    vehicle = "point mass" if args.point_mass else f"max_rate {core.task.max_rate} rad/s"
+    line = (
+        f"{core.task.id} {planner_name} ({args.obstacles}, {vehicle}, "
+        f"{'randomised seed ' + str(args.seed) if args.randomize else 'paper-exact'}): "
+        f"{outcome} at t={info['time']:.1f} s, path {info['path_length']:.1f} m, "
+        f"closest {info['closest_approach']:.3f} m, clearance {info['min_clearance']:.2f} m, "
+        f"{summary['us_per_step']:.0f} us/step"
+    )
+    if args.plot:
+        import matplotlib.pyplot as plt
+
+        from auvbench.envs.render import plot_paths
+
+        out = Path(args.plot)
+        label = LABELS.get(planner_name, planner_name)
+        fig = plot_paths(
+            core.task, core.scene, {label: np.asarray(core.path)}, out,
+            title=f"{core.task.id}: {planner_name}, {outcome}",
+        )  # fmt: skip
+        plt.close(fig)
+        line += f" -> {out}"
+    print(line)
+    env.close()
+    return summary

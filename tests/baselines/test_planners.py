@@ -1,0 +1,156 @@
+"""Planner registry, parameters, seeding, determinism, perception modes and success rates."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import auvbench  # noqa: F401
+from auvbench.baselines import APF, MPF, PAPER_PARAMS, FieldParams, Planner
+from auvbench.baselines.registry import PLANNERS, make_planner
+from auvbench.envs.tasks import EVAL_SEEDS, make_task
+
+SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs")
+
+
+def run(planner: Planner, env_id: str, seed: int, **env_kw) -> tuple[dict, np.ndarray]:
+    env = gym.make(env_id, **env_kw)
+    obs, info = env.reset(seed=seed)
+    planner.reset(env.unwrapped.task, seed=seed, scene=env.unwrapped.scene)
+    while True:
+        obs, _, terminated, truncated, info = env.step(planner.predict(obs, info=info)[0])
+        if terminated or truncated:
+            return info, env.unwrapped.path
+
+
+def test_registry_names_and_flags() -> None:
+    assert set(SCRIPTED) | {"reference", "ppo"} == set(PLANNERS)
+    flags = {
+        "apf": ("apf", False, False, True),
+        "apf-vs": ("apf", False, False, True),
+        "mpf-vs": ("mpf", True, True, True),
+        "mpf-no-m": ("mpf", True, False, True),
+        "mpf-no-rotation": ("mpf", False, True, True),
+        "mpf-no-vs": ("mpf", True, True, False),
+    }
+    for name, (model, rotation, m, vs) in flags.items():
+        p = make_planner(name)
+        assert p.name == name and p.model == model
+        assert (p.rotation, p.distance_factor) == (rotation, m or model == "apf")
+        assert p.velocity_synthesis == (vs if model == "mpf" else name == "apf-vs")
+    with pytest.raises(KeyError, match="known: apf"):
+        make_planner("mpf")
+    with pytest.raises(TypeError, match="unknown planner parameter"):
+        make_planner("mpf-vs", lambda1=2.0)
+    with pytest.raises(TypeError, match="fixed by the planner's name"):
+        make_planner("mpf-no-m", distance_factor=True)
+    with pytest.raises(ValueError, match="obstacles"):
+        make_planner("apf", obstacles="lidar")
+    with pytest.raises(ValueError, match="l1"):
+        make_planner("apf", l1=-1.0)
+
+
+def test_lazy_entries_import_only_when_built() -> None:
+    code = (
+        "import sys, auvbench.baselines.registry as r; "
+        "print(sorted(m for m in ('auvbench.baselines.reference', 'auvbench.agents.planner') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+    pytest.importorskip("auvbench.baselines.reference")
+    from auvbench.baselines.reference import ReferencePlanner
+
+    assert isinstance(make_planner("reference"), ReferencePlanner)
+    with pytest.raises(TypeError):
+        make_planner("ppo")  # needs model=
+
+
+def test_paper_parameters_per_task_and_overrides() -> None:
+    p = make_planner("apf")
+    p.reset(make_task("UTrap"), seed=0)
+    assert (p.params.l1, p.params.l2, p.params.d_o) == (0.01, 5.0, 5.0)
+    p = make_planner("mpf-vs", l1=2.5)
+    p.reset(make_task("Clutter"), seed=0)
+    assert (p.params.l1, p.params.l2, p.params.a, p.params.d_o) == (2.5, 2.8, 1.5, 6.0)
+    p.reset(make_task("Random"), seed=0)
+    assert p.params.d_o is None and p.params == FieldParams(l1=2.5, d_o=None)
+    assert PAPER_PARAMS["mpf"]["UTrap"]["R"] == 1.0
+
+
+def test_theta_comes_from_the_planner_generator() -> None:
+    task = make_task("UTrap", randomize=False)
+    thetas = []
+    for seed in range(40):
+        p = MPF()
+        p.reset(task, seed=seed)
+        q = MPF()
+        q.reset(task, seed=seed)
+        assert p.theta == q.theta
+        lo, hi = p.params.theta_min, p.params.theta_max
+        assert lo <= abs(p.theta) <= hi
+        thetas.append(p.theta)
+    assert min(thetas) < 0 < max(thetas) and len(set(thetas)) == 40
+
+
+@pytest.mark.parametrize("max_rate", [None, 1.0])
+def test_same_seed_gives_an_identical_trajectory(max_rate: float | None) -> None:
+    a, pa = run(make_planner("mpf-vs"), "auvbench/UTrap-v0", 1_000_003, max_rate=max_rate)
+    b, pb = run(make_planner("mpf-vs"), "auvbench/UTrap-v0", 1_000_003, max_rate=max_rate)
+    assert np.array_equal(pa, pb) and a["time"] == b["time"]
+    c, pc = run(make_planner("mpf-vs"), "auvbench/UTrap-v0", 1_000_004, max_rate=max_rate)
+    assert not (len(pc) == len(pa) and np.array_equal(pc, pa))
+
+
+@pytest.mark.parametrize("task", ["GNRON", "UTrap", "Clutter", "Random"])
+def test_sonar_mode_runs_on_every_task(task: str) -> None:
+    planner = make_planner("mpf-vs", obstacles="sonar")
+    info, _ = run(planner, f"auvbench/{task}-v0", EVAL_SEEDS[0])
+    assert info["success"] or info["collision"] or info["time"] > 0
+    assert np.isfinite(planner.last["attenuation"])
+    if task != "Random":
+        assert info["success"] and not info["collision"]
+
+
+def test_sonar_mode_sees_only_the_present_scan() -> None:
+    env = gym.make("auvbench/UTrap-v0", randomize=False)
+    obs, info = env.reset(seed=0)
+    state = info["state"].copy()
+    state[:3] = (7.5, 7.5, 5.6)  # 2 m in front of the cup's mouth, facing it
+    for mode, points, trap_seen in (
+        ("map", np.zeros((0, 3)), True),  # map mode ignores the scan
+        ("sonar", np.zeros((0, 3)), False),  # an empty scan: nothing there
+        ("sonar", env.unwrapped.scene.obstacles[0].closest_point(state[None, :3]), False),
+    ):
+        p = make_planner("mpf-vs", obstacles=mode)
+        p.reset(env.unwrapped.task, seed=0, scene=env.unwrapped.scene)
+        p.predict(obs, info=dict(info, state=state, sonar_points=points))
+        assert (p.last["attenuation"] > 0.5) is trap_seen, mode
+
+
+@pytest.mark.parametrize("max_rate", [None, 1.0])
+@pytest.mark.parametrize("task", ["GNRON", "UTrap", "Clutter"])
+def test_mpf_vs_success_rate_on_randomised_episodes(task: str, max_rate: float | None) -> None:
+    # A fixed subset of the evaluation seeds; the 100-episode figures (all of EVAL_SEEDS) are
+    # in docs/paper-notes.md (benchmarks/planner_speed.py --episodes 100).
+    seeds = EVAL_SEEDS[:50]
+    wins = 0
+    for seed in seeds:
+        info, _ = run(make_planner("mpf-vs"), f"auvbench/{task}-v0", seed, max_rate=max_rate)
+        wins += info["success"] and not info["collision"]
+    assert wins >= math.ceil(0.95 * len(seeds))
+
+
+def test_apf_and_mpf_are_planners() -> None:
+    assert isinstance(APF(), Planner) and isinstance(MPF(), Planner)
+    with pytest.raises(ValueError, match="info"):
+        p = MPF()
+        p.reset(make_task("GNRON"), seed=0)
+        p.predict({}, info=None)
+    with pytest.raises(ValueError, match="reset"):
+        MPF().predict({}, info={"state": np.zeros(5)})
