@@ -73,13 +73,17 @@ def draw_scene(
     allp = np.concatenate(pts + [np.array([scene.start, scene.goal])])
     lo, hi = allp.min(0) - 2.0, allp.max(0) + 2.0
     if arrows:
-        gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 9), np.linspace(lo[1], hi[1], 9))
+        # The current is horizontal and depth-independent: draw it on the start depth's plane,
+        # on a fine grid (the paper's jet is only ~4 m wide), where it is not negligible.
+        gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 25), np.linspace(lo[1], hi[1], 25))
         grid = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, scene.start[2])], 1)
         cur = scene.current.velocity(grid, t)
-        ax.quiver(
-            grid[:, 0], grid[:, 1], grid[:, 2], cur[:, 0], cur[:, 1], cur[:, 2],
-            length=1.5, normalize=False, color="tab:cyan", alpha=0.6, linewidth=0.6,
-        )  # fmt: skip
+        keep = np.linalg.norm(cur, axis=1) > 0.05
+        if keep.any():
+            g, c = grid[keep], cur[keep] * 1.5  # 1.5 m of arrow per m/s
+            ax.quiver(g[:, 0], g[:, 1], g[:, 2], c[:, 0], c[:, 1], c[:, 2],
+                      color="tab:cyan", alpha=0.7, linewidth=0.7, arrow_length_ratio=0.3,
+                      label=f"current at t={t:.0f} s")  # fmt: skip
     for label, p in paths.items():
         p = np.asarray(p)
         ax.plot(p[:, 0], p[:, 1], p[:, 2], color=PATH_COLOURS.get(label), lw=1.5, label=label)
