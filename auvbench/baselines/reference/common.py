@@ -1,0 +1,241 @@
+"""Shared kernels of the time-optimal reference: velocity synthesis, segment clearance, travel time.
+
+Everything here is batched over rows (N, ...) and calls the world model's own kernels: the
+current's ``velocity`` and the obstacles' exact :func:`~auvbench.envs.obstacles.signed_distance`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auvbench.envs.current import CurrentField
+from auvbench.envs.obstacles import PackedObstacles, signed_distance
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: Sphere tracing calls a segment blocked when its clearance above the margin drops below this, m.
+TRACE_TOLERANCE = 1e-3
+#: Sphere tracing gives up (and calls the segment blocked) after this many steps.
+TRACE_MAX_STEPS = 200
+
+
+def directional_ground_speed(
+    direction: FloatArray, current: FloatArray, speed: float, max_pitch: float | None = None
+) -> tuple[FloatArray, BoolArray]:
+    """:func:`ground_speed` for (N, 3) unit directions and currents.
+
+    :param direction: (N, 3) unit desired directions of travel over ground.
+    :param current: (N, 3) current velocities, m/s.
+    :param speed: water speed V, m/s.
+    :param max_pitch: pitch limit, rad (``None``: unchecked).
+    :return: ``(g (N,), feasible (N,))``.
+    """
+    d = np.asarray(direction, dtype=float)
+    c = np.asarray(current, dtype=float)
+    along = np.einsum("ij,ij->i", c, d)
+    c2 = np.einsum("ij,ij->i", c, c)
+    return ground_speed(along, c2, c[:, 2], d[:, 2], speed, max_pitch)
+
+
+def ground_speed(
+    along: FloatArray,
+    current2: FloatArray,
+    current_z: FloatArray,
+    direction_z: FloatArray,
+    speed: float,
+    max_pitch: float | None = None,
+) -> tuple[FloatArray, BoolArray]:
+    """Ground speed of velocity synthesis, eq. (6)-(7): ``g = c.d + sqrt(V^2 - |c_perp|^2)``.
+
+    Velocity synthesis (:func:`auvbench.baselines.velocity_synthesis.velocity_synthesis`) gives
+    the water velocity ``v = -c_perp + sqrt(V^2 - |c_perp|^2) d`` whose ground velocity ``v + c``
+    is ``g d``; this is its along-track speed in the scalar form the batched edge costs need:
+    ``|c_perp|^2 = |c|^2 - (c.d)^2`` for a unit ``d``, and ``v_z = g d_z - c_z``. Infeasible when
+    ``|c_perp| >= V``, when ``g <= 0``, or (with ``max_pitch``) when ``|v_z| > V sin(max_pitch)``,
+    i.e. the water velocity would need more pitch than the limit (``|v| = V``).
+
+    :param along: along-track current ``c . d``, m/s (any shape).
+    :param current2: ``|c|^2``, (m/s)^2.
+    :param current_z: vertical current ``c_z``, m/s.
+    :param direction_z: vertical component of the unit direction ``d``.
+    :param speed: water speed V, m/s.
+    :param max_pitch: pitch limit, rad (``None``: unchecked).
+    :return: ``(g, feasible)``; ``g = 0`` where infeasible.
+    """
+    perp2 = current2 - along * along
+    root2 = speed * speed - perp2
+    ground = along + np.sqrt(np.maximum(root2, 0.0))
+    feasible = (root2 > 0.0) & (ground > 0.0)
+    if max_pitch is not None:
+        limit = speed * math.sin(max_pitch) * (1.0 + 1e-12)
+        feasible &= np.abs(ground * direction_z - current_z) <= limit
+    return np.where(feasible, ground, 0.0), feasible
+
+
+def segment_time(
+    field: CurrentField,
+    p0: FloatArray,
+    p1: FloatArray,
+    t0: FloatArray,
+    speed: float,
+    max_pitch: float | None,
+    n_sub: int,
+) -> FloatArray:
+    """Travel time along straight segments at the ground speed of velocity synthesis.
+
+    Integrates ``dt/ds = 1 / g(s, t)`` along each segment with ``n_sub`` equal substeps of the
+    explicit midpoint rule (two current evaluations per substep, like the env's integrator); a
+    segment is infeasible (time ``inf``) where synthesis is infeasible at any evaluation point.
+
+    :param field: current field.
+    :param p0: (N, 3) segment starts, m.
+    :param p1: (N, 3) segment ends, m.
+    :param t0: (N,) departure times, s.
+    :param speed: water speed V, m/s.
+    :param max_pitch: pitch limit, rad (``None``: unchecked).
+    :param n_sub: substeps per segment (>= 1).
+    :return: (N,) travel times, s (``inf`` when infeasible; 0 for zero-length segments).
+    """
+    tau, excess = segment_march(field, p0, p1, t0, speed, max_pitch, n_sub)
+    return np.where(excess > 0.0, np.inf, tau)
+
+
+def segment_march(
+    field: CurrentField,
+    p0: FloatArray,
+    p1: FloatArray,
+    t0: FloatArray,
+    speed: float,
+    max_pitch: float | None,
+    n_sub: int,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`segment_time` with the pitch limit reported instead of enforced.
+
+    :return: ``(times (N,), pitch excess (N,))``: the times as if pitch were unlimited (``inf``
+        where ``|c_perp| >= V`` or the ground speed is not positive), and the largest
+        ``|v_z| - V sin(max_pitch)`` over the evaluation points, m/s (> 0: the pitch limit is
+        broken; ``-inf`` when ``max_pitch`` is None).
+    """
+    p0 = np.asarray(p0, dtype=float)
+    seg = np.asarray(p1, dtype=float) - p0
+    length = np.linalg.norm(seg, axis=1)
+    d = seg / np.where(length > 0, length, 1.0)[:, None]
+    ds = length / n_sub
+    t_start = np.asarray(t0, dtype=float)
+    ok = np.isfinite(t_start)  # a path already infeasible upstream stays infeasible
+    t = np.where(ok, t_start, 0.0)
+    excess = np.full(len(p0), -np.inf)
+    limit = -np.inf if max_pitch is None else speed * math.sin(max_pitch) * (1.0 + 1e-12)
+
+    def ground(points: FloatArray, times: FloatArray) -> tuple[FloatArray, BoolArray]:
+        c = field.velocity(points, times)
+        along = np.einsum("ij,ij->i", c, d)
+        c2 = np.einsum("ij,ij->i", c, c)
+        g, feasible = ground_speed(along, c2, c[:, 2], d[:, 2], speed)
+        if max_pitch is not None:
+            np.maximum(excess, np.abs(g * d[:, 2] - c[:, 2]) - limit, out=excess)
+        return g, feasible
+
+    for i in range(n_sub):
+        pa = p0 + (i * ds)[:, None] * d
+        g0, f0 = ground(pa, t)
+        tm = t + 0.5 * ds / np.where(f0, g0, 1.0)
+        gm, fm = ground(pa + (0.5 * ds)[:, None] * d, tm)
+        ok &= f0 & fm
+        t = t + ds / np.where(fm, gm, 1.0)
+    out = t - np.where(np.isfinite(t_start), t_start, 0.0)
+    out[length == 0] = 0.0
+    out[~ok] = np.inf
+    return out, np.where(length > 0, excess, -np.inf)
+
+
+def segments_clear(
+    packed: PackedObstacles,
+    p0: FloatArray,
+    p1: FloatArray,
+    margin: float,
+    tolerance: float = TRACE_TOLERANCE,
+) -> BoolArray:
+    """Whether every point of each segment keeps a clearance of at least ``margin``.
+
+    Sphere tracing on the world model's exact signed distance, which is 1-Lipschitz: from a
+    point with distance ``d`` no point within ``d - margin`` along the segment can be closer than
+    ``margin``, so the trace steps by ``d - margin`` from both ends towards the middle. It is
+    conservative: a segment whose clearance above the margin falls below ``tolerance`` anywhere
+    (or that needs more than ``TRACE_MAX_STEPS`` steps) counts as blocked.
+
+    :param packed: the scene's obstacles.
+    :param p0: (N, 3) segment starts, m.
+    :param p1: (N, 3) segment ends, m.
+    :param margin: required clearance, m.
+    :param tolerance: numerical tolerance of the trace, m.
+    :return: (N,) True where the whole segment is clear.
+    """
+    p0 = np.asarray(p0, dtype=float)
+    p1 = np.asarray(p1, dtype=float)
+    n = len(p0)
+    seg = p1 - p0
+    length = np.linalg.norm(seg, axis=1)
+    d = seg / np.where(length > 0, length, 1.0)[:, None]
+    lo = np.zeros(n)  # covered from the start up to lo
+    hi = length.copy()  # covered from hi to the end
+    clear = np.zeros(n, dtype=bool)
+    active = np.ones(n, dtype=bool)
+    for _ in range(TRACE_MAX_STEPS):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        pts = np.concatenate(
+            [p0[idx] + lo[idx, None] * d[idx], p0[idx] + hi[idx, None] * d[idx]], axis=0
+        )
+        free = signed_distance(packed, pts) - margin
+        fa, fb = free[: idx.size], free[idx.size :]
+        blocked = (fa < tolerance) | (fb < tolerance)
+        lo[idx] += fa
+        hi[idx] -= fb
+        done = ~blocked & (lo[idx] >= hi[idx])
+        clear[idx[done]] = True
+        active[idx[blocked | done]] = False
+    return clear
+
+
+def path_clear(packed: PackedObstacles, waypoints: FloatArray, margin: float) -> bool:
+    """Whether the polyline through ``waypoints`` (W, 3) keeps ``margin`` everywhere."""
+    w = np.asarray(waypoints, dtype=float)
+    if len(packed.sphere_radii) == 0 and len(packed.box_half_extents) == 0:
+        return True
+    return bool(np.all(segments_clear(packed, w[:-1], w[1:], margin)))
+
+
+def current_speed_bound(
+    field: CurrentField,
+    low: FloatArray,
+    high: FloatArray,
+    horizon: float,
+    spacing: float = 1.0,
+    time_step: float = 1.0,
+) -> tuple[FloatArray, float]:
+    """Largest current speed over ``[0, horizon]`` sampled on a coarse grid of the box.
+
+    :param field: current field.
+    :param low: (3,) lower corner of the box, m.
+    :param high: (3,) upper corner, m.
+    :param horizon: last time, s.
+    :param spacing: grid spacing, m.
+    :param time_step: sampling interval in time, s.
+    :return: ``(speeds (nx, ny, nz), largest sampled speed)``; grid node ``(i, j, k)`` sits at
+        ``low + spacing * (i, j, k)``.
+    """
+    low = np.asarray(low, dtype=float)
+    shape = tuple(int(math.ceil((h - lo) / spacing)) + 1 for lo, h in zip(low, high, strict=True))
+    axes = [low[a] + spacing * np.arange(shape[a]) for a in range(3)]
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    best = np.zeros(len(pts))
+    for t in np.arange(0.0, horizon + time_step, time_step):
+        v = field.velocity(pts, np.full(len(pts), t))
+        np.maximum(best, np.linalg.norm(v, axis=1), out=best)
+    return best.reshape(shape), float(best.max())

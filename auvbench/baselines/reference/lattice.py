@@ -1,0 +1,626 @@
+"""Stage 1 of the reference: time-dependent label-setting search on a 3D lattice.
+
+Nodes sit at ``start + cell * (i, j, k)`` strictly inside the domain box; edges are the stencil's
+integer offsets (26: ``|i|, |j|, |k| <= 1``; 98: ``<= 2`` without multiples of shorter offsets).
+An edge's traversal time is integrated along it with the ground speed of velocity synthesis
+(:func:`~auvbench.baselines.reference.common.segment_time`); an edge is usable when velocity
+synthesis is feasible along it (``|c_perp| < V``, ground speed > 0, pitch within the limit) and
+its whole segment keeps the clearance margin (exact signed distances, sphere tracing near
+obstacles).
+
+The search is A* in label-correcting form: it expands, in batches, the open nodes whose
+``f = g + h`` lies within a bucket of the smallest, and re-opens any node whose arrival time
+improves, until no open node has ``f`` below the goal's label. With an admissible ``h`` (a lower
+bound of the time to go; re-opening makes consistency unnecessary) and FIFO edges (an earlier
+departure never arrives later) the result is the exact earliest arrival on the lattice graph.
+Edges are FIFO when the vehicle is faster than the current everywhere: the ground speed is then at
+least ``V - |c| > 0`` and travel along an edge is an ODE whose solutions cannot cross. Otherwise
+(``V <=`` the largest current speed) an edge can be impassable at some departure times, waiting
+would help and a vehicle at constant speed cannot wait: the search then still returns a feasible
+path (an upper bound), not necessarily the graph's best, and the result says ``fifo=False``. The
+pitch limit can also close an edge at some times only; that is the same caveat.
+
+``h`` is a static shortest-time search backwards from the goal (numba) with every edge costed
+at its length / (V + a bound of the current speed near it over the whole horizon), which is
+never more than the edge's true time. That bound is sampled (a coarse space-time grid, dilated,
+times a safety factor), so admissibility rests on the sampling resolving the field; in a uniform
+current it is exact. Without numba, ``h`` is distance / (V + max current speed): exact, slower.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import maximum_filter
+from scipy.optimize import linprog
+
+from auvbench.baselines.reference.common import (
+    FloatArray,
+    current_speed_bound,
+    directional_ground_speed,
+    ground_speed,
+    segment_time,
+    segments_clear,
+)
+from auvbench.envs.obstacles import signed_distance
+from auvbench.envs.tasks import Scene
+
+try:  # numba is an optional extra ("fast"); the search stays exact without it, only slower.
+    import numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised only without numba
+    HAVE_NUMBA = False
+
+IntArray = NDArray[np.int64]
+
+#: Spacing of the coarse grid used to screen obstacles and bound the current, m.
+COARSE_SPACING = 1.0
+#: Sampling interval in time of the current bound, s.
+BOUND_TIME_STEP = 1.0
+#: Safety factor on the sampled current-speed bound of the heuristic.
+BOUND_SAFETY = 1.25
+
+
+@lru_cache(maxsize=8)
+def stencil(size: int) -> IntArray:
+    """Integer edge offsets of a stencil: 26 (``|i|,|j|,|k| <= 1``) or 98 (``<= 2``, primitive).
+
+    The 98-direction stencil keeps the offsets with ``max(|i|, |j|, |k|) <= 2`` whose
+    components have no common divisor (so no offset is a multiple of a shorter one).
+
+    :param size: 26 or 98.
+    :return: (size, 3) int offsets.
+    """
+    reach = {26: 1, 98: 2}.get(size)
+    if reach is None:
+        raise ValueError(f"stencil must be 26 or 98, got {size}")
+    r = np.arange(-reach, reach + 1)
+    off = np.stack(np.meshgrid(r, r, r, indexing="ij"), axis=-1).reshape(-1, 3)
+    off = off[np.any(off != 0, axis=1)]
+    off = off[np.gcd.reduce(np.abs(off), axis=1) == 1]
+    assert len(off) == size
+    out = off.astype(np.int64)
+    out.setflags(write=False)
+    return out
+
+
+def stencil_time(
+    size: int,
+    displacement: FloatArray,
+    speed: float,
+    current: FloatArray,
+    max_pitch: float | None = None,
+) -> float:
+    """Least time of a conic combination of stencil edges that sums to ``displacement``.
+
+    This is the lattice's travel time in a uniform current ``current`` when the cell size goes
+    to zero (a linear programme over the edge counts): the limit that a finer cell does not
+    remove. Each edge direction ``e`` costs ``|e| / g(e)`` per unit count, ``g`` the ground speed
+    of velocity synthesis; directions where synthesis is infeasible are left out.
+
+    :param size: 26 or 98.
+    :param displacement: (3,) vector, m.
+    :param speed: water speed V, m/s.
+    :param current: (3,) uniform current, m/s.
+    :param max_pitch: pitch limit, rad (``None``: unchecked).
+    :return: time, s (``inf`` if no combination is feasible).
+    """
+    off = stencil(size).astype(float)
+    length = np.linalg.norm(off, axis=1)
+    cur = np.tile(np.asarray(current, dtype=float), (len(off), 1))
+    g, ok = directional_ground_speed(off / length[:, None], cur, speed, max_pitch)
+    cost = np.where(ok, length / np.where(ok, g, 1.0), 0.0)
+    res = linprog(cost[ok], A_eq=off[ok].T, b_eq=np.asarray(displacement, float), bounds=(0, None))
+    return float(res.fun) if res.status == 0 else math.inf
+
+
+def straight_time(
+    displacement: FloatArray, speed: float, current: FloatArray, max_pitch: float | None = None
+) -> float:
+    """Zermelo time of the straight line in a uniform current: distance / ground speed."""
+    x = np.asarray(displacement, dtype=float)
+    dist = float(np.linalg.norm(x))
+    cur = np.asarray(current, dtype=float)[None]
+    g, ok = directional_ground_speed((x / dist)[None], cur, speed, max_pitch)
+    return dist / float(g[0]) if ok[0] else math.inf
+
+
+def stencil_bias(
+    size: int,
+    speed: float = 1.0,
+    current: FloatArray = (0.0, 0.0, 0.0),
+    n_directions: int = 4000,
+    max_pitch: float | None = None,
+) -> tuple[float, float]:
+    """Worst-case and mean relative excess of the stencil's time over the straight-line time.
+
+    Evaluated over ``n_directions`` directions spread evenly on the sphere (a Fibonacci
+    lattice), in a uniform current; in still water this is the stencil's excess of path length
+    (26: 12.8% worst, 8.8% mean; 98: 4.9% worst, 2.4% mean).
+
+    :param size: 26 or 98.
+    :param speed: water speed V, m/s.
+    :param current: (3,) uniform current, m/s.
+    :param n_directions: number of directions.
+    :param max_pitch: pitch limit, rad (``None``: unchecked).
+    :return: ``(worst, mean)`` relative excess over the feasible directions.
+    """
+    i = np.arange(n_directions) + 0.5
+    z = 1.0 - 2.0 * i / n_directions
+    phi = math.pi * (1.0 + math.sqrt(5.0)) * i
+    r = np.sqrt(1.0 - z * z)
+    dirs = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+    excess = []
+    for d in dirs:
+        ts = straight_time(d, speed, current, max_pitch)
+        if math.isfinite(ts):
+            excess.append(stencil_time(size, d, speed, current, max_pitch) / ts - 1.0)
+    arr = np.asarray(excess)
+    return float(arr.max()), float(arr.mean())
+
+
+class Lattice:
+    """A lattice of one cell size over the domain of a scene, with clearance and current bounds.
+
+    :param scene: the episode's scene.
+    :param low: (3,) lower corner of the domain box, m.
+    :param high: (3,) upper corner, m.
+    :param cell: cell size, m.
+    :param margin: clearance margin, m.
+    :param coarse: coarse screening grid ``(signed distances, current bound)`` shared by every
+        lattice of the scene (see :func:`coarse_grids`).
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        low: FloatArray,
+        high: FloatArray,
+        cell: float,
+        margin: float,
+        coarse: CoarseGrids,
+    ) -> None:
+        self.scene = scene
+        self.cell = float(cell)
+        self.margin = float(margin)
+        self.coarse = coarse
+        self.origin = np.asarray(scene.start, dtype=float)
+        low = np.asarray(low, dtype=float)
+        high = np.asarray(high, dtype=float)
+        eps = 1e-9 * cell
+        self.imin = np.ceil((low - self.origin) / cell + eps).astype(np.int64)
+        imax = np.floor((high - self.origin) / cell - eps).astype(np.int64)
+        self.shape = tuple(int(v) for v in (imax - self.imin + 1))
+        self.size = int(np.prod(self.shape))
+        self.strides = np.array([self.shape[1] * self.shape[2], self.shape[2], 1], dtype=np.int64)
+        goal_ijk = (np.asarray(scene.goal) - self.origin) / cell
+        on = np.allclose(goal_ijk, np.round(goal_ijk), rtol=0.0, atol=1e-9)
+        self.goal_node = self.index(np.round(goal_ijk).astype(np.int64)[None])[0] if on else -1
+        self.sd = self._clearances()
+
+    def index(self, ijk: IntArray) -> IntArray:
+        """Flat node index of lattice coordinates (N, 3) (relative to the start)."""
+        return (np.asarray(ijk) - self.imin) @ self.strides
+
+    def coords(self, idx: IntArray) -> IntArray:
+        """Lattice coordinates (N, 3) of flat indices (relative to the start)."""
+        idx = np.asarray(idx, dtype=np.int64)
+        i = idx // self.strides[0]
+        j = (idx // self.strides[1]) % self.shape[1]
+        k = idx % self.shape[2]
+        return np.stack([i, j, k], axis=-1) + self.imin
+
+    def positions(self, idx: IntArray) -> FloatArray:
+        """Positions (N, 3) of flat node indices, m."""
+        return self.origin + self.cell * self.coords(idx)
+
+    @property
+    def axes(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Node coordinates along x, y and z (the lattice is their outer product), m."""
+        return tuple(
+            self.origin[a] + self.cell * (self.imin[a] + np.arange(self.shape[a])) for a in range(3)
+        )
+
+    def distances(self, point: FloatArray) -> FloatArray:
+        """Euclidean distance from every node to ``point`` (3,), flat (nodes,), m."""
+        x, y, z = (ax - p for ax, p in zip(self.axes, point, strict=True))
+        d2 = (x * x)[:, None, None] + (y * y)[None, :, None] + (z * z)[None, None, :]
+        return np.sqrt(d2).ravel()
+
+    def _coarse_lookup(self, grid: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Value of a coarse-grid array at each node's nearest coarse node, and the distance to
+        that coarse node; both flat (nodes,)."""
+        lo_c, h_c = self.coarse.low, self.coarse.spacing
+        q, off2 = [], []
+        for a, ax in enumerate(self.axes):
+            qa = np.clip(np.rint((ax - lo_c[a]) / h_c).astype(np.int64), 0, grid.shape[a] - 1)
+            q.append(qa)
+            off2.append((ax - (lo_c[a] + h_c * qa)) ** 2)
+        value = grid[np.ix_(*q)].ravel()
+        dist = np.sqrt(
+            off2[0][:, None, None] + off2[1][None, :, None] + off2[2][None, None, :]
+        ).ravel()
+        return value, dist
+
+    def _clearances(self) -> FloatArray:
+        """Signed distance at every node: exact near obstacles, a lower bound elsewhere.
+
+        The coarse grid's distance minus the distance to its nearest coarse node bounds the
+        distance from below (1-Lipschitz); nodes whose bound is below ``margin`` plus the longest
+        98-stencil edge plus a cell get the exact value of the world model.
+        """
+        value, dist = self._coarse_lookup(self.coarse.sd)
+        out = value - dist
+        near = np.flatnonzero(out < self.margin + self.cell * (math.sqrt(12.0) + 1.0))
+        for a in range(0, near.size, 1 << 16):
+            idx = near[a : a + (1 << 16)]
+            out[idx] = signed_distance(self.scene.packed, self.positions(idx))
+        return out
+
+    def current_bound(self, reach: float) -> FloatArray:
+        """Per-node bound of the current speed over every point within ``reach`` and all times.
+
+        The coarse samples' largest speed over time, dilated over the coarse nodes within
+        ``reach`` plus half a coarse diagonal and multiplied by ``BOUND_SAFETY``. It is a
+        sampled bound, not a proof: it holds for fields that vary little within a coarse cell
+        and a sampling interval beyond what the dilation and the safety factor absorb.
+        """
+        h_c = self.coarse.spacing
+        radius = int(math.ceil((reach + 0.5 * math.sqrt(3.0) * h_c) / h_c))
+        dil = maximum_filter(self.coarse.speed, size=2 * radius + 1, mode="nearest")
+        return self._coarse_lookup(dil * BOUND_SAFETY)[0]
+
+
+@dataclass
+class CoarseGrids:
+    """Coarse samples over the domain shared by every lattice of a scene."""
+
+    low: FloatArray
+    """(3,) position of coarse node (0, 0, 0), m."""
+    spacing: float
+    """Coarse spacing, m."""
+    sd: FloatArray
+    """(nx, ny, nz) exact signed distances at the coarse nodes, m."""
+    speed: FloatArray
+    """(nx, ny, nz) largest sampled current speed at the coarse nodes over the horizon, m/s."""
+    max_speed: float
+    """Largest sampled current speed anywhere, m/s."""
+
+
+def coarse_grids(scene: Scene, low: FloatArray, high: FloatArray, horizon: float) -> CoarseGrids:
+    """Sample the obstacles' signed distance and the current speed on the coarse grid."""
+    speed, vmax = current_speed_bound(
+        scene.current, low, high, horizon, COARSE_SPACING, BOUND_TIME_STEP
+    )
+    low = np.asarray(low, dtype=float)
+    axes = [low[a] + COARSE_SPACING * np.arange(speed.shape[a]) for a in range(3)]
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    sd = np.concatenate(
+        [signed_distance(scene.packed, pts[a : a + 65536]) for a in range(0, len(pts), 65536)]
+    )
+    return CoarseGrids(low, COARSE_SPACING, sd.reshape(speed.shape), speed, vmax)
+
+
+# --------------------------------------------------------------------------------------------
+# Heuristic: static backward search with optimistic edge costs
+# --------------------------------------------------------------------------------------------
+
+
+if HAVE_NUMBA:
+
+    @numba.njit(cache=True)
+    def _heap_push(keys, vals, size, key, val):  # pragma: no cover - compiled
+        if size == keys.shape[0]:
+            keys2 = np.empty(2 * size)
+            vals2 = np.empty(2 * size, dtype=np.int64)
+            keys2[:size] = keys
+            vals2[:size] = vals
+            keys, vals = keys2, vals2
+        i = size
+        while i > 0:
+            p = (i - 1) >> 1
+            if keys[p] <= key:
+                break
+            keys[i] = keys[p]
+            vals[i] = vals[p]
+            i = p
+        keys[i] = key
+        vals[i] = val
+        return keys, vals, size + 1
+
+    @numba.njit(cache=True)
+    def _heap_pop(keys, vals, size):  # pragma: no cover - compiled
+        key, val = keys[0], vals[0]
+        size -= 1
+        lk, lv = keys[size], vals[size]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and keys[c + 1] < keys[c]:
+                c += 1
+            if keys[c] >= lk:
+                break
+            keys[i] = keys[c]
+            vals[i] = vals[c]
+            i = c
+        if size > 0:
+            keys[i] = lk
+            vals[i] = lv
+        return key, val, size
+
+    @numba.njit(cache=True)
+    def _static_backward(
+        status: np.ndarray,
+        bound: np.ndarray,
+        phi: np.ndarray,
+        flat_off: np.ndarray,
+        lengths: np.ndarray,
+        speed: float,
+        seeds: np.ndarray,
+        seed_values: np.ndarray,
+        cap: float,
+    ) -> np.ndarray:  # pragma: no cover - compiled
+        # status: 0 free, 1 settled, 2 blocked or padding (the padding keeps every stencil
+        # neighbour of a free node inside the array, so there are no bounds checks).
+        n = status.shape[0]
+        h = np.full(n, np.inf)
+        keys = np.empty(1 << 16)
+        vals = np.empty(1 << 16, dtype=np.int64)
+        size = 0
+        for s in range(seeds.shape[0]):
+            if seed_values[s] < h[seeds[s]]:
+                h[seeds[s]] = seed_values[s]
+                keys, vals, size = _heap_push(keys, vals, size, seed_values[s], seeds[s])
+        while size > 0:
+            key, u, size = _heap_pop(keys, vals, size)
+            if status[u] != 0:
+                continue
+            if key > cap:
+                break
+            status[u] = 1
+            if key + phi[u] > cap:
+                continue  # settled but irrelevant: no node it leads to can matter
+            bu = bound[u]
+            for e in range(flat_off.shape[0]):
+                v = u + flat_off[e]
+                if status[v] != 0:
+                    continue
+                bv = bound[v]
+                nk = key + lengths[e] / (speed + (bv if bv > bu else bu))
+                if nk < h[v]:
+                    h[v] = nk
+                    keys, vals, size = _heap_push(keys, vals, size, nk, v)
+        return h
+
+
+def heuristic(
+    lat: Lattice, offsets: IntArray, speed: float, cap: float, goal_radius: float
+) -> FloatArray:
+    """Consistent lower bound of the time to go from every node (see the module docstring).
+
+    Static Dijkstra backwards from the goal over the lattice, each edge costed at its length /
+    (V + the sampled current bound near it), blocked nodes left out, pitch ignored: every cost is
+    at most the true traversal time, so the result bounds the time to go from below. Nodes that
+    cannot lie on a path arriving by ``cap`` (their bound plus distance from the start /
+    (V + max current) exceeds it) are not expanded; every node left unsettled gets
+    ``max(cap - that distance term, distance to goal / (V + max current))``, still a lower bound.
+
+    :param lat: the lattice.
+    :param offsets: (S, 3) stencil offsets.
+    :param speed: water speed V, m/s.
+    :param cap: an arrival time at least the optimum's makes the search tightest; any value
+        gives a valid bound, s.
+    :param goal_radius: nodes within this distance of an off-lattice goal connect to it, m.
+    :return: (nodes,) lower bounds, s.
+    """
+    lengths = lat.cell * np.linalg.norm(offsets, axis=1)
+    fast = speed + lat.coarse.max_speed * BOUND_SAFETY
+    to_goal = lat.distances(np.asarray(lat.scene.goal, dtype=float)) / fast
+    if not HAVE_NUMBA:  # pragma: no cover
+        return to_goal
+    phi = lat.distances(lat.origin) / fast
+    bound = lat.current_bound(float(lengths.max()))
+    if lat.goal_node >= 0:
+        seeds = np.array([lat.goal_node], dtype=np.int64)
+        values = np.zeros(1)
+    else:
+        seeds = goal_neighbours(lat, goal_radius)
+        dist = np.linalg.norm(lat.positions(seeds) - np.asarray(lat.scene.goal), axis=1)
+        values = dist / (speed + bound[seeds])
+    keep = lat.sd[seeds] >= lat.margin
+    seeds, values = seeds[keep], values[keep]
+    # Pad by the stencil's reach so that no neighbour index leaves the array.
+    pad = int(np.abs(offsets).max())
+    shape = np.asarray(lat.shape)
+    pshape = shape + 2 * pad
+    status = np.full(tuple(pshape), 2, dtype=np.uint8)
+    inner = tuple(slice(pad, pad + s) for s in shape)
+    status[inner] = np.where(lat.sd >= lat.margin, 0, 2).reshape(lat.shape)
+    pbound = np.zeros(tuple(pshape))
+    pbound[inner] = bound.reshape(lat.shape)
+    pphi = np.zeros(tuple(pshape))
+    pphi[inner] = phi.reshape(lat.shape)
+    pstrides = np.array([pshape[1] * pshape[2], pshape[2], 1], dtype=np.int64)
+    ijk = lat.coords(seeds) - lat.imin + pad
+    h = _static_backward(
+        status.ravel(),
+        pbound.ravel(),
+        pphi.ravel(),
+        np.ascontiguousarray(offsets @ pstrides, dtype=np.int64),
+        lengths,
+        float(speed),
+        ijk @ pstrides,
+        values,
+        float(cap),
+    )
+    settled = status.ravel() == 1
+    h = np.where(settled, h, -np.inf).reshape(tuple(pshape))[inner].ravel()
+    unsettled = ~np.isfinite(h)
+    h[unsettled] = np.maximum(cap - phi[unsettled], to_goal[unsettled])
+    return h
+
+
+def goal_neighbours(lat: Lattice, radius: float) -> IntArray:
+    """Flat indices of the nodes within ``radius`` of the goal."""
+    g = (np.asarray(lat.scene.goal) - lat.origin) / lat.cell
+    r = radius / lat.cell
+    lo = np.maximum(np.ceil(g - r).astype(np.int64), lat.imin)
+    hi = np.minimum(np.floor(g + r).astype(np.int64), lat.imin + np.asarray(lat.shape) - 1)
+    axes = [np.arange(lo[a], hi[a] + 1) for a in range(3)]
+    ijk = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    ijk = ijk[np.linalg.norm(ijk - g, axis=1) <= r]
+    return lat.index(ijk)
+
+
+# --------------------------------------------------------------------------------------------
+# Forward time-dependent search
+# --------------------------------------------------------------------------------------------
+
+
+def search(
+    lat: Lattice,
+    size: int,
+    speed: float,
+    max_pitch: float,
+    horizon: float,
+    h: FloatArray,
+    bucket: float | None = None,
+) -> tuple[float, IntArray, FloatArray, int]:
+    """Earliest arrival from the start node to the goal (see the module docstring).
+
+    :param lat: the lattice.
+    :param size: stencil (26 or 98).
+    :param speed: water speed V, m/s.
+    :param max_pitch: pitch limit, rad.
+    :param horizon: arrivals later than this are dropped, s.
+    :param h: (nodes,) consistent lower bounds of the time to go, s.
+    :param bucket: width of the batch of ``f`` values expanded together, s (default: the
+        shortest edge's time at ``V`` + max current).
+    :return: ``(time, node path (P,) with -1 for an off-lattice goal, arrival times (P,),
+        expansions)``.
+    """
+    offsets = stencil(size)
+    lengths = lat.cell * np.linalg.norm(offsets, axis=1)
+    units = offsets / np.linalg.norm(offsets, axis=1)[:, None]
+    flat_off = offsets @ lat.strides
+    shape = np.asarray(lat.shape)
+    field_ = lat.scene.current
+    packed = lat.scene.packed
+    margin = lat.margin
+    sd = lat.sd
+    goal = np.asarray(lat.scene.goal, dtype=float)
+    goal_radius = float(lengths.max())
+    off_lattice_goal = lat.goal_node < 0
+    fast = speed + lat.coarse.max_speed * BOUND_SAFETY
+    if bucket is None:
+        bucket = float(lengths.min()) / fast
+
+    n = lat.size
+    g = np.full(n, np.inf)
+    g_exp = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    in_open = np.zeros(n, dtype=bool)
+    start = int(lat.index(np.zeros((1, 3), dtype=np.int64))[0])
+    g[start] = 0.0
+    open_idx = np.array([start], dtype=np.int64)
+    in_open[start] = True
+    g_goal, goal_parent = math.inf, -1
+    expanded = 0
+
+    while open_idx.size:
+        f_open = g[open_idx] + h[open_idx]
+        fmin = float(f_open.min())
+        if fmin >= g_goal:
+            break
+        sel = f_open < fmin + bucket
+        batch = open_idx[sel]
+        open_idx = open_idx[~sel]
+        in_open[batch] = False
+        batch = batch[g[batch] < g_exp[batch]]
+        if batch.size == 0:
+            continue
+        expanded += batch.size
+        t_u = g[batch]
+        g_exp[batch] = t_u
+        p_u = lat.positions(batch)
+        c_u = field_.velocity(p_u, t_u)
+        ijk = lat.coords(batch) - lat.imin
+
+        # Stencil edges inside the lattice that could still improve their end node.
+        inside = np.ones((batch.size, offsets.shape[0]), dtype=bool)
+        for a in range(3):
+            ia = ijk[:, a, None] + offsets[None, :, a]
+            inside &= (ia >= 0) & (ia < shape[a])
+        v_all = batch[:, None] + flat_off[None, :]
+        v_all = np.where(inside, v_all, 0)
+        useful = inside & (t_u[:, None] + lengths[None, :] / fast < g[v_all])
+        b_idx, e_idx = np.nonzero(useful)
+        v = v_all[b_idx, e_idx]
+        sd_v, ell = sd[v], lengths[e_idx]
+        ok = sd_v >= margin
+        sure = sd[batch[b_idx]] + sd_v >= 2.0 * margin + ell
+        unsure = ok & ~sure
+        if unsure.any():
+            k = np.flatnonzero(unsure)
+            ok[k] = segments_clear(packed, p_u[b_idx[k]], lat.positions(v[k]), margin)
+        b_idx, e_idx, v, ell = b_idx[ok], e_idx[ok], v[ok], ell[ok]
+
+        # Edge time: explicit midpoint rule in time, the current at the node shared by its edges.
+        along0 = (c_u @ units.T)[b_idx, e_idx]
+        c2 = np.einsum("ij,ij->i", c_u, c_u)[b_idx]
+        dz = units[e_idx, 2]
+        g0, f0 = ground_speed(along0, c2, c_u[b_idx, 2], dz, speed, max_pitch)
+        t0 = t_u[b_idx]
+        tm = t0 + 0.5 * ell / np.where(f0, g0, 1.0)
+        d = units[e_idx]
+        c_m = field_.velocity(p_u[b_idx] + 0.5 * ell[:, None] * d, tm)
+        along_m = np.einsum("ij,ij->i", c_m, d)
+        c2m = np.einsum("ij,ij->i", c_m, c_m)
+        gm, fm = ground_speed(along_m, c2m, c_m[:, 2], dz, speed, max_pitch)
+        arrive = t0 + ell / np.where(fm, gm, 1.0)
+        good = f0 & fm & (arrive <= horizon) & (arrive < g[v])
+        v, arrive, src = v[good], arrive[good], batch[b_idx[good]]
+        if v.size:
+            old = g[v].copy()
+            np.minimum.at(g, v, arrive)
+            win = (arrive == g[v]) & (arrive < old)
+            parent[v[win]] = src[win]
+            improved = np.unique(v[win])
+            fresh = improved[~in_open[improved]]
+            in_open[fresh] = True
+            open_idx = np.concatenate([open_idx, fresh])
+
+        # Straight edges from nodes near an off-lattice goal.
+        if off_lattice_goal:
+            near = np.linalg.norm(p_u - goal, axis=1) <= goal_radius
+            if near.any():
+                k = np.flatnonzero(near)
+                ends = np.tile(goal, (k.size, 1))
+                tt = segment_time(field_, p_u[k], ends, t_u[k], speed, max_pitch, 1)
+                clear = segments_clear(packed, p_u[k], ends, margin)
+                arr = np.where(clear, t_u[k] + tt, np.inf)
+                j = int(np.argmin(arr))
+                if arr[j] < g_goal and arr[j] <= horizon:
+                    g_goal, goal_parent = float(arr[j]), int(batch[k[j]])
+        elif g[lat.goal_node] < g_goal:
+            g_goal, goal_parent = float(g[lat.goal_node]), int(parent[lat.goal_node])
+
+    if not math.isfinite(g_goal):
+        return math.inf, np.zeros(0, dtype=np.int64), np.zeros(0), expanded
+    nodes = [lat.goal_node] if not off_lattice_goal else [-1]
+    u = goal_parent
+    while u >= 0:
+        nodes.append(u)
+        u = int(parent[u])
+    nodes.reverse()
+    idx = np.asarray(nodes, dtype=np.int64)
+    times = np.where(idx >= 0, g[np.maximum(idx, 0)], g_goal)
+    times[-1] = g_goal
+    return g_goal, idx, times, expanded
