@@ -114,7 +114,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> None:
     from auvbench.experiments.reproduce import PAPER_TASKS, SCRIPTED, ReproduceConfig, reproduce
 
     tasks = [check_task(t) for t in (args.tasks or PAPER_TASKS)]
-    planners = [check_planner(p) for p in (args.planners or (*SCRIPTED, "ppo"))]
+    planners = [check_planner(p) for p in (args.planners or (*SCRIPTED, "ppo", "reference"))]
     if args.jobs < 1:
         raise CliError(f"--jobs must be >= 1, got {args.jobs}")
     if args.train:

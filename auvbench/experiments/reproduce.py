@@ -59,7 +59,7 @@ class ReproduceConfig:
     """Evaluation episodes per cell (default 100; 10 with ``quick``)."""
     tasks: Sequence[str] = PAPER_TASKS
     """Tasks."""
-    planners: Sequence[str] = (*SCRIPTED, "ppo")
+    planners: Sequence[str] = (*SCRIPTED, "ppo", "reference")
     """Methods (``ppo`` rows appear when agents exist)."""
     jobs: int = 1
     """Worker processes (local backend)."""

@@ -61,6 +61,19 @@ def load_cells(runs_dir: Path) -> dict[tuple[str, str], Cell]:
     return cells
 
 
+def attach_reference(cells: dict[tuple[str, str], Cell], reference: str = "reference") -> None:
+    """Fill each episode's ``time_ratio`` (travel time / the reference's time on the same seed)
+    from the reference method's cell of the same task, where both succeeded."""
+    for (task, _), cell in cells.items():
+        ref_cell = cells.get((task, reference))
+        if ref_cell is None:
+            continue
+        ref = {e["seed"]: e["travel_time"] for e in ref_cell.episodes if e["success"]}
+        for e in cell.episodes:
+            if math.isnan(e["time_ratio"]) and e["success"] and e["seed"] in ref:
+                e["time_ratio"] = e["travel_time"] / ref[e["seed"]]
+
+
 def _values(cell: Cell, column: str, which: str) -> list[np.ndarray]:
     out = []
     for seed in sorted(cell.runs):
@@ -82,7 +95,9 @@ def summarise(cell: Cell, seed: int = 0) -> dict[str, Any]:
     n = len(eps)
     k = sum(e["success"] for e in eps)
     k_near = sum(e["success_near"] for e in eps)
+    ratios = [e["time_ratio"] for e in eps if not math.isnan(e["time_ratio"])]
     row: dict[str, Any] = {
+        "time_ratio_min": min(ratios) if ratios else math.nan,
         "task": cell.task,
         "method": cell.method,
         "n_seeds": len(cell.runs),
@@ -119,6 +134,7 @@ def build_tables(
     :return: ``(markdown, csv_text)``.
     """
     methods = [m for m in methods if any((t, m) in cells for t in tasks)]
+    attach_reference(cells)
     stats = {key: summarise(cell) for key, cell in cells.items()}
     md = [f"## {title}", ""]
     ns = sorted({(s["n_seeds"], s["n_episodes"]) for s in stats.values()})
@@ -190,6 +206,7 @@ def _csv_row(s: dict[str, Any]) -> dict[str, Any]:
         row[key] = round(s[key], 6)
         row[f"{key}_low"], row[f"{key}_high"] = (round(v, 6) for v in s[f"{key}_ci"])
     row["collision"] = round(s["collision"], 6)
+    row["time_ratio_min"] = "" if math.isnan(s["time_ratio_min"]) else round(s["time_ratio_min"], 6)
     for column, _, _, _ in CONTINUOUS:
         est, lo, hi = s[column]
         row[f"{column}_iqm"], row[f"{column}_low"], row[f"{column}_high"] = (

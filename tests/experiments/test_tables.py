@@ -43,3 +43,22 @@ def test_incomplete_runs_are_ignored(tmp_path: Path) -> None:
     (runs / "GNRON__apf__0" / "done.json").unlink()
     cells = load_cells(runs)
     assert ("GNRON", "apf") not in cells and ("GNRON", "mpf-vs") in cells
+
+
+def test_time_ratio_joins_the_reference_on_the_same_seed(tmp_path: Path) -> None:
+    from auvbench.experiments.runs import read_episodes, write_run
+
+    runs = tmp_path / "runs"
+    shutil.copytree(GOLDEN / "runs", runs)
+    ref = read_episodes(runs / "GNRON__mpf-vs__0" / "episodes.csv")
+    for e in ref:
+        e["travel_time"] = 10.0 if e["seed"] != 4 else 16.0
+    ref[2]["success"] = False  # seed 3: no reference time, so no ratio
+    write_run(runs, "GNRON__reference__0", ref, {})
+    md, csv_text = build_tables(load_cells(runs), ["GNRON"], ["mpf-vs", "reference"], "R")
+    # mpf-vs takes 20 s on seeds 1-4; reference 10, 10, -, 16 -> ratios 2, 2, 1.25: IQM of 3
+    # values trims none, so 1.75
+    mpf = next(line for line in md.splitlines() if line.startswith("| mpf-vs | 1 |"))
+    assert "| 1.750 [" in mpf
+    row = next(r for r in csv_text.splitlines() if r.startswith("GNRON,mpf-vs"))
+    assert ",1.25," in row  # the smallest ratio, column time_ratio_min
