@@ -55,7 +55,7 @@ def main(argv: list[str]) -> int:
     try:
         setup()
         if job == "main":
-            _run(BIN / "auvbench", "demo", *rest)
+            _run(BIN / "auvbench", "reproduce", "--quick", "--jobs", "2", *rest)
         elif job == "test":
             _run(PY, "-m", "ruff", "check", "auvbench", "tests", "benchmarks", "run.py")
             _run(PY, "-m", "pytest", *rest)

@@ -121,9 +121,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> None:
         from auvbench.agents.train import train_committed_agents
 
         train_committed_agents(Path(args.models), tasks, quick=args.quick)
+    # --quick writes beside the committed full-budget results, never over them
+    out = Path(args.out or ("results/quick" if args.quick else "results"))
+    runs = Path(args.runs or ("runs/quick" if args.quick else "runs"))
     cfg = ReproduceConfig(
-        out=Path(args.out),
-        runs=Path(args.runs),
+        out=out,
+        runs=runs,
         models=Path(args.models),
         quick=args.quick,
         episodes=args.episodes,
@@ -230,8 +233,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--jobs", type=int, default=1, help="worker processes")
     rep.add_argument("--backend", choices=("local", "ray"), default="local", help="job backend")
     rep.add_argument("--ray-address", default=None, help="Ray cluster address")
-    rep.add_argument("--runs", default="runs", help="runs folder")
-    rep.add_argument("--out", default="results", help="results folder")
+    rep.add_argument("--runs", default=None, help="runs folder (default runs/, runs/quick/)")
+    rep.add_argument(
+        "--out", default=None, help="results folder (default results/, results/quick/)"
+    )
     rep.add_argument("--models", default="models", help="committed PPO agents")
     rep.add_argument("--readme", default=None, help="README whose results block to regenerate")
     rep.set_defaults(func=_cmd_reproduce)
