@@ -147,6 +147,7 @@ def evaluate(
     seeds: Iterable[int],
     reference_times: dict[int, float] | None = None,
     paths: dict[int, np.ndarray] | None = None,
+    records: dict[int, dict[str, Any]] | None = None,
     **env_overrides: Any,
 ) -> list[dict[str, Any]]:
     """Evaluate ``planner`` on ``task_id`` over episodes reset with ``seeds``.
@@ -156,6 +157,8 @@ def evaluate(
     :param seeds: reset seeds (use ``EVAL_SEEDS`` for tables).
     :param reference_times: reference time per seed, s, for the ``time_ratio`` column.
     :param paths: if given, filled with each episode's positions (T+1, 3) by seed.
+    :param records: if given, filled with each episode's ``planner.episode_record()`` by seed,
+        for planners that have one (the reference planner's lattice and refined times).
     :param env_overrides: task fields to override (e.g. ``randomize=False``, ``max_rate=None``).
     :return: one dict per episode with the keys of :data:`METRICS`.
     """
@@ -170,6 +173,8 @@ def evaluate(
         trace = run_episode(planner, env, int(seed))
         if paths is not None:
             paths[int(seed)] = trace["positions"]
+        if records is not None and hasattr(planner, "episode_record"):
+            records[int(seed)] = planner.episode_record()
         scene = env.unwrapped.scene
         ref = (reference_times or {}).get(int(seed))
         row = {"seed": int(seed)}

@@ -73,8 +73,11 @@ def run_job(spec: dict[str, Any], runs_dir: str) -> str:
 
     planner = make_planner(spec["planner"], **spec["params"])
     paths: dict[int, Any] | None = {} if spec.get("save_paths") else None
-    rows = evaluate(planner, spec["task"], spec["episodes"], paths=paths, **spec["env"])
-    write_run(Path(runs_dir), out.name, rows, {"spec": spec}, paths=paths)
+    records: dict[int, dict[str, Any]] = {}
+    rows = evaluate(
+        planner, spec["task"], spec["episodes"], paths=paths, records=records, **spec["env"]
+    )
+    write_run(Path(runs_dir), out.name, rows, {"spec": spec}, paths=paths, records=records)
     return str(out)
 
 

@@ -172,6 +172,30 @@ def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
     return out
 
 
+def reference_table(runs_dir: Path, tasks: Sequence[str]) -> str:
+    """CSV of the reference planner's records: per task and seed, the reference time, its stated
+    remaining error and the lattice times at each cell size and stencil."""
+    lines = []
+    for task in tasks:
+        f = runs_dir / f"{task}__reference__0" / "records.json"
+        if not f.is_file():
+            continue
+        for seed, rec in sorted(json.loads(f.read_text()).items(), key=lambda kv: int(kv[0])):
+            lattice = {f"lattice_{r['cell']}_{r['stencil']}": r["time"] for r in rec["lattice"]}
+            lines.append(
+                {"task": task, "seed": int(seed), "time": rec["time"],
+                 "remaining_error": rec["remaining_error"], **lattice}
+            )  # fmt: skip
+    if not lines:
+        return ""
+    keys = list(dict.fromkeys(k for row in lines for k in row))
+    out = [",".join(keys)]
+    out += [
+        ",".join("" if row.get(k) is None else str(row.get(k, "")) for k in keys) for row in lines
+    ]
+    return "\n".join(out) + "\n"
+
+
 def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
     """Run every missing job, then rebuild every table and figure. Returns a summary."""
     t0 = time.perf_counter()
@@ -186,6 +210,9 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
         md, csv_text = build_tables(cells, cfg.tasks, methods, TITLES[cond])
         write_text_atomic(cfg.out / f"{cond}.md", md)
         write_text_atomic(cfg.out / f"{cond}.csv", csv_text)
+        ref_csv = reference_table(runs_dir, cfg.tasks)
+        if ref_csv:
+            write_text_atomic(cfg.out / f"reference_{cond}.csv", ref_csv)
         summary["conditions"][cond] = [str(job_dir(runs_dir, s)) for s in specs]
     figures = [trajectory_figure(cfg, cfg.runs / "paper", t) for t in cfg.tasks]
     figures.append(learning_curves_figure(cfg))

@@ -112,10 +112,12 @@ def write_run(
     rows: list[dict[str, Any]],
     config: Mapping[str, Any],
     paths: Mapping[int, Any] | None = None,
+    records: Mapping[int, Any] | None = None,
 ) -> Path:
     """Write a complete run folder atomically (temporary folder, then rename).
 
     :param paths: optional trajectories by episode seed, saved as ``paths.npz`` (key ``seed_<s>``).
+    :param records: optional per-episode planner records by seed, saved as ``records.json``.
     """
     runs_dir.mkdir(parents=True, exist_ok=True)
     final = runs_dir / name
@@ -126,6 +128,8 @@ def write_run(
         import numpy as np
 
         np.savez_compressed(tmp / "paths.npz", **{f"seed_{k}": v for k, v in paths.items()})
+    if records:
+        (tmp / "records.json").write_text(json.dumps({str(k): v for k, v in records.items()}))
     meta = {
         **config,
         "command": sys.argv,

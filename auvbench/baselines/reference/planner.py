@@ -377,6 +377,10 @@ class ReferencePlanner(Planner):
         self.waypoints = np.asarray(result.waypoints, dtype=float)
         self._target = np.ones(1, dtype=np.int64)
 
+    def episode_record(self) -> dict[str, Any]:
+        """The reference of the episode's scene, as JSON data (cached in the run folder)."""
+        return self.reference.to_dict()
+
     def predict(
         self,
         observation: dict[str, np.ndarray],
