@@ -11,7 +11,7 @@ The evaluation loop is the same for every row of every table::
             break
 
 Scripted planners read the true state from ``info`` (``info["state"]``, ``info["current"]``,
-``info["sonar_points"]``) and the obstacles from the scene (``obstacles="map"``); learned planners
+``info["sonar_ranges"]``) and the obstacles from the scene (``obstacles="map"``); learned planners
 read only ``obs``. ``predict`` returns ``(action, None)`` like SB3, so an SB3 model fits too.
 """
 

@@ -54,6 +54,7 @@ from auvbench.baselines.potentials import (
 )
 from auvbench.baselines.steering import steering_action
 from auvbench.baselines.velocity_synthesis import synthesize
+from auvbench.envs.kinematics import body_to_earth
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
 from auvbench.envs.tasks import Scene, Task
 
@@ -609,7 +610,10 @@ class PotentialFieldPlanner(Planner):
     def _obstacle_arrays(self, info: dict[str, Any]) -> FieldObstacles:
         if self.obstacles == "map":
             return self._map
-        return FieldObstacles.from_points(info["sonar_points"], self._sonar_d_o)
+        state = info["state"]
+        rotation = body_to_earth(state[3:4], state[4:5])[0]
+        points = self.task.sonar.hit_points(state[:3], rotation, info["sonar_ranges"])
+        return FieldObstacles.from_points(points, self._sonar_d_o)
 
     def predict(
         self,
@@ -620,12 +624,12 @@ class PotentialFieldPlanner(Planner):
         info: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, Any]:
         """The action for the present step; scripted planners read ``info`` (the env's last
-        ``info``: ``state``, ``current``, ``sonar_points``).
+        ``info``: ``state``, ``current``, ``sonar_ranges``).
 
         :raises ValueError: ``info`` missing, or :meth:`reset` not called.
         """
         if info is None or "state" not in info:
-            raise ValueError(f"{self.name} needs the env's info (state, current, sonar_points)")
+            raise ValueError(f"{self.name} needs the env's info (state, current, sonar_ranges)")
         if self.params is None:
             raise ValueError("call reset(task, seed, scene) before predict()")
         p = self.params

@@ -1,5 +1,6 @@
 """World model (current, obstacles, sonar, kinematics), tasks and the Gymnasium environments."""
 
+from auvbench.envs._backend import get_backend, set_backend, use_backend
 from auvbench.envs.auv_env import AUVEnv
 from auvbench.envs.current import MeanderingJet, NoCurrent, UniformCurrent
 from auvbench.envs.kinematics import Vehicle
@@ -16,9 +17,11 @@ from auvbench.envs.tasks import (
     Task,
     make_task,
 )
+from auvbench.envs.vector_env import AUVVectorEnv
 
 __all__ = [
     "AUVEnv",
+    "AUVVectorEnv",
     "Cuboid",
     "EVAL_SEEDS",
     "MeanderingJet",
@@ -35,17 +38,26 @@ __all__ = [
     "UShape",
     "UniformCurrent",
     "Vehicle",
+    "get_backend",
     "make_task",
     "register_envs",
+    "set_backend",
+    "use_backend",
 ]
 
 
 def register_envs() -> None:
-    """Register every task as ``auvbench/<name>-v0`` (idempotent)."""
+    """Register every task as ``auvbench/<name>-v0`` (idempotent), with the natively batched
+    :class:`~auvbench.envs.vector_env.AUVVectorEnv` as its ``vector_entry_point``."""
     import gymnasium as gym
 
     for name in TASKS:
         env_id = f"auvbench/{name}-v0"
         if env_id in gym.registry:
             continue
-        gym.register(id=env_id, entry_point="auvbench.envs.auv_env:AUVEnv", kwargs={"task": name})
+        gym.register(
+            id=env_id,
+            entry_point="auvbench.envs.auv_env:AUVEnv",
+            vector_entry_point="auvbench.envs.vector_env:AUVVectorEnv",
+            kwargs={"task": name},
+        )

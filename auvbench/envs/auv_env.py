@@ -46,8 +46,10 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     ## Reward
     Sum of the named terms in ``info["reward_terms"]`` (weights in :class:`RewardWeights`):
-    ``progress`` (+1 per metre closer to G), ``success`` (+50 once), ``collision`` (-50 once),
-    ``clearance`` (-0.1 per step at zero clearance, linear to 0 at 1 m), ``time`` (-0.1 per s).
+    ``progress`` (+1 per metre closer to G, plus +1 per unit decrease of ``log(d + 0.05 m)``:
+    potential-based, so it cannot be farmed by circling), ``success`` (+50 once), ``collision``
+    (-50 once), ``clearance`` (-0.1 per step at zero clearance, linear to 0 at 0.5 m), ``time``
+    (-0.1 per s).
 
     ## Starting state
     The task's start (jittered by up to 0.5 m per axis in the randomised form), pointing at G
@@ -88,7 +90,6 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.observation_space = physics.observation_space(task)
-        self._diag = physics.domain_diagonal(task)
         self.scene: Scene | None = None
         self._core: physics.Batch | None = None
 
@@ -120,6 +121,15 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             bool(result.truncated[0]),
             self._core.info(0),
         )
+
+    def set_task(self, task: Task) -> None:
+        """Use ``task`` from the next reset on (e.g. a goal-tolerance curriculum).
+
+        :raises ValueError: the new task changes the observation space.
+        """
+        if physics.observation_space(task) != self.observation_space:
+            raise ValueError("set_task: the new task changes the observation space")
+        self.task = task
 
     @property
     def path(self) -> FloatArray:

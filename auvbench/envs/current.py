@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from auvbench.envs._backend import dual
 from auvbench.envs._validate import check_finite, check_positive
 
 FloatArray = NDArray[np.float64]
@@ -71,6 +73,12 @@ class UniformCurrent:
         return np.broadcast_to(np.asarray(self.vector), (np.shape(positions)[0], 3)).copy()
 
 
+@dual
+def _amplitude(t: NDArray, b0: float, delta: float, omega: float, phase: NDArray) -> NDArray:
+    """``B(t) = B0 + delta cos(omega t + phase)``, paper eq. (18) (see :func:`jet_amplitude`)."""
+    return b0 + delta * np.cos(omega * t + phase)
+
+
 def jet_amplitude(t: ArrayLike, b0: float, delta: float, omega: float, phase: ArrayLike) -> NDArray:
     """Meander amplitude ``B(t) = B0 + delta cos(omega t + phase)``, paper eq. (18).
 
@@ -83,7 +91,60 @@ def jet_amplitude(t: ArrayLike, b0: float, delta: float, omega: float, phase: Ar
     :param phase: phase, rad (scalar or (N,)).
     :return: B(t), broadcast shape of ``t`` and ``phase``.
     """
-    return b0 + delta * np.cos(omega * np.asarray(t, dtype=float) + phase)
+    return _amplitude.py_func(np.asarray(t, dtype=float), b0, delta, omega, phase)
+
+
+@dual
+def jet_velocity(
+    positions: FloatArray,
+    t: FloatArray,
+    phase: FloatArray,
+    c: float,
+    k: float,
+    g: float,
+    b0: float,
+    delta: float,
+    omega: float,
+    x0: float,
+    y0: float,
+    length_scale: float,
+    peak_speed: float,
+) -> FloatArray:
+    """Current velocity from the analytic gradient of the stream function of eq. (17)-(18).
+
+    With ``s = (y' - B cos T) / D``, ``T = k (x' - c t)``, ``D = sqrt(1 + g^2 B^2 sin^2 T)``:
+    ``u = U sech^2(s) / D`` and ``v = -U sech^2(s) ds/dx'`` where
+    ``ds/dx' = B k sin T / D - (y' - B cos T) g^2 B^2 k sin T cos T / D^3``.
+
+    The one implementation of the formula, for both backends (numba compiles this source).
+
+    :param positions: (N, 3) points, m.
+    :param t: (N,) times, s.
+    :param phase: (N,) phases of B(t), rad.
+    :param c: phase speed, L/s.  :param k: wavenumber.  :param g: denominator coefficient gamma.
+    :param b0: mean amplitude.  :param delta: amplitude oscillation.  :param omega: rad/s.
+    :param x0: offset along x, m.  :param y0: offset along y, m.  :param length_scale: L, m.
+    :param peak_speed: U, m/s.
+    :return: (N, 3) velocity, m/s (vertical component 0).
+    """
+    xs = (positions[:, 0] - x0) / length_scale
+    ys = (positions[:, 1] - y0) / length_scale
+    b = _amplitude(t, b0, delta, omega, phase)
+    big_t = k * (xs - c * t)
+    sin_t = np.sin(big_t)
+    cos_t = np.cos(big_t)
+    gbs = g * b * sin_t
+    d2 = 1.0 + gbs * gbs
+    d = np.sqrt(d2)
+    num = ys - b * cos_t
+    s = num / d
+    th = np.tanh(s)
+    sech2 = 1.0 - th * th
+    ds_dx = b * k * sin_t / d - num * g * g * b * b * k * sin_t * cos_t / (d2 * d)
+    out = np.zeros((positions.shape[0], 3))
+    out[:, 0] = peak_speed * sech2 / d
+    out[:, 1] = -peak_speed * sech2 * ds_dx
+    return out
 
 
 def jet_stream_function(
@@ -185,11 +246,8 @@ class MeanderingJet:
     def velocity(
         self, positions: FloatArray, t: ArrayLike, phase: ArrayLike | None = None
     ) -> FloatArray:
-        """Current velocity from the analytic gradient of eq. (17), vectorised.
-
-        With ``s = (y' - B cos T) / D``, ``T = k (x' - c t)``, ``D = sqrt(1 + g^2 B^2 sin^2 T)``:
-        ``u = U sech^2(s) / D`` and ``v = -U sech^2(s) ds/dx'`` where
-        ``ds/dx' = B k sin T / D - (y' - B cos T) g^2 B^2 k sin T cos T / D^3``.
+        """Current velocity from the analytic gradient of eq. (17), vectorised
+        (:func:`jet_velocity`).
 
         :param positions: (N, 3) points, m.
         :param t: time, s (scalar or (N,)).
@@ -197,23 +255,28 @@ class MeanderingJet:
         :return: (N, 3) velocity, m/s (vertical component 0).
         """
         p = np.asarray(positions, dtype=float)
-        t = np.asarray(t, dtype=float)
-        xs = (p[:, 0] - self.x0) / self.length_scale
-        ys = (p[:, 1] - self.y0) / self.length_scale
-        b = jet_amplitude(
-            t, self.b0, self.delta, self.omega, self.phase if phase is None else phase
-        )
-        g = self.gamma_value
-        big_t = self.k * (xs - self.c * t)
-        sin_t = np.sin(big_t)
-        cos_t = np.cos(big_t)
-        d2 = 1.0 + (g * b * sin_t) ** 2
-        d = np.sqrt(d2)
-        num = ys - b * cos_t
-        s = num / d
-        sech2 = 1.0 - np.tanh(s) ** 2
-        ds_dx = b * self.k * sin_t / d - num * g * g * b * b * self.k * sin_t * cos_t / (d2 * d)
-        out = np.zeros((p.shape[0], 3))
-        out[:, 0] = self.peak_speed * sech2 / d
-        out[:, 1] = -self.peak_speed * sech2 * ds_dx
-        return out
+        n = p.shape[0]
+        t = _per_point(t, n)
+        phase = _per_point(self.phase if phase is None else phase, n)
+        return jet_velocity(p, t, phase, *self._params)
+
+    def same_but_phase(self, other: object) -> bool:
+        """Whether ``other`` is this field up to its ``phase`` (a vector env's slots may differ
+        in the phase only)."""
+        return isinstance(other, MeanderingJet) and other._params == self._params
+
+    @cached_property
+    def _params(self) -> tuple[float, ...]:
+        """The scalar arguments of :func:`jet_velocity` after ``phase``, as floats."""
+        names = ("c", "k", "gamma_value", "b0", "delta", "omega", "x0", "y0", "length_scale")
+        return (*(float(getattr(self, n)) for n in names), float(self.peak_speed))
+
+
+def _per_point(value: ArrayLike, n: int) -> FloatArray:
+    """``value`` as a contiguous float array of shape (n,) (a scalar is repeated)."""
+    if type(value) is np.ndarray and value.shape == (n,) and value.dtype == np.float64:
+        return value
+    arr = np.asarray(value, dtype=float)
+    if arr.shape == (n,):
+        return np.ascontiguousarray(arr)
+    return np.full(n, arr) if arr.ndim == 0 else np.ascontiguousarray(np.broadcast_to(arr, (n,)))

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from auvbench.envs._backend import dual
 from auvbench.envs._validate import check_finite, check_positive
 from auvbench.envs.current import CurrentField
 
@@ -46,6 +47,7 @@ class Vehicle:
         return math.pi if self.max_rate is None else self.max_rate * dt
 
 
+@dual
 def body_velocity_to_earth(theta: FloatArray, psi: FloatArray, u: float, w: float) -> FloatArray:
     """Translational part of paper eq. (1), with row 3 corrected (``cos theta``, not ``cos psi``).
 
@@ -61,13 +63,14 @@ def body_velocity_to_earth(theta: FloatArray, psi: FloatArray, u: float, w: floa
     """
     ct, st = np.cos(theta), np.sin(theta)
     cp, sp = np.cos(psi), np.sin(psi)
-    out = np.empty((np.shape(theta)[0], 3))
+    out = np.empty((ct.shape[0], 3))
     out[:, 0] = cp * (u * ct + w * st)
     out[:, 1] = sp * (u * ct + w * st)
     out[:, 2] = -u * st + w * ct
     return out
 
 
+@dual
 def body_to_earth(theta: FloatArray, psi: FloatArray) -> FloatArray:
     """Rotation matrices from the body frame (x forward, y starboard, z down) to the earth frame.
 
@@ -80,7 +83,7 @@ def body_to_earth(theta: FloatArray, psi: FloatArray) -> FloatArray:
     """
     ct, st = np.cos(theta), np.sin(theta)
     cp, sp = np.cos(psi), np.sin(psi)
-    rot = np.empty((np.shape(theta)[0], 3, 3))
+    rot = np.empty((ct.shape[0], 3, 3))
     rot[:, 0, 0] = cp * ct
     rot[:, 0, 1] = -sp
     rot[:, 0, 2] = cp * st
@@ -93,9 +96,39 @@ def body_to_earth(theta: FloatArray, psi: FloatArray) -> FloatArray:
     return rot
 
 
+@dual
+def _wrap(a: FloatArray) -> FloatArray:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
 def wrap_angle(a: FloatArray) -> FloatArray:
     """Wrap angles to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+    return _wrap(np.asarray(a, dtype=float))
+
+
+@dual
+def _turn(
+    state: FloatArray,
+    action: FloatArray,
+    big: float,
+    max_pitch: float,
+    speed: float,
+    heave: float,
+    out: FloatArray,
+) -> FloatArray:
+    """Attitude step of :func:`integrate` into ``out[:, 3:]``; returns the water-relative
+    velocity (eq. 1) of the new attitude."""
+    theta = np.minimum(np.maximum(state[:, 3] + action[:, 0] * big, -max_pitch), max_pitch)
+    psi = _wrap(state[:, 4] + action[:, 1] * big)
+    out[:, 3] = theta
+    out[:, 4] = psi
+    return body_velocity_to_earth(theta, psi, speed, heave)
+
+
+@dual
+def _drift(pos: FloatArray, v_water: FloatArray, current: FloatArray, dt: float) -> FloatArray:
+    """``pos + dt (v_water + current)``: the straight segment of one step (or of half a step)."""
+    return pos + dt * (v_water + current)
 
 
 def integrate(
@@ -106,6 +139,7 @@ def integrate(
     dt: float,
     vehicle: Vehicle,
     phase: FloatArray | None = None,
+    current: FloatArray | None = None,
 ) -> FloatArray:
     """Advance N vehicles by one step of ``dt``: the one integrator of the project, eq. (1).
 
@@ -123,21 +157,34 @@ def integrate(
     :param dt: step, s.
     :param vehicle: kinematic limits.
     :param phase: optional per-vehicle current phase (N,) for a :class:`MeanderingJet`.
+    :param current: the current at the start positions, ``field.velocity(state[:, :3], t,
+        phase)``, when the caller has it already (it is then not evaluated again).
     :return: (N, 5) new state.
     """
-    big = vehicle.max_change(dt)
-    theta = np.clip(state[:, 3] + action[:, 0] * big, -vehicle.max_pitch, vehicle.max_pitch)
-    psi = wrap_angle(state[:, 4] + action[:, 1] * big)
-    v_water = body_velocity_to_earth(theta, psi, vehicle.speed, vehicle.heave)
-    pos = state[:, :3]
-    c0 = field.velocity(pos, t, phase)
-    mid = pos + 0.5 * dt * (v_water + c0)
-    c_mid = field.velocity(mid, t + 0.5 * dt, phase)
     out = np.empty_like(state)
-    out[:, :3] = pos + dt * (v_water + c_mid)
-    out[:, 3] = theta
-    out[:, 4] = psi
+    v_water = _turn(
+        state, action, vehicle.max_change(dt), vehicle.max_pitch, vehicle.speed, vehicle.heave, out
+    )
+    pos = np.ascontiguousarray(state[:, :3])
+    c0 = field.velocity(pos, t, phase) if current is None else current
+    mid = _drift(pos, v_water, c0, 0.5 * dt)
+    c_mid = field.velocity(mid, t + 0.5 * dt, phase)
+    out[:, :3] = _drift(pos, v_water, c_mid, dt)
     return out
+
+
+@dual
+def _segment_point(p0: FloatArray, p1: FloatArray, point: FloatArray) -> tuple:
+    d = p1 - p0
+    d0, d1, d2 = d[:, 0], d[:, 1], d[:, 2]
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    r = point - p0
+    dot = r[:, 0] * d0 + r[:, 1] * d1 + r[:, 2] * d2
+    s = np.where(dd > 0, dot / np.where(dd > 0, dd, 1.0), 0.0)
+    s = np.minimum(np.maximum(s, 0.0), 1.0)
+    e = point - (p0 + np.expand_dims(s, 1) * d)
+    e0, e1, e2 = e[:, 0], e[:, 1], e[:, 2]
+    return np.sqrt(e0 * e0 + e1 * e1 + e2 * e2), s
 
 
 def segment_point_distance(p0: FloatArray, p1: FloatArray, point: FloatArray) -> tuple:
@@ -149,9 +196,6 @@ def segment_point_distance(p0: FloatArray, p1: FloatArray, point: FloatArray) ->
     :param point: (3,) or (N, 3).
     :return: ``(distance (N,), s (N,))``.
     """
-    d = p1 - p0
-    dd = np.einsum("ij,ij->i", d, d)
-    s = np.where(dd > 0, np.einsum("ij,ij->i", point - p0, d) / np.where(dd > 0, dd, 1.0), 0.0)
-    s = np.clip(s, 0.0, 1.0)
-    closest = p0 + s[:, None] * d
-    return np.linalg.norm(point - closest, axis=1), s
+    p0 = np.ascontiguousarray(p0, dtype=float)
+    point = np.array(np.broadcast_to(np.asarray(point, dtype=float), p0.shape))
+    return _segment_point(p0, np.ascontiguousarray(p1, dtype=float), point)

@@ -30,6 +30,11 @@ from typing import Any
 
 import numpy as np
 
+from auvbench.envs._backend import numba_available, numba_enabled
+
+if numba_available():
+    from auvbench.envs import _numba_kernels as _nk
+
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
 
@@ -45,6 +50,9 @@ INACTIVE_CENTER = 1e9
 
 
 def _vec3(owner: str, name: str, value: Any) -> Vec3:
+    if type(value) is tuple and len(value) == 3 and all(type(v) is float for v in value):
+        if all(math.isfinite(v) for v in value):  # the common case, without numpy
+            return value
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -472,6 +480,15 @@ Obstacle = Sphere | Cuboid | UShape
 # --------------------------------------------------------------------------------------------
 
 
+_PACKED_FIELDS = (
+    "sphere_centers",
+    "sphere_radii",
+    "box_centers",
+    "box_rotations",
+    "box_half_extents",
+)
+
+
 @dataclass(frozen=True, eq=False)
 class PackedObstacles:
     """All primitives of a scene as arrays; the input of the batched kernels.
@@ -494,13 +511,7 @@ class PackedObstacles:
     box_half_extents: np.ndarray
 
     def __post_init__(self) -> None:
-        for name in (
-            "sphere_centers",
-            "sphere_radii",
-            "box_centers",
-            "box_rotations",
-            "box_half_extents",
-        ):
+        for name in _PACKED_FIELDS:
             arr = np.array(getattr(self, name), dtype=float)  # private copy, then frozen
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
@@ -529,6 +540,16 @@ class PackedObstacles:
                 f"box_rotations must have shape {(*lead, mb, 3, 3)}, got {self.box_rotations.shape}"
             )
 
+    @classmethod
+    def _trusted(cls, *arrays: np.ndarray) -> PackedObstacles:
+        """From fresh float64 arrays that nothing else holds and that have the right shapes
+        (the builders below): no copy, no checks. Same fields, in order."""
+        packed = object.__new__(cls)
+        for name, arr in zip(_PACKED_FIELDS, arrays, strict=True):
+            arr.setflags(write=False)
+            object.__setattr__(packed, name, arr)
+        return packed
+
     @property
     def per_slot(self) -> bool:
         """True for the per-slot form (N, M, ...), False for the shared form (M, ...)."""
@@ -544,6 +565,65 @@ class PackedObstacles:
         """Mb (in the per-slot form, including padding)."""
         return int(self.box_half_extents.shape[-2])
 
+    @cached_property
+    def has_inactive(self) -> bool:
+        """Whether some primitive is inactive (radius 0 or a half extent 0: the padding of
+        :func:`stack_packed`); the kernels skip those."""
+        return bool(np.any(~(self.sphere_radii > 0.0)) or np.any(~(self.box_half_extents > 0.0)))
+
+    @cached_property
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The scene in the layout of the numba kernels (:mod:`auvbench.envs._numba_kernels`).
+
+        ``spheres (S, Ms, 4)``: centre, radius; ``boxes (S, Mb, 15)``: centre, rotation
+        ``R[j, k]`` at ``3 + 3 j + k``, half extents; ``S = 1`` (shared) or N (per-slot).
+        """
+        lead = self.sphere_radii.shape[:-1]
+        spheres = np.concatenate([self.sphere_centers, self.sphere_radii[..., None]], axis=-1)
+        mb = self.num_boxes
+        boxes = np.concatenate(
+            [
+                self.box_centers,
+                self.box_rotations.reshape(*lead, mb, 9),
+                self.box_half_extents,
+            ],
+            axis=-1,
+        )
+        if not lead:
+            spheres, boxes = spheres[None], boxes[None]
+        spheres = np.ascontiguousarray(spheres)
+        boxes = np.ascontiguousarray(boxes)
+        spheres.setflags(write=False)
+        boxes.setflags(write=False)
+        return spheres, boxes
+
+    def with_slots(self, slots: Sequence[int], packs: Sequence[PackedObstacles]) -> PackedObstacles:
+        """A per-slot copy with slot ``slots[k]`` replaced by the shared-form scene ``packs[k]``.
+
+        Cheaper than restacking every slot (what a vector env needs on an autoreset); grows the
+        padding when a new scene has more primitives than this one holds.
+
+        :param slots: slot indices.
+        :param packs: shared-form scenes, one per index.
+        :return: the new per-slot scene.
+        """
+        if not self.per_slot:
+            raise ValueError("with_slots needs a per-slot scene (built by stack_packed)")
+        ms = max([self.num_spheres, *(p.num_spheres for p in packs)])
+        mb = max([self.num_boxes, *(p.num_boxes for p in packs)])
+        if ms == self.num_spheres and mb == self.num_boxes:
+            arrays = [getattr(self, name).copy() for name in _PACKED_FIELDS]
+        else:
+            arrays = _padded_arrays(self.sphere_radii.shape[0], ms, mb)
+            arrays[0][:, : self.num_spheres] = self.sphere_centers
+            arrays[1][:, : self.num_spheres] = self.sphere_radii
+            arrays[2][:, : self.num_boxes] = self.box_centers
+            arrays[3][:, : self.num_boxes] = self.box_rotations
+            arrays[4][:, : self.num_boxes] = self.box_half_extents
+        for i, p in zip(slots, packs, strict=True):
+            _fill_slot(arrays, int(i), p)
+        return PackedObstacles._trusted(*arrays)
+
 
 def pack(obstacles: Sequence[Obstacle]) -> PackedObstacles:
     """Flatten obstacles into their primitives (shared form; empty arrays when there are none).
@@ -558,22 +638,63 @@ def pack(obstacles: Sequence[Obstacle]) -> PackedObstacles:
             raise TypeError(f"not an obstacle: {obstacle!r}")
         for prim in obstacle.primitives():
             (spheres if isinstance(prim, Sphere) else boxes).append(prim)  # type: ignore[arg-type]
-    return PackedObstacles(
-        sphere_centers=np.array([s.center for s in spheres], dtype=float).reshape(-1, 3),
-        sphere_radii=np.array([s.radius for s in spheres], dtype=float),
-        box_centers=np.array([b.center for b in boxes], dtype=float).reshape(-1, 3),
-        box_rotations=np.array([b.rotation for b in boxes], dtype=float).reshape(-1, 3, 3),
-        box_half_extents=np.array([b.half_extents for b in boxes], dtype=float).reshape(-1, 3),
+    sphere_rows = np.array([(*s.center, s.radius) for s in spheres], dtype=float).reshape(-1, 4)
+    box_rows = np.array(
+        [(*b.center, *(x for row in b.rotation for x in row), *b.half_extents) for b in boxes],
+        dtype=float,
+    ).reshape(-1, 15)
+    packed = PackedObstacles._trusted(
+        sphere_rows[:, :3].copy(),
+        sphere_rows[:, 3].copy(),
+        box_rows[:, :3].copy(),
+        box_rows[:, 3:12].reshape(-1, 3, 3).copy(),
+        box_rows[:, 12:].copy(),
     )
+    # the numba layout is these rows (what ``kernel_arrays`` would build), cached right away
+    sphere_rows.setflags(write=False)
+    box_rows.setflags(write=False)
+    packed.__dict__["kernel_arrays"] = (sphere_rows[None], box_rows[None])
+    return packed
+
+
+def _padded_arrays(n: int, ms: int, mb: int) -> list[np.ndarray]:
+    """Per-slot arrays for ``n`` slots of ``ms`` spheres and ``mb`` boxes, all inactive."""
+    return [
+        np.full((n, ms, 3), INACTIVE_CENTER),
+        np.zeros((n, ms)),
+        np.full((n, mb, 3), INACTIVE_CENTER),
+        np.broadcast_to(np.eye(3), (n, mb, 3, 3)).copy(),
+        np.zeros((n, mb, 3)),
+    ]
+
+
+def _fill_slot(arrays: list[np.ndarray], i: int, p: PackedObstacles) -> None:
+    """Write the shared-form scene ``p`` into slot ``i`` of per-slot ``arrays`` (rest inactive)."""
+    if p.per_slot:
+        raise ValueError("stack_packed takes shared-form scenes (arrays (M, ...))")
+    ms, mb = p.num_spheres, p.num_boxes
+    arrays[0][i, :ms] = p.sphere_centers
+    arrays[1][i, :ms] = p.sphere_radii
+    arrays[2][i, :mb] = p.box_centers
+    arrays[3][i, :mb] = p.box_rotations
+    arrays[4][i, :mb] = p.box_half_extents
+    if ms < arrays[1].shape[1]:
+        arrays[0][i, ms:] = INACTIVE_CENTER
+        arrays[1][i, ms:] = 0.0
+    if mb < arrays[4].shape[1]:
+        arrays[2][i, mb:] = INACTIVE_CENTER
+        arrays[3][i, mb:] = np.eye(3)
+        arrays[4][i, mb:] = 0.0
 
 
 def stack_packed(packs: Sequence[PackedObstacles]) -> PackedObstacles:
     """Stack shared-form scenes into one per-slot scene (slot i = ``packs[i]``).
 
     Slots with fewer primitives are padded with inactive ones: spheres of radius 0 and boxes of
-    half extents 0 (identity rotation), centred at (1e9, 1e9, 1e9) m. They are never hit within
-    any range below about 1.7e9 m and never near (their signed distance is about 1.7e9 m), so
-    every kernel gives slot i the same result as ``packs[i]`` alone.
+    half extents 0 (identity rotation), centred at (1e9, 1e9, 1e9) m. Every kernel skips them
+    (a primitive with radius or a half extent that is not > 0 is inactive), so it gives slot i
+    the same result as ``packs[i]`` alone, bit for bit: an empty slot is never hit and its
+    signed distance is +inf.
 
     :param packs: shared-form packed scenes, one per slot
     :return: the per-slot packed scene, arrays (N, M, ...)
@@ -582,39 +703,35 @@ def stack_packed(packs: Sequence[PackedObstacles]) -> PackedObstacles:
         raise ValueError("stack_packed needs at least one scene")
     if any(p.per_slot for p in packs):
         raise ValueError("stack_packed takes shared-form scenes (arrays (M, ...))")
-    n = len(packs)
     ms = max(p.num_spheres for p in packs)
     mb = max(p.num_boxes for p in packs)
-    sphere_centers = np.full((n, ms, 3), INACTIVE_CENTER)
-    sphere_radii = np.zeros((n, ms))
-    box_centers = np.full((n, mb, 3), INACTIVE_CENTER)
-    box_rotations = np.broadcast_to(np.eye(3), (n, mb, 3, 3)).copy()
-    box_half_extents = np.zeros((n, mb, 3))
+    arrays = _padded_arrays(len(packs), ms, mb)
     for i, p in enumerate(packs):
-        sphere_centers[i, : p.num_spheres] = p.sphere_centers
-        sphere_radii[i, : p.num_spheres] = p.sphere_radii
-        box_centers[i, : p.num_boxes] = p.box_centers
-        box_rotations[i, : p.num_boxes] = p.box_rotations
-        box_half_extents[i, : p.num_boxes] = p.box_half_extents
-    return PackedObstacles(
-        sphere_centers, sphere_radii, box_centers, box_rotations, box_half_extents
-    )
+        _fill_slot(arrays, i, p)
+    return PackedObstacles._trusted(*arrays)
 
 
 def _ray_spheres(
-    centers: np.ndarray, radii: np.ndarray, o: np.ndarray, dt: np.ndarray
+    centers: np.ndarray, radii: np.ndarray, o: np.ndarray, dt: np.ndarray, masked: bool = False
 ) -> np.ndarray:
     """First hit distance of each ray on any sphere, (N, B); a miss is +inf or NaN.
 
     ``dt`` holds the directions transposed, (N, 3, B): beams on the last, contiguous axis make
-    the reduction over primitives an elementwise one. Needs ``np.errstate``.
+    the reduction over primitives an elementwise one. Dot products are written out as
+    ``(x0 y0 + x1 y1) + x2 y2`` (no BLAS, whose fused multiply-adds round differently), the
+    order that the numba kernel uses too. ``masked``: skip inactive spheres (radius not > 0).
+    Needs ``np.errstate``.
     """
     if centers.ndim == 2:
         centers, radii = centers[None], radii[None]
     oc = o[:, None, :] - centers  # (N, Ms, 3)
-    c = (oc * oc).sum(axis=-1)
+    ox, oy, oz = oc[..., 0], oc[..., 1], oc[..., 2]
+    c = ox * ox + oy * oy + oz * oz
     c -= radii * radii  # <= 0: origin inside or on the sphere
-    b = oc @ dt  # (N, Ms, B): d . (o - centre)
+    # (N, Ms, B): d . (o - centre)
+    b = ox[..., None] * dt[:, None, 0, :]
+    b += oy[..., None] * dt[:, None, 1, :]
+    b += oz[..., None] * dt[:, None, 2, :]
     # Near root t = -b - sqrt(b^2 - c). Work with s = b + sqrt(b^2 - c) = -t: NaN when the ray
     # misses, > 0 when the sphere is behind (b > 0), <= 0 for a hit ahead.
     s = b * b
@@ -622,9 +739,14 @@ def _ray_spheres(
     np.sqrt(s, out=s)
     s += b
     np.copyto(s, -np.inf, where=s > 0.0)
+    inside = c <= 0.0
+    if masked:
+        active = radii > 0.0
+        np.copyto(s, -np.inf, where=~active[..., None])
+        inside &= active
     t = np.fmax.reduce(s, axis=1)  # skips NaN; all-NaN (every sphere missed) stays NaN
     np.negative(t, out=t)
-    inside = (c <= 0.0).any(axis=-1)
+    inside = inside.any(axis=-1)
     if inside.any():
         t[inside] = 0.0
     return t
@@ -636,6 +758,7 @@ def _ray_boxes(
     halves: np.ndarray,
     o: np.ndarray,
     dt: np.ndarray,
+    masked: bool = False,
 ) -> np.ndarray:
     """First hit distance of each ray on any box (slab method in the box frame), (N, B).
 
@@ -644,16 +767,20 @@ def _ray_boxes(
     exactly on that slab's plane. np.minimum/np.maximum keep such a NaN and the fmax/fmin
     reductions over the three axes skip it, treating the slab as unconstraining: right, since a
     ray parallel to a slab whose origin lies on the slab's closed boundary stays inside it.
+    Products with the rotation are written out as in :func:`_ray_spheres`. ``masked``: skip
+    inactive boxes (a half extent not > 0).
     """
     if centers.ndim == 2:
         centers, rotations, halves = centers[None], rotations[None], halves[None]
-    n, nb = dt.shape[0], dt.shape[2]
-    mb = centers.shape[1]
     rel = o[:, None, :] - centers  # (N, Mb, 3)
-    ol = (rel[:, :, None, :] @ rotations)[:, :, 0, :]  # R^T (o - c), (N, Mb, 3)
-    # R^T d for every box and beam in one matmul: flat[m*3 + k, j] = R[m, j, k].
-    flat = rotations.transpose(0, 1, 3, 2).reshape(rotations.shape[0], 3 * mb, 3)
-    dl = (flat @ dt).reshape(n, mb, 3, nb)
+    # R^T (o - c): component k is sum_j rel_j R[j, k], (N, Mb, 3)
+    ol = rel[..., 0, None] * rotations[..., 0, :]
+    ol += rel[..., 1, None] * rotations[..., 1, :]
+    ol += rel[..., 2, None] * rotations[..., 2, :]
+    # R^T d for every box and beam, (N, Mb, 3, B)
+    dl = rotations[..., 0, :, None] * dt[:, None, None, 0, :]
+    dl += rotations[..., 1, :, None] * dt[:, None, None, 1, :]
+    dl += rotations[..., 2, :, None] * dt[:, None, None, 2, :]
     ta = np.divide((-halves - ol)[..., None], dl)  # (N, Mb, 3, B)
     tb = np.divide((halves - ol)[..., None], dl, out=dl)
     tn = np.minimum(ta, tb)
@@ -662,21 +789,33 @@ def _ray_boxes(
     tfar = np.fmin.reduce(tf, axis=2)
     miss = tnear > tfar
     miss |= tfar < 0.0
+    if masked:
+        miss |= ~np.all(halves > 0.0, axis=-1)[..., None]
     np.maximum(tnear, 0.0, out=tnear)  # origin inside a box: range 0
+    tnear += 0.0  # a zero is +0.0 whichever operand np.maximum returned (as in the kernel)
     np.copyto(tnear, np.inf, where=miss)
     return tnear.min(axis=1)
 
 
 def _first_hit(packed: PackedObstacles, o: np.ndarray, d: np.ndarray) -> np.ndarray:
     """Unclipped first-hit distance, (N, B); a miss is +inf or NaN (NaN compares False)."""
+    if numba_enabled():
+        spheres, boxes = packed.kernel_arrays
+        return _nk.raycast(spheres, boxes, o, d, np.inf)
+    return _first_hit_numpy(packed, o, d)
+
+
+def _first_hit_numpy(packed: PackedObstacles, o: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """:func:`_first_hit` on the numpy backend (the reference of the numba kernels)."""
     t = None
     dt = np.ascontiguousarray(d.transpose(0, 2, 1))
+    masked = packed.has_inactive
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         if packed.sphere_radii.shape[-1]:
-            t = _ray_spheres(packed.sphere_centers, packed.sphere_radii, o, dt)
+            t = _ray_spheres(packed.sphere_centers, packed.sphere_radii, o, dt, masked)
         if packed.box_half_extents.shape[-2]:
             tb = _ray_boxes(
-                packed.box_centers, packed.box_rotations, packed.box_half_extents, o, dt
+                packed.box_centers, packed.box_rotations, packed.box_half_extents, o, dt, masked
             )
             t = tb if t is None else np.fmin(t, tb, out=t)
     if t is None:
@@ -700,7 +839,10 @@ def raycast(
     _check_slots(packed, o.shape[0])
     if not max_range > 0.0:
         raise ValueError(f"max_range must be > 0, got {max_range}")
-    t = _first_hit(packed, o, d)
+    if numba_enabled():
+        spheres, boxes = packed.kernel_arrays
+        return _nk.raycast(spheres, boxes, o, d, float(max_range))
+    t = _first_hit_numpy(packed, o, d)
     return np.fmin(t, max_range, out=t)  # fmin: a NaN miss becomes max_range
 
 
@@ -715,23 +857,38 @@ def signed_distance(packed: PackedObstacles, points: np.ndarray) -> np.ndarray:
     """
     p = _points(points)
     _check_slots(packed, p.shape[0])
+    if numba_enabled():
+        spheres, boxes = packed.kernel_arrays
+        return _nk.signed_distance(spheres, boxes, p)
     best = np.full(p.shape[0], np.inf)
+    masked = packed.has_inactive
     if packed.sphere_radii.shape[-1]:
         centers, radii = packed.sphere_centers, packed.sphere_radii
         if centers.ndim == 2:
             centers, radii = centers[None], radii[None]
         diff = p[:, None, :] - centers
-        dist = np.sqrt(np.einsum("nmk,nmk->nm", diff, diff)) - radii
+        x, y, z = diff[..., 0], diff[..., 1], diff[..., 2]
+        dist = np.sqrt(x * x + y * y + z * z) - radii
+        if masked:
+            np.copyto(dist, np.inf, where=~(radii > 0.0))
         np.minimum(best, dist.min(axis=-1), out=best)
     if packed.box_half_extents.shape[-2]:
         centers, rots, halves = packed.box_centers, packed.box_rotations, packed.box_half_extents
         if centers.ndim == 2:
             centers, rots, halves = centers[None], rots[None], halves[None]
         rel = p[:, None, :] - centers
-        q = np.abs((rel[:, :, None, :] @ rots)[:, :, 0, :]) - halves  # (N, Mb, 3)
-        outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+        local = rel[..., 0, None] * rots[..., 0, :]  # R^T (p - c), written out
+        local += rel[..., 1, None] * rots[..., 1, :]
+        local += rel[..., 2, None] * rots[..., 2, :]
+        q = np.abs(local) - halves  # (N, Mb, 3)
+        m = np.maximum(q, 0.0)
+        m0, m1, m2 = m[..., 0], m[..., 1], m[..., 2]
+        outside = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
         inside = np.minimum(q.max(axis=-1), 0.0)
-        np.minimum(best, (outside + inside).min(axis=-1), out=best)
+        dist = outside + inside
+        if masked:
+            np.copyto(dist, np.inf, where=~np.all(halves > 0.0, axis=-1))
+        np.minimum(best, dist.min(axis=-1), out=best)
     return best
 
 

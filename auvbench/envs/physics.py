@@ -3,12 +3,16 @@
 :class:`Batch` holds the state of N episodes (one scene each) and advances them with the batched
 kernels: :func:`~auvbench.envs.kinematics.integrate` (eq. 1 + current), the swept collision and
 goal tests, the clearance and the sonar ray-cast. :class:`~auvbench.envs.auv_env.AUVEnv` is a
-``Batch`` of one.
+``Batch`` of one, :class:`~auvbench.envs.vector_env.AUVVectorEnv` a ``Batch`` of N.
+
+The arithmetic of a step lives in small functions written once in the numpy subset that numba
+compiles (:func:`~auvbench.envs._backend.dual`): the numba backend runs them compiled, the numpy
+backend runs the same source (see :mod:`auvbench.envs._backend`). Everything is elementwise over
+slots, with no reduction across them, so a slot's numbers never depend on N.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -17,8 +21,9 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from auvbench.envs.current import MeanderingJet
-from auvbench.envs.kinematics import body_to_earth, integrate, segment_point_distance
+from auvbench.envs._backend import dual
+from auvbench.envs.current import CurrentField, MeanderingJet
+from auvbench.envs.kinematics import _segment_point, body_to_earth, integrate
 from auvbench.envs.obstacles import PackedObstacles, raycast, signed_distance, stack_packed
 from auvbench.envs.tasks import Scene, Task
 
@@ -59,8 +64,189 @@ class StepResult:
     truncated: NDArray[np.bool_]
 
 
+#: Columns of the flat float32 observation row: sonar (n_beams), goal (5), current (3),
+#: attitude (4); see :meth:`Batch.observation`.
+OBS_TAIL = 12
+
+
+# The arithmetic of a step, written once in the numpy subset that numba compiles (``dual``): the
+# numba backend runs these compiled, the numpy backend runs the same source as numpy.
+
+
+@dual
+def _clip_action(action: FloatArray) -> tuple:
+    """``(action clipped to [-1, 1], whether a row was out of range, whether all are finite)``."""
+    finite = np.isfinite(action).all()
+    over = (np.abs(action[:, 0]) > 1.0) | (np.abs(action[:, 1]) > 1.0)
+    return np.minimum(np.maximum(action, -1.0), 1.0), over, finite
+
+
+@dual
+def _sweep(p0: FloatArray, p1: FloatArray, goal: FloatArray) -> tuple:
+    """The straight segment of a step: ``(seg, length, safe length, unit direction (N, 1, 3),
+    distance from p0 to the goal)``; a zero-length segment gets the direction +x."""
+    seg = p1 - p0
+    s0, s1, s2 = seg[:, 0], seg[:, 1], seg[:, 2]
+    seg_len = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    moved = seg_len > 0
+    safe_len = np.where(moved, seg_len, 1.0)
+    dirs = np.empty((seg.shape[0], 1, 3))
+    dirs[:, 0, 0] = np.where(moved, s0 / safe_len, 1.0)
+    dirs[:, 0, 1] = np.where(moved, s1 / safe_len, 0.0)
+    dirs[:, 0, 2] = np.where(moved, s2 / safe_len, 0.0)
+    g = goal - p0
+    g0, g1, g2 = g[:, 0], g[:, 1], g[:, 2]
+    return seg, seg_len, safe_len, dirs, np.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+
+
+@dual
+def _resolve(
+    p0: FloatArray,
+    seg: FloatArray,
+    seg_len: FloatArray,
+    safe_len: FloatArray,
+    hit: FloatArray,
+    goal_dist: FloatArray,
+    s: FloatArray,
+    tolerance: float,
+    new: FloatArray,
+) -> tuple:
+    """Swept goal and collision tests of a step; moves ``new[:, :3]`` to where the step ends
+    (the contact or closest-approach point, at the fraction of dt taken).
+
+    :param goal_dist: distance of the goal to the segment; ``s``: segment parameter of the
+        closest point (:func:`~auvbench.envs.kinematics.segment_point_distance`).
+    :return: ``(success, collision, fraction of dt)``.
+    """
+    collision = hit <= seg_len
+    success = (goal_dist <= tolerance) & np.logical_not(collision & (hit < s * seg_len))
+    collision = collision & np.logical_not(success)
+    frac = np.where(success, s, np.where(collision, hit / safe_len, 1.0))
+    frac = np.minimum(np.maximum(frac, 0.0), 1.0)
+    new[:, :3] = p0 + np.expand_dims(frac, 1) * seg
+    return success, collision, frac
+
+
+@dual
+def _account(
+    pos: FloatArray,
+    goal: FloatArray,
+    frac: FloatArray,
+    seg_len: FloatArray,
+    goal_dist: FloatArray,
+    clearance: FloatArray,
+    d_prev: FloatArray,
+    success: NDArray[np.bool_],
+    collision: NDArray[np.bool_],
+    time: FloatArray,
+    steps: NDArray[np.int64],
+    path_length: FloatArray,
+    closest: FloatArray,
+    min_clearance: FloatArray,
+    d_goal: FloatArray,
+    flags: NDArray[np.bool_],
+    time_limit: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    dt: float,
+    weights: FloatArray,
+    terms: FloatArray,
+) -> tuple:
+    """Bookkeeping and reward of a step, in place: time, steps, path length, closest approach,
+    min clearance, goal distance, episode flags (success, collision, out of domain; rows of
+    ``flags``) and the reward terms (rows of ``terms``, order :data:`REWARD_TERMS`; ``weights``:
+    progress, success, collision, clearance, clearance distance, time, progress_log,
+    progress_log_eps).
+
+    :return: ``(reward, terminated, truncated)``.
+    """
+    time += frac * dt
+    steps += 1
+    path_length += frac * seg_len
+    closest[:] = np.minimum(closest, goal_dist)
+    min_clearance[:] = np.minimum(min_clearance, clearance)
+    g = goal - pos
+    g0, g1, g2 = g[:, 0], g[:, 1], g[:, 2]
+    d_goal[:] = np.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+    x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
+    outside = (x < lo[0]) | (x > hi[0]) | (y < lo[1]) | (y > hi[1]) | (z < lo[2]) | (z > hi[2])
+    out = outside & np.logical_not(success) & np.logical_not(collision)
+    timeout = time >= time_limit - 1e-9
+    flags[0] |= success
+    flags[1] |= collision
+    flags[2] |= out
+    near = np.minimum(np.maximum(1.0 - clearance / weights[4], 0.0), 1.0)
+    eps = weights[7]
+    terms[0] = weights[0] * (d_prev - d_goal) + weights[6] * (
+        np.log(d_prev + eps) - np.log(d_goal + eps)
+    )
+    terms[1] = weights[1] * success.astype(np.float64)
+    terms[2] = weights[2] * collision.astype(np.float64)
+    terms[3] = weights[3] * near
+    terms[4] = weights[5] * frac * dt
+    reward = (((terms[0] + terms[1]) + terms[2]) + terms[3]) + terms[4]
+    terminated = success | collision
+    return reward, terminated, (out | timeout) & np.logical_not(terminated)
+
+
+@dual
+def _observe(
+    state: FloatArray,
+    goal: FloatArray,
+    rot: FloatArray,
+    current: FloatArray,
+    ranges: FloatArray,
+    max_range: float,
+    diag: float,
+    speed: float,
+    bound: float,
+) -> tuple:
+    """The observation of every slot as one float32 row (see :meth:`Batch.observation`), but
+    for the near-goal feature; also returns the goal distance it needs."""
+    n = state.shape[0]
+    nb = ranges.shape[1] * ranges.shape[2]
+    obs = np.empty((n, nb + OBS_TAIL), dtype=np.float32)
+    obs[:, :nb] = ranges.reshape(n, nb) / max_range
+    g = goal - state[:, :3]
+    # R^T v in the body frame, written out: component i is sum_j R[j, i] v_j
+    v0 = rot[:, 0, 0] * g[:, 0] + rot[:, 1, 0] * g[:, 1] + rot[:, 2, 0] * g[:, 2]
+    v1 = rot[:, 0, 1] * g[:, 0] + rot[:, 1, 1] * g[:, 1] + rot[:, 2, 1] * g[:, 2]
+    v2 = rot[:, 0, 2] * g[:, 0] + rot[:, 1, 2] * g[:, 1] + rot[:, 2, 2] * g[:, 2]
+    dist = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    safe = np.where(dist > 0, dist, 1.0)
+    obs[:, nb] = v0 / safe
+    obs[:, nb + 1] = v1 / safe
+    obs[:, nb + 2] = v2 / safe
+    obs[:, nb + 3] = np.minimum(dist / diag, 1.0)
+    c = current
+    c0 = (rot[:, 0, 0] * c[:, 0] + rot[:, 1, 0] * c[:, 1] + rot[:, 2, 0] * c[:, 2]) / speed
+    c1 = (rot[:, 0, 1] * c[:, 0] + rot[:, 1, 1] * c[:, 1] + rot[:, 2, 1] * c[:, 2]) / speed
+    c2 = (rot[:, 0, 2] * c[:, 0] + rot[:, 1, 2] * c[:, 1] + rot[:, 2, 2] * c[:, 2]) / speed
+    obs[:, nb + 5] = np.minimum(np.maximum(c0, -bound), bound)
+    obs[:, nb + 6] = np.minimum(np.maximum(c1, -bound), bound)
+    obs[:, nb + 7] = np.minimum(np.maximum(c2, -bound), bound)
+    th, ps = state[:, 3], state[:, 4]
+    obs[:, nb + 8] = np.sin(th)
+    obs[:, nb + 9] = np.cos(th)
+    obs[:, nb + 10] = np.sin(ps)
+    obs[:, nb + 11] = np.cos(ps)
+    return obs, dist
+
+
+@dual
+def _unchanged(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> bool:
+    """``a == b`` and ``c == d`` everywhere."""
+    return bool(np.all(a == b)) and bool(np.all(c == d))
+
+
 class Batch:
-    """State and dynamics of N episodes of one task (one :class:`Scene` per slot)."""
+    """State and dynamics of N episodes of one task (one :class:`Scene` per slot).
+
+    Slots are independent: every array operation is elementwise over slots and the obstacle
+    kernels treat each slot's scene alone, so slot i of a batch gives, bit for bit, what a batch
+    of one gives for the same scene and actions (the single env is a batch of one; the vector env
+    relies on this).
+    """
 
     def __init__(self, task: Task, n: int) -> None:
         """Allocate ``n`` slots; call :meth:`reset_slots` before stepping."""
@@ -78,18 +264,27 @@ class Batch:
         self.path_length = np.zeros(n)
         self.min_clearance = np.full(n, np.inf)
         self.closest_approach = np.full(n, np.inf)
+        self.distance_to_goal = np.zeros(n)
         self.clipped = np.zeros(n, dtype=np.int64)
-        self.success = np.zeros(n, dtype=bool)
-        self.collision = np.zeros(n, dtype=bool)
-        self.out_of_domain = np.zeros(n, dtype=bool)
-        self.terms = {k: np.zeros(n) for k in REWARD_TERMS}
+        self._flags = np.zeros((3, n), dtype=bool)
+        self.success, self.collision, self.out_of_domain = self._flags
+        self._terms = np.zeros((len(REWARD_TERMS), n))
+        self.terms = dict(zip(REWARD_TERMS, self._terms, strict=True))
         self.ranges = np.zeros((n, *task.sonar.shape))
+        self.true_ranges = self.ranges
         self.rotation = np.zeros((n, 3, 3))
         self.current_here = np.zeros((n, 3))
-        self._lo = np.asarray(task.domain_low)
-        self._hi = np.asarray(task.domain_high)
+        self._lo = np.asarray(task.domain_low, dtype=float)
+        self._hi = np.asarray(task.domain_high, dtype=float)
         self._diag = domain_diagonal(task)
+        w = task.reward
+        self._weights = np.array(
+            [w.progress, w.success, w.collision, w.clearance, w.clearance_distance, w.time,
+             w.progress_log, w.progress_log_eps]
+        )  # fmt: skip
+        self._sensed: tuple[FloatArray, FloatArray] | None = None
         self.packed: PackedObstacles | None = None
+        self.field: CurrentField | None = None
 
     @classmethod
     def start(
@@ -107,6 +302,7 @@ class Batch:
         rngs: Sequence[np.random.Generator],
     ) -> None:
         """Start new episodes in ``slots`` (the rest keep running)."""
+        slots = np.asarray(slots, dtype=np.int64)
         for i, scene, rng in zip(slots, scenes, rngs, strict=True):
             self.scenes[i] = scene
             self.rngs[i] = rng
@@ -117,152 +313,201 @@ class Batch:
         self.steps[slots] = 0
         self.path_length[slots] = 0.0
         self.clipped[slots] = 0
-        self.success[slots] = False
-        self.collision[slots] = False
-        self.out_of_domain[slots] = False
-        for v in self.terms.values():
-            v[slots] = 0.0
-        self._refresh_world()
-        pos = self.state[:, :3]
-        clearance = signed_distance(self.packed, pos[slots])
-        self.min_clearance[slots] = clearance
-        self.closest_approach[slots] = np.linalg.norm(self.goal[slots] - pos[slots], axis=1)
-        self._sense()
+        self._flags[:, slots] = False
+        self._terms[:, slots] = 0.0
+        self._refresh_world(slots)
+        pos = self.state[slots, :3]
+        packed = self._packed_rows(slots)
+        self.min_clearance[slots] = signed_distance(packed, pos)
+        self.closest_approach[slots] = np.linalg.norm(self.goal[slots] - pos, axis=1)
+        self.distance_to_goal[slots] = self.closest_approach[slots]
+        self._sense_rows(slots, packed)
 
-    def _refresh_world(self) -> None:
-        """Pack the obstacles and the current's phases of the slots' scenes."""
+    def _packed_rows(self, slots: NDArray[np.int64]) -> PackedObstacles:
+        """The scene of ``slots`` alone (for queries on a subset of rows)."""
+        if not self.packed.per_slot or np.array_equal(slots, np.arange(self.n)):
+            return self.packed
+        if len(slots) == 1:  # the slot's own scene (per-slot and shared forms agree bit for bit)
+            return self.scenes[int(slots[0])].packed
+        return stack_packed([self.scenes[i].packed for i in slots])
+
+    def _refresh_world(self, slots: NDArray[np.int64]) -> None:
+        """Pack the obstacles and the current's phases after ``slots`` got new scenes."""
         scenes = self.scenes
-        if self.n == 1 or all(s is scenes[0] for s in scenes):
-            self.packed = scenes[0].packed
+        first = scenes[0]
+        if self.n == 1 or all(s is first for s in scenes):
+            self.packed = first.packed
+        elif self.packed is not None and self.packed.per_slot and len(slots) < self.n:
+            self.packed = self.packed.with_slots(slots, [scenes[i].packed for i in slots])
         else:
             self.packed = stack_packed([s.packed for s in scenes])
-        self.field = scenes[0].current
+        fresh = self.field is None or len(slots) == self.n
+        if fresh:
+            self.field = scenes[int(slots[0])].current
+            self.phase = np.zeros(self.n) if isinstance(self.field, MeanderingJet) else None
+        news = [scenes[i] for i in slots] if not fresh else scenes
+        idx = slots if not fresh else np.arange(self.n)
         if isinstance(self.field, MeanderingJet):
-            phases = np.array([s.current.phase for s in scenes])
-            base = dataclasses.replace(self.field, phase=0.0)
-            for s in scenes:
-                if dataclasses.replace(s.current, phase=0.0) != base:
+            for s in news:
+                if not self.field.same_but_phase(s.current):
                     raise ValueError("all slots of a batch need the same current up to its phase")
-            self.phase = phases
+            self.phase[idx] = [s.current.phase for s in news]
         else:
-            for s in scenes:
+            for s in news:
                 if s.current != self.field:
                     raise ValueError("all slots of a batch need the same current field")
-            self.phase = None
 
-    def _sense(self) -> None:
-        """Attitude rotation, current at the vehicle and the sonar scan at the present state."""
-        self.rotation = body_to_earth(self.state[:, 3], self.state[:, 4])
-        self.current_here = self.field.velocity(self.state[:, :3], self.time, self.phase)
-        self.ranges, self.true_ranges = self.task.sonar.scan(
-            self.packed, self.state[:, :3], self.rotation, self.rngs
-        )
+    def _sense(self, rows: NDArray[np.int64] | None = None) -> None:
+        """Attitude rotation, current at the vehicle and the sonar scan at the present state.
 
-    def step(self, action: FloatArray) -> StepResult:
+        :param rows: the slots whose sonar noise is drawn (default: all); the other slots keep
+            their measured ranges (a slot's generator is used once per step or reset of that
+            slot, as in a single env).
+        """
+        # Contiguous copies: the compiled kernels then see one array layout only.
+        pos = self.state[:, :3].copy()
+        self.rotation = body_to_earth(self.state[:, 3].copy(), self.state[:, 4].copy())
+        self.current_here = self.field.velocity(pos, self.time, self.phase)
+        self._sensed = (pos, self.time.copy())
+        sonar = self.task.sonar
+        true_ranges = sonar.cast(self.packed, pos, self.rotation)
+        if not sonar.noisy:
+            measured = true_ranges
+        elif rows is None:
+            measured = sonar.measure(true_ranges, self.rngs)
+        else:
+            measured = self.ranges.copy()
+            if len(rows):
+                measured[rows] = sonar.measure(true_ranges[rows], [self.rngs[i] for i in rows])
+        self.ranges, self.true_ranges = measured, true_ranges
+
+    def _sense_rows(self, rows: NDArray[np.int64], packed: PackedObstacles) -> None:
+        """:meth:`_sense` for ``rows`` only (the others did not move); ``packed``: the scene of
+        those rows (:meth:`_packed_rows`)."""
+        if self._sensed is None or len(rows) == self.n:
+            self._sense(rows)
+            return
+        pos = self.state[rows, :3]
+        rot = body_to_earth(self.state[rows, 3], self.state[rows, 4])
+        phase = None if self.phase is None else self.phase[rows]
+        # copies first: arrays handed out earlier (obs, infos) never change under the caller
+        self.rotation = self.rotation.copy()
+        self.current_here = self.current_here.copy()
+        self.rotation[rows] = rot
+        self.current_here[rows] = self.field.velocity(pos, self.time[rows], phase)
+        self._sensed[0][rows] = pos
+        self._sensed[1][rows] = self.time[rows]
+        sonar = self.task.sonar
+        true_ranges = sonar.cast(packed, pos, rot)
+        measured = sonar.measure(true_ranges, [self.rngs[i] for i in rows])
+        self.true_ranges = self.true_ranges.copy()
+        self.true_ranges[rows] = true_ranges
+        if sonar.noisy:
+            self.ranges = self.ranges.copy()
+            self.ranges[rows] = measured
+        else:
+            self.ranges = self.true_ranges
+
+    def step(self, action: FloatArray, skip: NDArray[np.bool_] | None = None) -> StepResult:
         """Advance every slot by ``dt`` with ``action`` (N, 2).
 
+        :param skip: slots whose step is thrown away (a vector env resets them right after):
+            they are stepped with the others but draw no sonar noise from their generators.
         :raises ValueError: a non-finite action.
         """
         action = np.asarray(action, dtype=np.float64).reshape(self.n, 2)
-        if not np.all(np.isfinite(action)):
+        action, over, finite = _clip_action(action)
+        if not finite:
             raise ValueError(f"action must be finite, got {action.tolist()}")
-        over = np.any(np.abs(action) > 1.0, axis=1)
         self.clipped += over
-        action = np.clip(action, -1.0, 1.0)
         task, dt = self.task, self.task.dt
         p0 = self.state[:, :3].copy()
-        d_prev = np.linalg.norm(self.goal - p0, axis=1)
-        new = integrate(self.state, action, self.field, self.time, dt, self.vehicle, self.phase)
-        p1 = new[:, :3]
-        seg = p1 - p0
-        seg_len = np.linalg.norm(seg, axis=1)
-        safe_len = np.where(seg_len > 0, seg_len, 1.0)
-        dirs = np.where(seg_len[:, None] > 0, seg / safe_len[:, None], np.array([1.0, 0.0, 0.0]))
+        # The current at the start of the step is the one sensed there after the last step
+        # (unless the state was changed from outside since).
+        sensed = self._sensed
+        c0 = None
+        if sensed is not None and _unchanged(sensed[0], p0, sensed[1], self.time):
+            c0 = self.current_here
+        new = integrate(self.state, action, self.field, self.time, dt, self.vehicle, self.phase, c0)
+        p1 = new[:, :3].copy()
+        seg, seg_len, safe_len, dirs, d_prev = _sweep(p0, p1, self.goal)
         reach = float(seg_len.max()) * (1.0 + 1e-9) + 1e-12
-        hit = raycast(self.packed, p0, dirs[:, None, :], reach)[:, 0]
-        collision = hit <= seg_len
-        goal_dist, s = segment_point_distance(p0, p1, self.goal)
-        success = (goal_dist <= task.goal_tolerance) & ~(collision & (hit < s * seg_len))
-        collision &= ~success
-        # An episode ends at the contact or closest-approach point, at the fraction of dt taken.
-        frac = np.where(success, s, np.where(collision, hit / safe_len, 1.0))
-        frac = np.clip(frac, 0.0, 1.0)
-        new[:, :3] = p0 + frac[:, None] * seg
+        hit = raycast(self.packed, p0, dirs, reach)[:, 0]
+        # (a compiled function calls only compiled functions of its own file: numba's cache
+        # does not notice edits in other files)
+        goal_dist, s = _segment_point(p0, p1, self.goal)
+        success, collision, frac = _resolve(
+            p0, seg, seg_len, safe_len, hit, goal_dist, s, task.goal_tolerance, new
+        )
         self.state = new
-        self.time = self.time + frac * dt
-        self.steps += 1
-        self.path_length += frac * seg_len
-        self.closest_approach = np.minimum(self.closest_approach, goal_dist)
-        pos = new[:, :3]
-        d_new = np.linalg.norm(self.goal - pos, axis=1)
+        pos = new[:, :3].copy()
         clearance = signed_distance(self.packed, pos)
-        self.min_clearance = np.minimum(self.min_clearance, clearance)
-        out = np.any((pos < self._lo) | (pos > self._hi), axis=1) & ~success & ~collision
-        timeout = self.time >= self.time_limit - 1e-9
-        self.success |= success
-        self.collision |= collision
-        self.out_of_domain |= out
-        w = task.reward
-        near = np.clip(1.0 - clearance / w.clearance_distance, 0.0, 1.0)
-        self.terms = {
-            "progress": w.progress * (d_prev - d_new),
-            "success": w.success * success,
-            "collision": w.collision * collision,
-            "clearance": w.clearance * near,
-            "time": w.time * frac * dt,
-        }
-        reward = sum(self.terms[k] for k in REWARD_TERMS)
-        self._sense()
-        terminated = success | collision
-        return StepResult(reward, terminated, (out | timeout) & ~terminated)
+        reward, terminated, truncated = _account(
+            pos, self.goal, frac, seg_len, goal_dist, clearance, d_prev, success, collision,
+            self.time, self.steps, self.path_length, self.closest_approach, self.min_clearance,
+            self.distance_to_goal, self._flags, self.time_limit, self._lo, self._hi, dt,
+            self._weights, self._terms,
+        )  # fmt: skip
+        self._sense(None if skip is None else np.flatnonzero(~skip))
+        return StepResult(reward, terminated, truncated)
+
+    def observation_rows(self) -> FloatArray:
+        """The observations of all slots as one float32 array (N, n_beams + 12): sonar ranges /
+        max range (row-major beams), goal (5), current (3), attitude (4)."""
+        rows, dist = _observe(
+            self.state, self.goal, self.rotation, self.current_here, self.ranges,
+            float(self.task.sonar.max_range), self._diag, float(self.vehicle.speed),
+            CURRENT_OBS_BOUND,
+        )  # fmt: skip
+        rows[:, -OBS_TAIL + 4] = np.exp(-dist / GOAL_NEAR_SCALE)
+        return rows
 
     def observation(self, i: int | None = None) -> dict[str, np.ndarray]:
-        """Observation of slot ``i`` (or of all slots, stacked, when ``i`` is None)."""
-        sl = slice(None) if i is None else slice(i, i + 1)
-        rot_t = np.swapaxes(self.rotation[sl], 1, 2)
-        vec = np.einsum("nij,nj->ni", rot_t, self.goal[sl] - self.state[sl, :3])
-        dist = np.linalg.norm(vec, axis=1)
-        unit = vec / np.where(dist > 0, dist, 1.0)[:, None]
-        goal = np.concatenate(
-            [
-                unit,
-                np.minimum(dist / self._diag, 1.0)[:, None],
-                np.exp(-dist / GOAL_NEAR_SCALE)[:, None],
-            ],
-            axis=1,
-        )
-        cur = np.einsum("nij,nj->ni", rot_t, self.current_here[sl]) / self.vehicle.speed
-        th, ps = self.state[sl, 3], self.state[sl, 4]
-        obs = {
-            "sonar": (self.ranges[sl] / self.task.sonar.max_range).astype(np.float32),
-            "goal": goal.astype(np.float32),
-            "current": np.clip(cur, -CURRENT_OBS_BOUND, CURRENT_OBS_BOUND).astype(np.float32),
-            "attitude": np.stack([np.sin(th), np.cos(th), np.sin(ps), np.cos(ps)], 1).astype(
-                np.float32
-            ),
-        }
-        return obs if i is None else {k: v[0] for k, v in obs.items()}
+        """Observation of slot ``i`` (or of all slots, stacked, when ``i`` is None).
+
+        The four arrays are views of one fresh float32 array (a new one at every call).
+        """
+        rows = self.observation_rows()
+        return split_observation(rows if i is None else rows[i], self.task.sonar.shape)
 
     def info(self, i: int) -> dict[str, Any]:
         """The ``info`` dict of slot ``i`` (keys: SPEC section 9, plus the true state)."""
-        pos = self.state[i, :3].copy()
+        state = self.state[i].copy()
+        success = bool(self.success[i])
+        terms = self._terms[:, i].tolist()
         return {
-            "success": bool(self.success[i]),
-            "is_success": bool(self.success[i]),
+            "success": success,
+            "is_success": success,
             "collision": bool(self.collision[i]),
             "out_of_domain": bool(self.out_of_domain[i]),
-            "position": pos,
+            "position": state[:3].copy(),
             "time": float(self.time[i]),
             "steps": int(self.steps[i]),
-            "distance_to_goal": float(np.linalg.norm(self.goal[i] - pos)),
+            "distance_to_goal": float(self.distance_to_goal[i]),
             "closest_approach": float(self.closest_approach[i]),
             "min_clearance": float(self.min_clearance[i]),
             "path_length": float(self.path_length[i]),
-            "reward_terms": {k: float(v[i]) for k, v in self.terms.items()},
+            "reward_terms": dict(zip(REWARD_TERMS, terms, strict=True)),
             "action_clipped": int(self.clipped[i]),
-            "state": self.state[i].copy(),
+            "state": state,
             "current": self.current_here[i].copy(),
-            "sonar_points": self.task.sonar.hit_points(
-                self.state[i, :3], self.rotation[i], self.true_ranges[i]
-            ),
+            # fixed shape, so Gymnasium's vector envs can merge infos; the hit points are
+            # Sonar.hit_points(position, body_to_earth(theta, psi), sonar_ranges)
+            "sonar_ranges": self.true_ranges[i].copy(),
         }
+
+
+def split_observation(rows: FloatArray, sonar_shape: tuple[int, int]) -> dict[str, np.ndarray]:
+    """The Dict observation from flat rows (:meth:`Batch.observation_rows`), as views.
+
+    :param rows: (n_beams + 12,) for one slot or (N, n_beams + 12) for N.
+    :param sonar_shape: ``(n_elevation, n_azimuth)``.
+    """
+    nb = sonar_shape[0] * sonar_shape[1]
+    lead = rows.shape[:-1]
+    return {
+        "sonar": rows[..., :nb].reshape(*lead, *sonar_shape),
+        "goal": rows[..., nb : nb + 5],
+        "current": rows[..., nb + 5 : nb + 8],
+        "attitude": rows[..., nb + 8 :],
+    }

@@ -10,8 +10,12 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from auvbench.envs._backend import dual, numba_available, numba_enabled
 from auvbench.envs._validate import check_positive
 from auvbench.envs.obstacles import PackedObstacles, raycast
+
+if numba_available():
+    from auvbench.envs import _numba_kernels as _nk
 
 FloatArray = NDArray[np.float64]
 
@@ -81,6 +85,31 @@ class Sonar:
         )
         return d.reshape(-1, 3)
 
+    @cached_property
+    def _body_t(self) -> FloatArray:
+        """:attr:`body_directions` transposed, (3, B), contiguous (the numba kernel's layout)."""
+        return np.ascontiguousarray(self.body_directions.T)
+
+    def directions(self, rotations: FloatArray) -> FloatArray:
+        """Earth-frame unit beam directions of N sonars, ``R @ d_body``, (N, B, 3).
+
+        Written out as ``(R[k, 0] d_x + R[k, 1] d_y) + R[k, 2] d_z`` (no BLAS), the operations of
+        the numba sonar kernel, so both backends cast the same rays.
+
+        :param rotations: (N, 3, 3) body-to-earth rotations.
+        """
+        bd = self.body_directions
+        r = rotations[:, None, :, :]  # (N, 1, 3, 3)
+        dirs = r[..., 0] * bd[None, :, 0, None]
+        dirs += r[..., 1] * bd[None, :, 1, None]
+        dirs += r[..., 2] * bd[None, :, 2, None]
+        return dirs
+
+    @property
+    def noisy(self) -> bool:
+        """Whether range noise or dropout is on (the scan then draws from the generators)."""
+        return self.noise_std != 0.0 or self.dropout != 0.0
+
     def scan(
         self,
         obstacles: PackedObstacles,
@@ -97,11 +126,32 @@ class Sonar:
         :return: ``(ranges (N, n_el, n_az) m, true_ranges (N, n_el, n_az) m)``; the first has the
             configured noise and dropout, the second is exact (for hit points and metrics).
         """
+        true_ranges = self.cast(obstacles, positions, rotations)
+        return self.measure(true_ranges, rngs), true_ranges
+
+    def cast(
+        self, obstacles: PackedObstacles, positions: FloatArray, rotations: FloatArray
+    ) -> FloatArray:
+        """The exact ranges of :meth:`scan` (no noise), (N, n_el, n_az) m."""
         n = positions.shape[0]
-        dirs = np.matmul(rotations[:, None, :, :], self.body_directions[None, :, :, None])[..., 0]
-        true_ranges = raycast(obstacles, positions, dirs, self.max_range).reshape(n, *self.shape)
-        if self.noise_std == 0.0 and self.dropout == 0.0:
-            return true_ranges, true_ranges
+        if numba_enabled():
+            spheres, boxes = obstacles.kernel_arrays
+            ranges = _nk.sonar_ranges(
+                spheres, boxes, positions, rotations, self._body_t, float(self.max_range)
+            )
+        else:
+            ranges = raycast(obstacles, positions, self.directions(rotations), self.max_range)
+        return ranges.reshape(n, *self.shape)
+
+    def measure(
+        self, true_ranges: FloatArray, rngs: Sequence[np.random.Generator] | None
+    ) -> FloatArray:
+        """The measured ranges of :meth:`scan`: ``true_ranges`` with the configured noise and
+        dropout, drawn from ``rngs[i]`` for vehicle i (``true_ranges`` itself when both are off).
+        """
+        if not self.noisy:
+            return true_ranges
+        n = true_ranges.shape[0]
         if rngs is None or len(rngs) != n:
             raise ValueError("Sonar.scan needs one generator per vehicle when noise is on")
         measured = true_ranges.copy()
@@ -112,7 +162,7 @@ class Sonar:
                 measured[i] = np.where(hit, np.clip(noisy, 0.0, self.max_range), self.max_range)
             if self.dropout > 0.0:
                 measured[i][rng.random(self.shape) < self.dropout] = self.max_range
-        return measured, true_ranges
+        return measured
 
     def hit_points(
         self, position: FloatArray, rotation: FloatArray, ranges: FloatArray
@@ -124,9 +174,29 @@ class Sonar:
         :param ranges: (n_el, n_az) exact ranges, m.
         :return: (K, 3), one row per beam that saw an echo within range (row-major beam order).
         """
-        r = ranges.reshape(-1)
-        hit = r < self.max_range
-        return position + r[hit, None] * (self.body_directions[hit] @ rotation.T)
+        return _hit_points(
+            np.asarray(position, dtype=float),
+            np.asarray(rotation, dtype=float),
+            np.ascontiguousarray(ranges, dtype=float).reshape(-1),
+            self.body_directions,
+            float(self.max_range),
+        )
+
+
+@dual
+def _hit_points(
+    position: FloatArray, rotation: FloatArray, ranges: FloatArray, body: FloatArray, limit: float
+) -> FloatArray:
+    """``position + r R d_body`` for the beams with ``r < limit`` (the rotation written out as
+    in :meth:`Sonar.directions`)."""
+    hit = ranges < limit
+    r = ranges[hit]
+    b = body[hit]
+    out = np.empty((r.shape[0], 3))
+    for k in range(3):
+        d = rotation[k, 0] * b[:, 0] + rotation[k, 1] * b[:, 1] + rotation[k, 2] * b[:, 2]
+        out[:, k] = position[k] + r * d
+    return out
 
 
 def _grid(n: int, fov: float) -> FloatArray:

@@ -20,7 +20,15 @@ from numpy.typing import NDArray
 from auvbench.envs._validate import check_finite, check_positive
 from auvbench.envs.current import CurrentField, MeanderingJet
 from auvbench.envs.kinematics import Vehicle
-from auvbench.envs.obstacles import Cuboid, Obstacle, PackedObstacles, Sphere, UShape, pack
+from auvbench.envs.obstacles import (
+    Cuboid,
+    Obstacle,
+    PackedObstacles,
+    Sphere,
+    UShape,
+    pack,
+    signed_distance,
+)
 from auvbench.envs.sonar import Sonar
 
 FloatArray = NDArray[np.float64]
@@ -38,15 +46,21 @@ class RewardWeights:
     """Weights of the named reward terms (each term is reported in ``info["reward_terms"]``)."""
 
     progress: float = 1.0
-    """Per metre of reduction of the distance to the goal."""
+    """Per metre of reduction of the distance d to the goal."""
+    progress_log: float = 1.0
+    """Per unit reduction of ``log(d + progress_log_eps)``: potential-based shaping that keeps a
+    strong signal in the last metre, where the 0.02 m tolerance is won or lost."""
+    progress_log_eps: float = 0.05
+    """Softening of the log-distance potential, m."""
     success: float = 50.0
     """Once, when the goal is reached."""
     collision: float = -50.0
     """Once, on collision."""
     clearance: float = -0.1
     """Per step at zero clearance, rising linearly from 0 at ``clearance_distance``."""
-    clearance_distance: float = 1.0
-    """Clearance below which the clearance penalty applies, m."""
+    clearance_distance: float = 0.5
+    """Clearance below which the clearance penalty applies, m (GNRON's goal is 0.72 m from the
+    sphere's surface, so 1 m would penalise the goal itself)."""
     time: float = -0.1
     """Per second of travel."""
 
@@ -54,6 +68,7 @@ class RewardWeights:
         for f in dataclasses.fields(self):
             check_finite(f"RewardWeights.{f.name}", getattr(self, f.name))
         check_positive("RewardWeights.clearance_distance", self.clearance_distance)
+        check_positive("RewardWeights.progress_log_eps", self.progress_log_eps)
 
 
 @dataclass(frozen=True)
@@ -94,6 +109,11 @@ class Scene:
 
 def check_outside(owner: str, obstacles: tuple[Obstacle, ...], **points: Any) -> None:
     """Raise ``ValueError`` naming the field if any named point is inside (or on) an obstacle."""
+    if not obstacles:
+        return
+    pts = np.asarray(list(points.values()), dtype=float)
+    if np.all(signed_distance(pack(obstacles), pts) > 0.0):  # one packed query; loop only to word
+        return
     for name, p in points.items():
         for i, ob in enumerate(obstacles):
             if float(ob.signed_distance(np.asarray([p], dtype=float))[0]) <= 0.0:

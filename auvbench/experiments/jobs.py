@@ -14,7 +14,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from auvbench.experiments.runs import clean_partial, is_complete, run_name, write_run
+from auvbench.experiments.runs import clean_partial, git_commit, is_complete, run_name, write_run
 
 #: Keys every job spec has.
 SPEC_KEYS = ("task", "planner", "label", "seed", "params", "episodes", "env", "save_paths")
@@ -101,6 +101,7 @@ def run_jobs(
     :param on_done: called with each finished folder.
     """
     runs_dir = str(runs_dir)
+    git_commit()  # record the commit of the code that runs, before any file is written
     clean_partial(Path(runs_dir))
     todo = [s for s in specs if not is_complete(job_dir(Path(runs_dir), s))]
     bar = _progress(len(todo), progress)

@@ -7,6 +7,7 @@ exists under its final name is whole; a rerun skips it.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import os
@@ -33,8 +34,10 @@ def run_name(task: str, planner: str, seed: int | str) -> str:
     return f"{task}__{planner}__{seed}"
 
 
+@functools.lru_cache(maxsize=1)
 def git_commit() -> str:
-    """The current git commit of the checkout, or ``"unknown"``."""
+    """The git commit of the checkout when first asked in this process (the code that runs), or
+    ``"unknown"``."""
     try:
         out = subprocess.run(
             ["git", "rev-parse", "HEAD"],

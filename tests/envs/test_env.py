@@ -146,8 +146,10 @@ def test_reward_is_the_sum_of_named_terms_and_progress_is_distance_gain() -> Non
         _, r, term, trunc, info = env.step(env.action_space.sample())
         assert set(info["reward_terms"]) == set(REWARD_TERMS)
         assert r == pytest.approx(sum(info["reward_terms"].values()))
-        assert info["reward_terms"]["progress"] == pytest.approx(d0 - info["distance_to_goal"])
-        d0 = info["distance_to_goal"]
+        d1 = info["distance_to_goal"]
+        log_gain = math.log((d0 + 0.05) / (d1 + 0.05))
+        assert info["reward_terms"]["progress"] == pytest.approx(d0 - d1 + log_gain)
+        d0 = d1
         if term or trunc:
             break
 
@@ -175,9 +177,10 @@ def test_info_carries_the_true_state() -> None:
     env = gym.make("auvbench/Clutter-v0", randomize=False)
     obs, info = env.reset(seed=0)
     for key in ("success", "collision", "position", "time", "distance_to_goal", "min_clearance",
-                "reward_terms", "state", "current", "sonar_points"):  # fmt: skip
+                "reward_terms", "state", "current", "sonar_ranges"):  # fmt: skip
         assert key in info
-    assert info["sonar_points"].ndim == 2 and info["sonar_points"].shape[1] == 3
+    assert info["sonar_ranges"].shape == (10, 24)
+    assert np.allclose(info["sonar_ranges"] / 10.0, obs["sonar"], atol=1e-6)  # no noise here
     pos, goal = info["position"], np.array([20.0, 20.0, 15.0])
     assert info["distance_to_goal"] == pytest.approx(np.linalg.norm(goal - pos))
     assert obs["goal"][3] == pytest.approx(

@@ -1,0 +1,329 @@
+"""The natively batched environment: N vehicles stepped in one call of the physics core.
+
+:class:`AUVVectorEnv` is a :class:`gymnasium.vector.VectorEnv` over one
+:class:`~auvbench.envs.physics.Batch` of N slots, the same core that :class:`AUVEnv` runs with one
+slot, so there is no second copy of any equation. Slot i behaves, bit for bit, like
+``gymnasium.make(id).reset(seed=seed + i)`` run alone, over whole episodes and autoresets
+(``tests/envs/test_vector_env.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from auvbench.envs import physics
+from auvbench.envs.tasks import Scene, Task, make_task
+
+
+class AUVVectorEnv(VectorEnv):
+    """N independent episodes of one task, stepped together (the fast path of the benchmark).
+
+    The MDP of every slot is that of :class:`~auvbench.envs.auv_env.AUVEnv` (see its docstring).
+
+    ## Spaces
+    ``single_observation_space``/``single_action_space`` are those of the single env;
+    ``observation_space`` is their batch (a ``Dict`` of arrays with a leading ``num_envs`` axis),
+    ``action_space`` is ``Box(-1, 1, (num_envs, 2), float32)``.
+
+    ## Seeding
+    As :class:`gymnasium.vector.SyncVectorEnv`: ``reset(seed=s)`` seeds slot i with ``s + i``
+    (a list gives one seed per slot, ``None`` keeps each slot's generator). Each slot has its own
+    generator (``seeding.np_random``, as ``Env.reset`` makes it), which draws that slot's scenes
+    and sonar noise and nothing else, so a slot's episodes do not depend on ``num_envs``.
+    ``episode_seeds`` (optional) is called as ``episode_seeds(i)`` before every reset of slot i,
+    also the automatic ones; when it returns a seed, the slot is reset with it (the generator is
+    made anew from it, after any ``reset(seed=...)``), like a single env wrapped to reseed every
+    episode, and ``info["episode_seed"]`` holds it (-1 before the first).
+
+    ## Autoreset
+    ``metadata["autoreset_mode"]`` is the mode given (Gymnasium's ``AutoresetMode``):
+
+    * ``NEXT_STEP`` (default, as ``SyncVectorEnv``): the step after a slot's episode ended resets
+      it instead of stepping it (reward 0, not terminated, not truncated; its action is ignored;
+      its info is the reset info);
+    * ``SAME_STEP``: a slot that ends is reset in the same step; the returned observation and
+      info are those of the new episode, and the last ones are in ``info["final_obs"]`` (object
+      array of observation dicts) and ``info["final_info"]`` (a dict of arrays), with the masks
+      ``_final_obs``/``_final_info`` (what the SB3 adapter uses);
+    * ``DISABLED``: no automatic reset; reset ended slots with
+      ``reset(options={"reset_mask": mask})`` before stepping them again.
+
+    ## Info
+    A dict of arrays with a leading ``num_envs`` axis and a ``_key`` mask per key (all True:
+    every slot reports every key), as Gymnasium vector envs merge the single envs' infos. Keys:
+    those of the single env, ``reward_terms`` as a dict of arrays; ``sonar_ranges`` (exact
+    ranges, (N, n_el, n_az), m) instead of the variable-length ``sonar_points``, which
+    :meth:`~auvbench.envs.sonar.Sonar.hit_points` rebuilds from ``state`` and them (pass
+    ``sonar_points=True`` for an object array of them as well, at some cost per step).
+
+    ## Arguments
+    ``AUVVectorEnv(task, num_envs, autoreset_mode=..., sonar_points=False, episode_seeds=None,
+    **overrides)``, or ``gymnasium.make_vec("auvbench/Clutter-v0", num_envs,
+    vectorization_mode="vector_entry_point", **kwargs)``.
+
+    :param task: a :class:`Task` or a registered task name.
+    :param num_envs: number of slots N.
+    :param autoreset_mode: ``AutoresetMode`` (or its string value).
+    :param sonar_points: also report ``info["sonar_points"]`` (object array of (K_i, 3)).
+    :param episode_seeds: optional ``slot -> seed`` called before every reset of a slot.
+    :param render_mode: only ``None`` (render a slot with ``AUVEnv`` and ``options={"scene"}``).
+    :param overrides: task fields to replace (an unknown key raises ``TypeError``).
+    """
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        task: Task | str = "GNRON",
+        num_envs: int = 1,
+        *,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        sonar_points: bool = False,
+        episode_seeds: Callable[[int], int] | None = None,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        if isinstance(task, str):
+            task = make_task(task, **overrides)
+        elif overrides:
+            task = task.replace(**overrides)
+        if not isinstance(num_envs, int | np.integer) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError(
+                f"AUVVectorEnv does not render; render_mode must be None, got {render_mode!r}"
+            )
+        self.task = task
+        self.num_envs = int(num_envs)
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
+        self.render_mode = None
+        self.sonar_points = bool(sonar_points)
+        self.episode_seeds = episode_seeds
+        self.single_observation_space = physics.observation_space(task)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.batch = physics.Batch(task, self.num_envs)
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._slot_seeds: list[int | None] = [None] * self.num_envs
+        self._episode_seed = np.full(self.num_envs, -1, dtype=np.int64)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._ended = np.zeros(self.num_envs, dtype=bool)
+        self._started = False
+        self._every = np.ones(self.num_envs, dtype=bool)  # the info masks: every slot reports
+
+    # ---------------------------------------------------------------------------------- API
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Reset every slot (or those of ``options["reset_mask"]``).
+
+        :param seed: ``None``, an int (slot i gets ``seed + i``) or one seed (or None) per slot.
+        :param options: ``{"reset_mask": (N,) bool}`` resets only those slots (the others keep
+            running); ``{"scene": Scene}`` starts every reset slot on that scene.
+        :return: the batched observation and info.
+        """
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, int | np.integer):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed must be an int or {n} seeds, got {len(seeds)}")
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            slots = np.arange(n)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (n,) or mask.dtype != np.bool_:
+                raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},)")
+            slots = np.flatnonzero(mask)
+            if not self._started and len(slots) < n:
+                raise RuntimeError("the first reset must reset every slot")
+        for i in slots:
+            if seeds[i] is not None:
+                self._rngs[i], self._slot_seeds[i] = seeding.np_random(seeds[i])
+        self._reset_slots(slots, options.get("scene"))
+        self._started = True
+        self._autoreset[slots] = False
+        self._ended[slots] = False
+        return self._observation(), self._infos()
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[
+        dict[str, np.ndarray], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict
+    ]:
+        """Step every slot with its action (N, 2), autoresetting as ``autoreset_mode`` says."""
+        reward, terminated, truncated, final = self._step_arrays(actions)
+        infos: dict[str, Any] = {}
+        if final is not None:
+            ended, rows, values = final
+            done = np.zeros(self.num_envs, dtype=bool)
+            done[ended] = True
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for k, i in enumerate(ended):
+                final_obs[i] = physics.split_observation(rows[k], self.task.sonar.shape)
+            infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+            infos["final_info"], infos["_final_info"] = _expand(values, ended, done), done.copy()
+        obs = self._observation()
+        infos.update(self._with_masks(self._values()))
+        return obs, reward, terminated, truncated, infos
+
+    def _step_arrays(self, actions: np.ndarray) -> tuple:
+        """The physics and autoreset part of :meth:`step`, without building the infos.
+
+        :return: ``(reward, terminated, truncated, final)``; ``final`` is None unless the mode is
+            ``SAME_STEP`` and some slots ended: then ``(ended slots, their last observation rows
+            (k, D), their last info values, see :meth:`_values`)``.
+        """
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        n = self.num_envs
+        actions = np.asarray(actions, dtype=np.float64).reshape(n, 2)
+        mode = self.autoreset_mode
+        pending = np.flatnonzero(self._autoreset) if mode == AutoresetMode.NEXT_STEP else ()
+        if mode == AutoresetMode.DISABLED and self._ended.any():
+            raise RuntimeError(
+                f"slots {np.flatnonzero(self._ended).tolist()} ended; reset them with "
+                "reset(options={'reset_mask': ...}) before stepping (autoreset_mode DISABLED)"
+            )
+        skip = None
+        if len(pending):
+            skip = self._autoreset.copy()
+            actions = actions.copy()
+            actions[skip] = 0.0  # ignored, as SyncVectorEnv ignores them
+        result = self.batch.step(actions, skip)
+        reward = result.reward
+        terminated, truncated = result.terminated, result.truncated
+        if len(pending):
+            self._reset_slots(pending, None)
+            reward[pending] = 0.0
+            terminated[pending] = False
+            truncated[pending] = False
+        done = terminated | truncated
+        final = None
+        if mode == AutoresetMode.SAME_STEP and done.any():
+            ended = np.flatnonzero(done)
+            final = (ended, self.batch.observation_rows()[ended], self._values(ended))
+            self._reset_slots(ended, None)
+        self._autoreset = done
+        if mode == AutoresetMode.DISABLED:
+            self._ended = done.copy()
+        return reward, terminated, truncated, final
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Nothing to release."""
+
+    # ------------------------------------------------------------------------------ helpers
+
+    @property
+    def np_random_seed(self) -> tuple[int | None, ...]:
+        """The seed of each slot's generator (None where it was never seeded)."""
+        return tuple(self._slot_seeds)
+
+    def _reset_slots(self, slots: NDArray[np.int64], scene: Scene | None) -> None:
+        """Start new episodes in ``slots``: one scene drawn from each slot's generator."""
+        if len(slots) == 0:
+            return
+        scenes, rngs = [], []
+        for i in slots:
+            s = None if self.episode_seeds is None else self.episode_seeds(int(i))
+            if s is not None:
+                self._rngs[i], self._slot_seeds[i] = seeding.np_random(int(s))
+                self._episode_seed[i] = int(s)
+            elif self._rngs[i] is None:
+                self._rngs[i], self._slot_seeds[i] = seeding.np_random()
+            rng = self._rngs[i]
+            scenes.append(scene if scene is not None else self.task.sample(rng))
+            rngs.append(rng)
+        self.batch.reset_slots(np.asarray(slots, dtype=np.int64), scenes, rngs)
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        return physics.split_observation(self.batch.observation_rows(), self.task.sonar.shape)
+
+    def _infos(self) -> dict[str, Any]:
+        """The batched info of the present state (fresh arrays, every mask True)."""
+        return self._with_masks(self._values())
+
+    def _values(self, rows: NDArray[np.int64] | None = None) -> dict[str, Any]:
+        """The info values of the present state, one row per slot of ``rows`` (default: all);
+        fresh arrays, ``reward_terms`` a dict of them."""
+        b = self.batch
+        sl: Any = slice(None) if rows is None else rows
+        terms = b._terms[:, sl]
+        success = b.success[sl].copy()
+        state = b.state[sl].copy()
+        values: dict[str, Any] = {
+            "success": success,
+            "is_success": success.copy(),
+            "collision": b.collision[sl].copy(),
+            "out_of_domain": b.out_of_domain[sl].copy(),
+            "position": state[:, :3].copy(),
+            "time": b.time[sl].copy(),
+            "steps": b.steps[sl].copy(),
+            "distance_to_goal": b.distance_to_goal[sl].copy(),
+            "closest_approach": b.closest_approach[sl].copy(),
+            "min_clearance": b.min_clearance[sl].copy(),
+            "path_length": b.path_length[sl].copy(),
+            "reward_terms": {k: terms[j].copy() for j, k in enumerate(physics.REWARD_TERMS)},
+            "action_clipped": b.clipped[sl].copy(),
+            "state": state,
+            "current": b.current_here[sl].copy(),
+            "sonar_ranges": b.true_ranges[sl].copy(),
+        }
+        idx = range(self.num_envs) if rows is None else rows
+        if self.sonar_points:
+            sonar = self.task.sonar
+            points = np.empty(len(idx), dtype=object)
+            for k, i in enumerate(idx):
+                points[k] = sonar.hit_points(b.state[i, :3], b.rotation[i], b.true_ranges[i])
+            values["sonar_points"] = points
+        if self.episode_seeds is not None:
+            values["episode_seed"] = self._episode_seed[sl].copy()
+        return values
+
+    def _with_masks(self, values: dict[str, Any]) -> dict[str, Any]:
+        """``values`` of every slot with a ``_key`` mask (all True) per key, in place."""
+        every = self._every
+        for key in list(values):
+            if key == "reward_terms":
+                for k in physics.REWARD_TERMS:
+                    values[key][f"_{k}"] = every.copy()
+            values[f"_{key}"] = every.copy()
+        return values
+
+
+def _expand(values: dict[str, Any], rows: NDArray[np.int64], mask: NDArray[np.bool_]) -> dict:
+    """Values of the slots ``rows`` as full-size arrays (zeros / None elsewhere) with the masks
+    ``mask``, as Gymnasium's ``_add_info`` builds ``final_info`` from the ended slots only."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        if isinstance(value, dict):
+            out[key] = _expand(value, rows, mask)
+        else:
+            full = (
+                np.full(len(mask), None, dtype=object)
+                if value.dtype == object
+                else np.zeros((len(mask), *value.shape[1:]), dtype=value.dtype)
+            )
+            full[rows] = value
+            out[key] = full
+        out[f"_{key}"] = mask.copy()
+    return out

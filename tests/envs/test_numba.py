@@ -1,0 +1,263 @@
+"""The numba backend against the numpy reference: the same numbers, bit for bit (the meandering
+jet to 1e-15, as numpy's SIMD ``tanh`` and libm's differ in the last bit), and the switch."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import auvbench  # noqa: F401
+from auvbench.envs import _backend
+from auvbench.envs.current import MeanderingJet, NoCurrent, UniformCurrent
+from auvbench.envs.kinematics import (
+    Vehicle,
+    body_to_earth,
+    body_velocity_to_earth,
+    integrate,
+    segment_point_distance,
+    wrap_angle,
+)
+from auvbench.envs.obstacles import (
+    Cuboid,
+    Sphere,
+    UShape,
+    pack,
+    raycast,
+    segment_hits,
+    signed_distance,
+    stack_packed,
+)
+from auvbench.envs.sonar import Sonar
+
+pytestmark = pytest.mark.skipif(not _backend.numba_available(), reason="numba not installed")
+
+
+def both(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` under the numba and the numpy backend."""
+    with _backend.use_backend("numba"):
+        a = fn(*args, **kwargs)
+    with _backend.use_backend("numpy"):
+        b = fn(*args, **kwargs)
+    return a, b
+
+
+def assert_bits(a, b) -> None:
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.shape == b.shape and a.dtype == b.dtype
+    # bit patterns, so that -0.0 vs 0.0 or one NaN payload vs another would show
+    assert np.ascontiguousarray(a).tobytes() == np.ascontiguousarray(b).tobytes(), np.max(
+        np.abs(a - b)
+    )
+
+
+def random_obstacles(rng: np.random.Generator) -> list:
+    obs: list = []
+    for _ in range(rng.integers(0, 6)):
+        obs.append(Sphere(tuple(rng.uniform(-5, 5, 3)), float(rng.uniform(0.3, 2.0))))
+    for _ in range(rng.integers(0, 4)):
+        obs.append(
+            Cuboid.from_euler(
+                tuple(rng.uniform(-5, 5, 3)),
+                tuple(rng.uniform(0.2, 2.0, 3)),
+                *rng.uniform(-math.pi, math.pi, 3),
+            )
+        )
+    if rng.random() < 0.5:
+        obs.append(UShape(tuple(rng.uniform(-4, 4, 3)), tuple(rng.normal(size=3))))
+    return obs
+
+
+def rays(rng: np.random.Generator, obstacles: list, n: int, b: int) -> tuple:
+    """Origins (some inside obstacles, some on box planes) and unit directions (some with
+    exact +-0 components)."""
+    o = rng.uniform(-7, 7, (n, 3))
+    for i, ob in enumerate(obstacles[: n // 3]):
+        o[i] = ob.centroid if isinstance(ob, Sphere) else ob.primitives()[0].center
+    d = rng.normal(size=(n, b, 3))
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    axes = np.concatenate([np.eye(3), -np.eye(3), np.where(np.eye(3) == 1, 1.0, -0.0)])
+    d[:, : len(axes)] = axes[: min(b, len(axes))]
+    boxes = [p for ob in obstacles for p in ob.primitives() if isinstance(p, Cuboid)]
+    if boxes and n > 2:  # on a face plane of an axis-aligned-ish box frame
+        box = boxes[0]
+        o[-1] = np.asarray(box.center) + box.rotation_matrix @ np.array(box.half_extents)
+    return o, d
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_raycast_signed_distance_and_segments_agree_bit_for_bit(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    obstacles = random_obstacles(rng)
+    packed = pack(obstacles)
+    o, d = rays(rng, obstacles, 9, 40)
+    for limit in (3.0, 12.0, np.inf):
+        a, b = both(raycast, packed, o, d, limit)
+        assert_bits(a, b)
+        assert np.all(a <= limit)
+    assert_bits(*both(signed_distance, packed, o))
+    p1 = o + rng.normal(scale=4.0, size=o.shape)
+    assert_bits(*both(segment_hits, packed, o, p1))
+    assert_bits(*both(segment_hits, packed, o, o))  # zero-length segments
+
+
+def test_misses_and_origins_inside() -> None:
+    packed = pack([Sphere((5.0, 0.0, 0.0), 1.0), Cuboid((0.0, 5.0, 0.0), (1.0, 1.0, 1.0))])
+    o = np.array([[-20.0, 0.0, 0.0], [5.0, 0.2, 0.0], [0.0, 5.5, 0.5], [0.0, 0.0, 0.0]])
+    d = np.array([[[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]] * 4)
+    with _backend.use_backend("numba"):
+        r = raycast(packed, o, d, 7.5)
+    assert np.all(r[0] == 7.5) and np.all(r[1:3] == 0.0)  # behind / beside; inside -> 0
+    assert r[3, 1] == 4.0  # straight at the box face
+    assert_bits(r, both(raycast, packed, o, d, 7.5)[1])
+
+
+def test_per_slot_scenes_with_padding_agree_and_match_each_scene_alone() -> None:
+    rng = np.random.default_rng(7)
+    scenes = [random_obstacles(rng) for _ in range(6)] + [[]]  # the last slot is empty
+    packs = [pack(s) for s in scenes]
+    stacked = stack_packed(packs)
+    assert stacked.has_inactive
+    o, d = rays(rng, scenes[0], len(scenes), 30)
+    for fn, args in (
+        (raycast, (o, d, 9.0)),
+        (raycast, (o, d, np.inf)),
+        (signed_distance, (o,)),
+        (segment_hits, (o, o + 3.0)),
+    ):
+        a, b = both(fn, stacked, *args)
+        assert_bits(a, b)
+        for i, p in enumerate(packs):  # slot i alone, shared form, same bits
+            rows = tuple(x[i : i + 1] for x in args if isinstance(x, np.ndarray))
+            rest = tuple(x for x in args if not isinstance(x, np.ndarray))
+            for backend in _backend.BACKENDS:
+                with _backend.use_backend(backend):
+                    assert_bits(fn(p, *rows, *rest)[0], a[i])
+    assert np.all(a[-1] == np.inf) if fn is signed_distance else True
+    with _backend.use_backend("numba"):
+        assert signed_distance(stacked, o)[-1] == np.inf  # empty slot: never near
+        assert np.all(raycast(stacked, o, d, np.inf)[-1] == np.inf)
+    # replacing slots (a vector env's autoreset) equals stacking anew, padding grown as needed
+    bigger = pack(random_obstacles(np.random.default_rng(99)) + [Sphere((9.0, 9, 9), 1.0)] * 6)
+    swapped = stacked.with_slots([1, 6], [bigger, packs[0]])
+    restacked = stack_packed([packs[0], bigger, *packs[2:6], packs[0]])
+    for backend in _backend.BACKENDS:
+        with _backend.use_backend(backend):
+            assert_bits(raycast(swapped, o, d, 9.0), raycast(restacked, o, d, 9.0))
+            assert_bits(signed_distance(swapped, o), signed_distance(restacked, o))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_sonar_scan_agrees_bit_for_bit(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    sonar = Sonar()
+    packs = [pack(random_obstacles(rng)) for _ in range(4)]
+    pos = rng.uniform(-6, 6, (4, 3))
+    rot = body_to_earth(rng.uniform(-1, 1, 4), rng.uniform(-4, 4, 4))
+    for scene in (packs[0], stack_packed(packs)):
+        (a, ta), (b, tb) = both(sonar.scan, scene, pos, rot)
+        assert_bits(a, b) and assert_bits(ta, tb)
+    # the numpy path casts the rays of Sonar.directions; the kernel turns the beams itself
+    with _backend.use_backend("numpy"):
+        ref = raycast(packs[0], pos, sonar.directions(rot), sonar.max_range)
+    with _backend.use_backend("numba"):
+        assert_bits(sonar.cast(packs[0], pos, rot).reshape(4, -1), ref)
+        pts = sonar.hit_points(pos[0], rot[0], sonar.cast(packs[0], pos, rot)[0])
+    with _backend.use_backend("numpy"):
+        assert_bits(pts, sonar.hit_points(pos[0], rot[0], sonar.cast(packs[0], pos, rot)[0]))
+
+
+def test_kinematics_agree_bit_for_bit() -> None:
+    rng = np.random.default_rng(3)
+    theta, psi = rng.uniform(-1, 1, 50), rng.uniform(-9, 9, 50)
+    assert_bits(*both(body_to_earth, theta, psi))
+    assert_bits(*both(body_velocity_to_earth, theta, psi, 1.5, 0.2))
+    assert_bits(*both(wrap_angle, rng.uniform(-50, 50, 200)))
+    p0, p1, g = rng.normal(size=(3, 50, 3))
+    for a, b in zip(*both(segment_point_distance, p0, p1, g), strict=True):
+        assert_bits(a, b)
+    state = np.column_stack([rng.normal(size=(50, 3)), theta, psi])
+    action = rng.uniform(-1, 1, (50, 2))
+    for field in (NoCurrent(), UniformCurrent((0.3, -0.2, 0.0))):
+        for vehicle in (Vehicle(), Vehicle(max_rate=None)):
+            args = (state, action, field, np.zeros(50), 0.1, vehicle)
+            assert_bits(*both(integrate, *args))
+    # non-array arguments fall back to numpy under either backend
+    assert_bits(*both(body_to_earth, [0.1, 0.2], [0.3, 0.4]))
+
+
+def test_meandering_jet_agrees_to_the_last_bit_of_tanh() -> None:
+    rng = np.random.default_rng(4)
+    jet = MeanderingJet(length_scale=2.0, peak_speed=1.3, y0=1.0)
+    p, t, ph = rng.uniform(-6, 6, (500, 3)), rng.uniform(0, 60, 500), rng.uniform(0, 7, 500)
+    a, b = both(jet.velocity, p, t, ph)
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
+    assert np.all(a[:, 2] == 0) and np.abs(a).max() > 0.5
+    a, b = both(jet.velocity, p, 3.0)  # scalar time, the field's own phase
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
+
+
+def _rollout(env_id: str, steps: int, **kw) -> tuple[np.ndarray, np.ndarray]:
+    env = gym.make(env_id, **kw)
+    env.reset(seed=1)
+    acts = np.random.default_rng(0).uniform(-1, 1, (steps, 2))
+    states, obs_rows = [], []
+    for a in acts:
+        obs, _, term, trunc, info = env.step(a.astype(np.float32))
+        states.append(info["state"])
+        obs_rows.append(np.concatenate([v.ravel() for v in obs.values()]))
+        if term or trunc:
+            env.reset()
+    return np.array(states), np.array(obs_rows)
+
+
+def test_episodes_agree_between_backends() -> None:
+    # still water: every operation is in both backends' common IEEE subset -> identical
+    still = {"current": NoCurrent()}
+    (s1, o1), (s2, o2) = both(_rollout, "auvbench/Random-v0", 150, **still)
+    assert_bits(s1, s2) and assert_bits(o1, o2)
+    # in the jet, tanh's last bit makes states drift apart by round-off only
+    (s1, _), (s2, _) = both(_rollout, "auvbench/Clutter-v0", 150)
+    np.testing.assert_allclose(s1, s2, rtol=0, atol=1e-12)
+
+
+def test_backend_switch() -> None:
+    assert _backend.get_backend() in _backend.BACKENDS
+    before = _backend.get_backend()
+    with _backend.use_backend("numpy"):
+        assert _backend.get_backend() == "numpy" and not _backend.numba_enabled()
+    assert _backend.get_backend() == before
+    with pytest.raises(ValueError, match="backend"):
+        _backend.set_backend("cuda")
+
+
+def _run(code: str, **env: str) -> str:
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, **env},
+        timeout=120,
+    )
+    return out.stdout.strip()
+
+
+def test_env_var_and_missing_numba_select_numpy() -> None:
+    probe = (
+        "import auvbench, gymnasium as gym; from auvbench.envs import _backend;"
+        "e = gym.make('auvbench/UTrap-v0'); e.reset(seed=0); [e.step(e.action_space.sample())"
+        " for _ in range(5)]; print(_backend.get_backend(), _backend.numba_available())"
+    )
+    assert _run(probe, AUVBENCH_NUMBA="0") == "numpy True"
+    # numba not importable: silently numpy, and set_backend("numba") says why it cannot
+    blocked = "import sys; sys.modules['numba'] = None; " + probe
+    assert _run(blocked) == "numpy False"
+    with pytest.raises(subprocess.CalledProcessError) as err:
+        _run(blocked + "; _backend.set_backend('numba')")
+    assert "needs numba" in err.value.stderr

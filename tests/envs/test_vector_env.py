@@ -1,0 +1,357 @@
+"""The natively batched env: slot i equals the single env bit for bit (whole episodes, every
+autoreset mode), Gymnasium vector-env checks, seeding, and SB3's VecEnv contract."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import auvbench  # noqa: F401
+from auvbench.envs import _backend
+from auvbench.envs.auv_env import AUVEnv
+from auvbench.envs.sb3_vec_env import AUVSB3VecEnv
+from auvbench.envs.vector_env import AUVVectorEnv
+
+# Short episodes (time limit 3 s = 30 steps) so every slot goes through several autoresets;
+# range noise and beam dropout on, so the order in which each slot's generator is used counts.
+SHORT = {"time_limit": 3.0}
+NOISY = {"sonar": auvbench.envs.Sonar(noise_std=0.05, dropout=0.1)}
+CASES = [
+    ("auvbench/Random-v0", {**SHORT, **NOISY}),  # spheres, boxes, cups; per-slot padding
+    ("auvbench/Clutter-v0", SHORT),
+    ("auvbench/UTrap-v0", {**SHORT, "randomize": False, "max_rate": None}),
+]
+
+
+def _bits(a: np.ndarray) -> bytes:
+    return np.ascontiguousarray(a).tobytes()
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Bit-for-bit equality of observations / info values (arrays, scalars, dicts)."""
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        a, b = np.asarray(a), np.asarray(b)
+        return a.shape == b.shape and a.dtype == b.dtype and _bits(a) == _bits(b)
+    return type(a) is type(b) and (a == b or (a != a and b != b))
+
+
+def _points(task_sonar: Any, info: dict[str, Any]) -> np.ndarray:
+    """The single env's sonar hit points, from its fixed-shape ``sonar_ranges``."""
+    from auvbench.envs.kinematics import body_to_earth
+
+    st = info["state"]
+    rot = body_to_earth(st[3:4], st[4:5])[0]
+    return task_sonar.hit_points(st[:3], rot, info["sonar_ranges"])
+
+
+def _slot_info(infos: dict[str, Any], i: int) -> dict[str, Any]:
+    """Slot i of a batched info, every mask checked True."""
+    out = {}
+    for key, value in infos.items():
+        if key.startswith("_"):
+            continue
+        assert infos[f"_{key}"][i], key
+        out[key] = _slot_info(value, i) if isinstance(value, dict) else value[i]
+    return out
+
+
+def _assert_info_matches(vec: dict[str, Any], single: dict[str, Any]) -> None:
+    for key, value in single.items():
+        if key in ("sonar_points", "terminal_observation"):  # compared by the callers
+            continue
+        got = vec[key]
+        if isinstance(value, dict):
+            assert _same({k: float(v) for k, v in got.items()}, value), key
+        elif isinstance(value, np.ndarray):
+            assert _same(got, value), key
+        else:
+            assert _same(type(value)(got), value) and np.asarray(got).dtype.kind == (
+                np.asarray(value).dtype.kind
+            ), key
+
+
+def _actions(seed: int, steps: int, n: int) -> np.ndarray:
+    # out-of-range actions too, so the clipping counter is compared
+    return np.random.default_rng(seed).uniform(-1.3, 1.3, (steps, n, 2)).astype(np.float32)
+
+
+@pytest.fixture(params=["default", "numpy"])
+def backend(request: pytest.FixtureRequest):
+    """The default backend (numba when installed), and the numpy reference."""
+    if request.param == "default":
+        yield request.param
+    else:
+        with _backend.use_backend("numpy"):
+            yield request.param
+
+
+@pytest.mark.parametrize(("env_id", "kw"), CASES)
+def test_next_step_slots_equal_single_envs_over_episodes(
+    env_id: str, kw: dict, backend: str
+) -> None:
+    n, steps, seed = 3, 120, 11
+    acts = _actions(0, steps, n)
+    vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+    assert vec.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    singles = [gym.make(env_id, **kw) for _ in range(n)]
+    vobs, vinfo = vec.reset(seed=seed)
+    pending = [False] * n
+    episodes = [0] * n
+    for i, env in enumerate(singles):
+        obs, info = env.reset(seed=seed + i)
+        assert _same({k: v[i] for k, v in vobs.items()}, obs)
+        _assert_info_matches(_slot_info(vinfo, i), info)
+    for t in range(steps):
+        if t in (10, 17):  # reset one slot by hand, so the slots' episodes end at different steps
+            i = 0 if t == 10 else 2
+            vobs, vinfo = vec.reset(options={"reset_mask": np.arange(n) == i})
+            obs, info = singles[i].reset()
+            pending[i] = False
+            assert _same({k: v[i] for k, v in vobs.items()}, obs)
+            _assert_info_matches(_slot_info(vinfo, i), info)
+        vobs, vrew, vterm, vtrunc, vinfo = vec.step(acts[t])
+        for i, env in enumerate(singles):
+            if pending[i]:  # NEXT_STEP: this step resets the slot
+                obs, info = env.reset()
+                rew, term, trunc = 0.0, False, False
+                episodes[i] += 1
+            else:
+                obs, rew, term, trunc, info = env.step(acts[t, i])
+            assert _same({k: v[i] for k, v in vobs.items()}, obs), (t, i)
+            assert vrew[i] == rew and vterm[i] == term and vtrunc[i] == trunc, (t, i)
+            _assert_info_matches(_slot_info(vinfo, i), info)
+            pending[i] = term or trunc
+    assert min(episodes) >= 2, episodes  # the comparison went through autoresets
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.DISABLED])
+def test_same_step_and_disabled_modes_equal_single_envs(mode: AutoresetMode) -> None:
+    env_id, kw = CASES[0]
+    n, steps, seed = 2, 80, 5
+    acts = _actions(1, steps, n)
+    vec = AUVVectorEnv("Random", n, autoreset_mode=mode, sonar_points=True, **kw)
+    assert vec.metadata["autoreset_mode"] is mode
+    singles = [gym.make(env_id, **kw) for _ in range(n)]
+    vec.reset(seed=seed)
+    for i, env in enumerate(singles):
+        env.reset(seed=seed + i)
+    ended = 0
+    for t in range(steps):
+        vobs, vrew, vterm, vtrunc, vinfo = vec.step(acts[t])
+        done = vterm | vtrunc
+        for i, env in enumerate(singles):
+            obs, rew, term, trunc, info = env.step(acts[t, i])
+            assert vrew[i] == rew and vterm[i] == term and vtrunc[i] == trunc
+            if mode == AutoresetMode.SAME_STEP:
+                # as SyncVectorEnv: the final_* keys exist when some slot ended, masked by it
+                assert ("final_obs" in vinfo) == done.any()
+                if done.any():
+                    assert vinfo["_final_obs"][i] == vinfo["_final_info"][i] == done[i]
+                if done[i]:
+                    ended += 1
+                    assert _same(vinfo["final_obs"][i], obs)
+                    final = _slot_info(vinfo["final_info"], i)
+                    _assert_info_matches(final, info)
+                    assert _same(final["sonar_points"], _points(vec.task.sonar, info))
+                    obs, info = env.reset()
+            assert _same({k: v[i] for k, v in vobs.items()}, obs), (t, i)
+            _assert_info_matches(_slot_info(vinfo, i), info)
+            assert _same(_slot_info(vinfo, i)["sonar_points"], _points(vec.task.sonar, info))
+        if mode == AutoresetMode.SAME_STEP:
+            if done.any():  # the slots that did not end hold zeros, as _add_info leaves them
+                assert not vinfo["final_info"]["steps"][~done].any()
+                assert all(o is None for o in vinfo["final_obs"][~done])
+        elif done.any():
+            with pytest.raises(RuntimeError, match="reset_mask"):
+                vec.step(acts[t])
+            vobs, vinfo = vec.reset(options={"reset_mask": done})
+            for i in np.flatnonzero(done):
+                ended += 1
+                obs, info = singles[i].reset()
+                assert _same({k: v[i] for k, v in vobs.items()}, obs)
+                _assert_info_matches(_slot_info(vinfo, i), info)
+    assert ended >= 3
+
+
+def test_results_do_not_depend_on_num_envs() -> None:
+    acts = _actions(2, 70, 5)
+    runs = []
+    for n in (2, 5):
+        vec = AUVVectorEnv("Random", n, **SHORT, **NOISY)
+        obs, _ = vec.reset(seed=42)
+        frames = [obs["sonar"][:2].copy()]
+        for t in range(70):
+            obs, rew, *_ = vec.step(acts[t, :n])
+            frames.append(np.concatenate([obs["sonar"][:2].ravel(), rew[:2]]))
+        runs.append(frames)
+    assert all(_same(a, b) for a, b in zip(*runs, strict=True))
+    # different seeds, different slots
+    vec = AUVVectorEnv("Random", 2)
+    obs, _ = vec.reset(seed=42)
+    assert not _same(obs["goal"][0], obs["goal"][1])
+
+
+def test_vector_env_checks() -> None:
+    n = 4
+    vec = gym.make_vec("auvbench/Clutter-v0", num_envs=n, vectorization_mode="vector_entry_point")
+    assert isinstance(vec.unwrapped, AUVVectorEnv) and vec.num_envs == n
+    assert vec.spec is not None and vec.spec.id == "auvbench/Clutter-v0"
+    single = gym.make("auvbench/Clutter-v0")
+    assert vec.single_observation_space == single.observation_space
+    assert vec.single_action_space == single.action_space
+    assert vec.observation_space == gym.vector.utils.batch_space(single.observation_space, n)
+    assert vec.action_space.shape == (n, 2) and vec.action_space.dtype == np.float32
+    # reset: same seed, same data; returned arrays are fresh (never reused by later calls)
+    obs1, info1 = vec.reset(seed=3)
+    assert vec.observation_space.contains(obs1)
+    obs2, info2 = vec.reset(seed=3)
+    assert _same(obs1, obs2) and _same(info1, info2) and obs1["sonar"] is not obs2["sonar"]
+    vec.action_space.seed(0)
+    for _ in range(40):
+        action = vec.action_space.sample()
+        obs, rew, term, trunc, info = vec.step(action)
+        assert vec.observation_space.contains(obs)
+        assert rew.shape == (n,) and rew.dtype == np.float64
+        assert term.shape == trunc.shape == (n,) and term.dtype == trunc.dtype == np.bool_
+        assert info["is_success"].dtype == np.bool_ and info["_is_success"].all()
+        assert info["sonar_ranges"].shape == (n, 10, 24) and "sonar_points" not in info
+    assert _same(obs1, obs2)  # untouched by the steps
+    assert vec.unwrapped.np_random_seed == (3, 4, 5, 6)
+    # Gymnasium's vector wrappers read the declared autoreset mode
+    stats = gym.wrappers.vector.RecordEpisodeStatistics(
+        gym.make_vec(
+            "auvbench/GNRON-v0", num_envs=2, vectorization_mode="vector_entry_point", time_limit=2.0
+        )  # fmt: skip
+    )
+    stats.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for _ in range(25):
+            *_, info = stats.step(np.zeros((2, 2), np.float32))
+    assert list(stats.length_queue) == [20, 20]
+    with pytest.raises(TypeError, match="bogus"):
+        AUVVectorEnv("GNRON", 2, bogus=1)
+    with pytest.raises(ValueError, match="num_envs"):
+        AUVVectorEnv("GNRON", 0)
+    with pytest.raises(RuntimeError, match="reset"):
+        AUVVectorEnv("GNRON", 1).step(np.zeros((1, 2)))
+    with pytest.raises(ValueError, match="finite"):
+        vec.step(np.full((n, 2), np.nan))
+
+
+def test_episode_seeds_reproduce_reseeded_single_envs() -> None:
+    counter = {0: iter(range(100, 200)), 1: iter(range(500, 600))}
+    vec = AUVVectorEnv("Clutter", 2, episode_seeds=lambda i: next(counter[i]), time_limit=1.0)
+    obs, info = vec.reset()
+    assert info["episode_seed"].tolist() == [100, 500]
+    for _ in range(11):  # ten steps end the episode, the eleventh resets (NEXT_STEP)
+        obs, *_, info = vec.step(np.zeros((2, 2), np.float32))
+    assert info["episode_seed"].tolist() == [101, 501]
+    ref, _ = AUVEnv("Clutter", time_limit=1.0).reset(seed=501)
+    assert _same({k: v[1] for k, v in obs.items()}, ref)
+
+
+# --------------------------------------------------------------------------- SB3 adapter
+
+
+def _dummy(task: str, n: int, seed: int, **kw: Any):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    venv = DummyVecEnv([lambda: AUVEnv(task, **kw) for _ in range(n)])
+    venv.seed(seed)
+    return venv
+
+
+def test_sb3_adapter_equals_dummy_vec_env(backend: str) -> None:
+    n, steps, seed = 3, 100, 7
+    kw = {**SHORT, **NOISY}
+    native = AUVSB3VecEnv("Random", n, seed, step_infos="all", sonar_points=True, **kw)
+    dummy = _dummy("Random", n, seed, **kw)
+    acts = _actions(3, steps, n)
+    assert _same(native.reset(), dummy.reset())
+    for a, b in zip(native.reset_infos, dummy.reset_infos, strict=True):
+        _assert_info_matches(a, b)
+    ends = 0
+    for t in range(steps):
+        o1, r1, d1, i1 = native.step(acts[t])
+        o2, r2, d2, i2 = dummy.step(acts[t])
+        assert _same(o1, o2) and _same(r1, r2) and _same(d1, d2)
+        assert all(v.flags.c_contiguous for v in o1.values())
+        for a, b in zip(i1, i2, strict=True):
+            assert a.keys() - {"sonar_points"} == b.keys()
+            _assert_info_matches(a, b)
+            assert _same(a["sonar_points"], _points(native.task.sonar, b))
+            assert a["TimeLimit.truncated"] == b["TimeLimit.truncated"]
+            if "terminal_observation" in b:
+                ends += 1
+                assert _same(a["terminal_observation"], b["terminal_observation"])
+        for a, b in zip(native.reset_infos, dummy.reset_infos, strict=True):
+            _assert_info_matches(a, b)
+    assert ends >= 6
+
+
+def test_sb3_adapter_contract() -> None:
+    from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
+
+    venv = AUVSB3VecEnv("auvbench/GNRON-v0", 2, seed=0, time_limit=1.5)
+    assert isinstance(venv, VecEnv) and venv.num_envs == 2 and venv.render_mode is None
+    assert venv.observation_space == AUVEnv("GNRON").observation_space
+    assert venv.get_attr("task") == [venv.task, venv.task]
+    assert venv.get_attr("num_envs", indices=[1]) == [2]
+    assert venv.env_is_wrapped(gym.Wrapper) == [False, False]
+    assert not venv.has_attr("no_such_attribute")
+    with pytest.raises(ValueError, match="all at once"):
+        venv.set_attr("sonar_points", True, indices=[0])
+    venv.set_attr("sonar_points", False)
+    obs = venv.reset()
+    assert venv.seed(5) == [5, 6]
+    again = venv.reset()
+    assert not _same(obs, again)  # seeds 5, 6 differ from 0, 1 ...
+    assert _same(again, AUVSB3VecEnv("GNRON", 2, seed=5, time_limit=1.5).reset())  # ... once
+    monitor = VecMonitor(venv, info_keywords=("is_success", "collision"))
+    monitor.reset()
+    for t in range(16):
+        _, rew, done, infos = monitor.step(np.zeros((2, 2), np.float32))
+        assert rew.dtype == np.float32 and done.dtype == np.bool_
+        if t < 14:
+            assert not done.any() and infos[0] == {"TimeLimit.truncated": False}
+        if t == 14:  # 1.5 s: the 15th step truncates both episodes
+            assert done.all()
+            for info in infos:
+                assert info["TimeLimit.truncated"] and info["is_success"] is False
+                assert info["episode"]["l"] == 15 and "terminal_observation" in info
+                assert set(info["terminal_observation"]) == set(obs)
+    with pytest.raises(ValueError, match="step_infos"):
+        AUVSB3VecEnv("GNRON", 1, step_infos="some")
+    norm = VecNormalize(AUVSB3VecEnv("GNRON", 2, seed=1), norm_obs_keys=["goal", "current"])
+    norm.reset()
+    norm.step(np.zeros((2, 2), np.float32))
+
+
+def test_ppo_trains_on_the_native_vec_env() -> None:
+    import torch
+    from stable_baselines3 import PPO
+
+    torch.set_num_threads(1)
+    venv = AUVSB3VecEnv("GNRON", 4, seed=0, time_limit=2.0)
+    model = PPO("MultiInputPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, seed=0,
+                device="cpu", policy_kwargs={"net_arch": [16]})  # fmt: skip
+    model.learn(total_timesteps=128)
+    assert model.num_timesteps == 128 and len(model.ep_info_buffer) == 0
+    assert len(model.ep_success_buffer) == 4  # the 20-step episodes of the 4 envs ended once
+
+
+def test_gymnasium_sync_vector_env_merges_single_env_infos() -> None:
+    # every info value has a fixed shape, so SyncVectorEnv can stack the slots' infos
+    env = gym.vector.SyncVectorEnv([lambda: gym.make("auvbench/Clutter-v0") for _ in range(3)])
+    env.reset(seed=0)
+    for _ in range(5):
+        _, _, _, _, infos = env.step(env.action_space.sample())
+    assert infos["sonar_ranges"].shape == (3, 10, 24) and infos["position"].shape == (3, 3)
