@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +39,8 @@ class Cell:
     task: str
     method: str
     runs: dict[int, list[dict[str, Any]]]
+    records: dict[int, dict[str, Any]] = field(default_factory=dict)
+    """Per-episode planner records by episode seed (``records.json``; the reference's times)."""
 
     @property
     def episodes(self) -> list[dict[str, Any]]:
@@ -58,17 +61,34 @@ def load_cells(runs_dir: Path) -> dict[tuple[str, str], Cell]:
         task, method, seed = parts
         cell = cells.setdefault((task, method), Cell(task, method, {}))
         cell.runs[int(seed)] = read_episodes(d / "episodes.csv")
+        if (d / "records.json").is_file():
+            try:
+                records = json.loads((d / "records.json").read_text())
+            except ValueError as exc:
+                raise RunDataError(f"{d / 'records.json'}: {exc}") from None
+            cell.records.update({int(k): v for k, v in records.items()})
     return cells
 
 
 def attach_reference(cells: dict[tuple[str, str], Cell], reference: str = "reference") -> None:
-    """Fill each episode's ``time_ratio`` (travel time / the reference's time on the same seed)
-    from the reference method's cell of the same task, where both succeeded."""
+    """Fill each episode's ``time_ratio``: travel time / the reference time of the same seed.
+
+    The reference time is the time-optimal reference's own (its refined point-mass path, from
+    its ``records.json``: Zermelo's constant-speed vehicle, the physical limit); where no record
+    exists, the travel time of its replay in the env. Only successful episodes get a ratio.
+    """
     for (task, _), cell in cells.items():
         ref_cell = cells.get((task, reference))
         if ref_cell is None:
             continue
-        ref = {e["seed"]: e["travel_time"] for e in ref_cell.episodes if e["success"]}
+        ref = {
+            seed: rec["time"]
+            for seed, rec in ref_cell.records.items()
+            if rec.get("success") and rec.get("time")
+        }
+        for e in ref_cell.episodes:
+            if e["success"] and e["seed"] not in ref:
+                ref[e["seed"]] = e["travel_time"]
         for e in cell.episodes:
             if math.isnan(e["time_ratio"]) and e["success"] and e["seed"] in ref:
                 e["time_ratio"] = e["travel_time"] / ref[e["seed"]]
