@@ -1,0 +1,469 @@
+"""PPO settings: one dataclass, loaded from YAML with literal values only and strict validation.
+
+The YAML file (``hyperparams.yaml`` beside this module, shipped as package data) has a
+``default`` section, one optional section per task name (``GNRON``, ``UTrap``, ``Clutter``,
+``Random``) and a ``quick`` section (a small budget for tests and smoke runs). The settings of a
+task are ``default``, then the task's section, then (with ``quick=True``) ``quick``, then explicit
+overrides; each layer replaces whole values (a nested ``net_arch`` is replaced, not merged).
+
+Values are YAML literals (``yaml.safe_load``, never ``eval``). A schedule is data::
+
+    learning_rate: {schedule: linear, start: 3.0e-4, end: 0.0}
+
+and so is the goal-tolerance curriculum (see :class:`Curriculum`)::
+
+    curriculum: {start: 0.5, end: 0.02, factor: 0.5, promote_at: 0.8, window: 100}
+
+An unknown key, a wrong type or an out-of-range value raises :class:`ConfigError` naming the
+field, e.g. ``GNRON.learning_rte: unknown field``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Union
+
+import yaml
+
+#: The hyperparameter file shipped with the package.
+DEFAULT_HYPERPARAMS = Path(__file__).with_name("hyperparams.yaml")
+#: Section names that are not task names.
+SPECIAL_SECTIONS = ("default", "quick")
+#: Activation functions a config may name (the names are also used by the safe model format).
+ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+#: Observation keys of the environment (``norm_obs_keys`` must be a subset).
+OBS_KEYS = ("sonar", "goal", "current", "attitude")
+
+
+class ConfigError(ValueError):
+    """A hyperparameter file or override is invalid; the message names the field."""
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A value that changes over training, written as data (SB3 calls it with the remaining
+    progress, 1 at the start of training and 0 at the end)."""
+
+    schedule: Literal["linear", "constant"]
+    """``linear``: from ``start`` to ``end``; ``constant``: always ``start``."""
+    start: float
+    """Value at the start of training."""
+    end: float = 0.0
+    """Value at the end of training (``linear`` only)."""
+
+    def __call__(self, progress_remaining: float) -> float:
+        """The value at ``progress_remaining`` (1 -> 0)."""
+        if self.schedule == "constant":
+            return float(self.start)
+        return float(self.end + (self.start - self.end) * progress_remaining)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The YAML/JSON form."""
+        return {"schedule": self.schedule, "start": self.start, "end": self.end}
+
+
+@dataclass(frozen=True)
+class Curriculum:
+    """A goal-tolerance curriculum, written as data.
+
+    Training episodes start with ``goal_tolerance = start``. Whenever the success rate of the
+    last ``window`` training episodes run at the current tolerance reaches ``promote_at``, the
+    tolerance becomes ``max(end, tolerance * factor)`` and the window starts empty again; at
+    ``end`` it stays. Evaluation always uses the task's own tolerance, which must equal ``end``
+    (checked when training starts). Logic: :class:`auvbench.agents.curriculum.ToleranceCurriculum`.
+    """
+
+    start: float
+    """Goal tolerance of the first training episodes, m."""
+    end: float
+    """Final goal tolerance, m (the task's evaluation tolerance)."""
+    factor: float = 0.5
+    """Each promotion multiplies the tolerance by this, in (0, 1)."""
+    promote_at: float = 0.8
+    """Promote when the window's success rate is at least this, in (0, 1]."""
+    window: int = 100
+    """Training episodes (at the current tolerance) the success rate is taken over."""
+
+    def __post_init__(self) -> None:
+        if not self.end > 0.0:
+            raise ConfigError(f"end: must be > 0, got {self.end!r}")
+        if not self.start >= self.end:
+            raise ConfigError(f"start: must be >= end ({self.end!r}), got {self.start!r}")
+        if not 0.0 < self.factor < 1.0:
+            raise ConfigError(f"factor: must be in (0, 1), got {self.factor!r}")
+        if not 0.0 < self.promote_at <= 1.0:
+            raise ConfigError(f"promote_at: must be in (0, 1], got {self.promote_at!r}")
+        if self.window < 1:
+            raise ConfigError(f"window: must be >= 1, got {self.window!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The YAML/JSON form."""
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """Every setting of a PPO training run (SB3 names where SB3 has one)."""
+
+    # --- PPO (stable_baselines3.PPO arguments) ---
+    learning_rate: float | Schedule = 3e-4
+    """Adam step size, or a schedule."""
+    n_steps: int = 128
+    """Rollout length per env (the rollout buffer holds ``n_steps * n_envs`` transitions)."""
+    batch_size: int = 256
+    """Minibatch size."""
+    n_epochs: int = 10
+    """Passes over each rollout buffer."""
+    gamma: float = 0.99
+    """Discount factor."""
+    gae_lambda: float = 0.95
+    """GAE lambda."""
+    clip_range: float | Schedule = 0.2
+    """PPO clipping parameter, or a schedule."""
+    ent_coef: float = 0.0
+    """Entropy bonus coefficient."""
+    vf_coef: float = 0.5
+    """Value loss coefficient."""
+    max_grad_norm: float = 0.5
+    """Gradient clipping norm."""
+    target_kl: float | None = None
+    """Early stop of an update's epochs above this KL divergence (``None``: off)."""
+    # --- policy network (MultiInputPolicy) ---
+    net_arch: dict[str, list[int]] = field(default_factory=lambda: {"pi": [64, 64], "vf": [64, 64]})
+    """Hidden layer sizes of the actor (``pi``) and critic (``vf``)."""
+    activation: Literal["tanh", "relu", "elu", "leaky_relu"] = "tanh"
+    """Activation function of the hidden layers."""
+    log_std_init: float = 0.0
+    """Initial log standard deviation of the Gaussian actions."""
+    ortho_init: bool = True
+    """Orthogonal initialisation of the layers (SB3 default)."""
+    # --- VecNormalize ---
+    norm_obs: bool = True
+    """Normalise observations with running statistics."""
+    norm_obs_keys: list[str] | None = field(default_factory=lambda: ["goal", "current", "attitude"])
+    """Observation keys to normalise (``None``: all). The sonar is left out by default: it is
+    already in [0, 1] and most beams read 1 most of the time, so their running variance is
+    near zero and normalisation would turn a rare echo into a clipped spike."""
+    norm_reward: bool = True
+    """Scale rewards by the running standard deviation of the discounted return."""
+    clip_obs: float = 10.0
+    """Clip normalised observations to +-this."""
+    clip_reward: float = 10.0
+    """Clip normalised rewards to +-this."""
+    # --- run ---
+    n_envs: int = 16
+    """Parallel envs (in one process with ``vec="dummy"``)."""
+    total_timesteps: int = 1_000_000
+    """Training steps (summed over envs)."""
+    eval_freq: int = 20_000
+    """Evaluate every this many training steps (summed over envs; divided by ``n_envs`` for
+    SB3's per-env callback count)."""
+    n_eval_episodes: int = 20
+    """Evaluation episodes per evaluation: the first ``n_eval_episodes`` of ``EVAL_SEEDS``."""
+    checkpoint_freq: int = 50_000
+    """Save a checkpoint every this many training steps (summed over envs)."""
+    env: dict[str, Any] = field(default_factory=dict)
+    """Task overrides for training and evaluation (literal values; ``reward`` may be a mapping
+    of :class:`~auvbench.envs.tasks.RewardWeights` fields)."""
+    curriculum: Curriculum | None = None
+    """Goal-tolerance curriculum of the training episodes (``None``: train at the task's
+    tolerance throughout)."""
+
+    def __post_init__(self) -> None:
+        _check_values(self)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON/YAML-ready form (schedules as mappings)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = (
+                value.to_dict() if isinstance(value, (Schedule, Curriculum)) else _plain(value)
+            )
+        return out
+
+    def replace(self, **overrides: Any) -> PPOConfig:
+        """A validated copy with ``overrides`` (same checks as the YAML file)."""
+        return from_mapping({**self.to_dict(), **overrides}, where="override")
+
+    def sb3_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of ``stable_baselines3.PPO`` (without policy, env, seed, device)."""
+        names = (
+            "learning_rate",
+            "n_steps",
+            "batch_size",
+            "n_epochs",
+            "gamma",
+            "gae_lambda",
+            "clip_range",
+            "ent_coef",
+            "vf_coef",
+            "max_grad_norm",
+            "target_kl",
+        )
+        return {n: getattr(self, n) for n in names}
+
+    def policy_kwargs(self) -> dict[str, Any]:
+        """``policy_kwargs`` in JSON form (activation by name; see :func:`activation_class`)."""
+        return {
+            "net_arch": {k: list(v) for k, v in self.net_arch.items()},
+            "activation_fn": self.activation,
+            "log_std_init": self.log_std_init,
+            "ortho_init": self.ortho_init,
+        }
+
+
+def activation_class(name: str) -> type:
+    """The torch module class of an activation named in :data:`ACTIVATIONS`."""
+    from torch import nn
+
+    classes = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
+    if name not in classes:
+        raise ConfigError(f"activation: unknown activation {name!r}; valid: {list(classes)}")
+    return classes[name]
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+# --------------------------------------------------------------------------- type checks
+
+
+def _type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin in (Union, types.UnionType):
+        return " or ".join(_type_name(a) for a in typing.get_args(tp))
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if tp is type(None):
+        return "null"
+    if tp is Schedule:
+        return "a schedule {schedule, start, end}"
+    if tp is Curriculum:
+        return "a curriculum {start, end, factor, promote_at, window}"
+    if origin is not None:
+        return str(tp).replace("typing.", "")
+    return getattr(tp, "__name__", str(tp))
+
+
+def _convert(value: Any, tp: Any, where: str) -> Any:
+    """Check ``value`` against the annotation ``tp`` and return it in its dataclass form."""
+    origin = typing.get_origin(tp)
+    if tp is Any:
+        return value
+    if origin in (Union, types.UnionType):
+        errors = []
+        for option in typing.get_args(tp):
+            try:
+                return _convert(value, option, where)
+            except ConfigError as exc:
+                errors.append(str(exc))
+        # A value of the right type but out of range (e.g. nan): report that, not the type.
+        specific = [e for e in errors if not e.startswith(f"{where}: expected")]
+        raise ConfigError(
+            specific[0] if specific else f"{where}: expected {_type_name(tp)}, got {value!r}"
+        )
+    if origin is Literal:
+        if value in typing.get_args(tp) and isinstance(value, str):
+            return value
+        raise ConfigError(f"{where}: expected {_type_name(tp)}, got {value!r}")
+    if tp is type(None):
+        if value is None:
+            return None
+        raise ConfigError(f"{where}: expected null, got {value!r}")
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        raise ConfigError(f"{where}: expected a boolean, got {value!r}")
+    if tp is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        raise ConfigError(f"{where}: expected an integer, got {value!r}")
+    if tp is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if not math.isfinite(value):
+                raise ConfigError(f"{where}: must be finite, got {value!r}")
+            return float(value)
+        raise ConfigError(f"{where}: expected a number, got {value!r}")
+    if tp is str:
+        if isinstance(value, str):
+            return value
+        raise ConfigError(f"{where}: expected a string, got {value!r}")
+    if tp in (Schedule, Curriculum):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}: expected {_type_name(tp)}, got {value!r}")
+        return _dataclass_from(tp, value, where)
+    if origin is list:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where}: expected a list, got {value!r}")
+        (item,) = typing.get_args(tp)
+        return [_convert(v, item, f"{where}[{i}]") for i, v in enumerate(value)]
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}: expected a mapping, got {value!r}")
+        key_tp, item_tp = typing.get_args(tp)
+        out = {}
+        for k, v in value.items():
+            _convert(k, key_tp, f"{where} key {k!r}")
+            out[k] = _convert(v, item_tp, f"{where}.{k}")
+        return out
+    raise ConfigError(f"{where}: unsupported type {tp!r}")  # pragma: no cover (a code bug)
+
+
+def _dataclass_from(cls: type, mapping: dict[str, Any], where: str) -> Any:
+    if not isinstance(mapping, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {mapping!r}")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    for key in mapping:
+        if key not in names:
+            raise ConfigError(f"{where}.{key}: unknown field; valid: {sorted(names)}")
+    kwargs = {k: _convert(v, hints[k], f"{where}.{k}") for k, v in mapping.items()}
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}.{exc}") from None
+    except TypeError as exc:  # a missing required field
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def _check_values(cfg: PPOConfig) -> None:
+    """Range checks; the message starts with the field name (the caller prefixes the section)."""
+
+    def positive(name: str, value: float, allow_zero: bool = False) -> None:
+        if value < 0 or (value == 0 and not allow_zero):
+            raise ConfigError(f"{name}: must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+
+    for name in ("n_steps", "batch_size", "n_epochs", "n_envs", "total_timesteps"):
+        positive(name, getattr(cfg, name))
+    for name in ("eval_freq", "n_eval_episodes", "checkpoint_freq"):
+        positive(name, getattr(cfg, name), allow_zero=True)
+    for name in ("vf_coef", "max_grad_norm", "clip_obs", "clip_reward"):
+        positive(name, getattr(cfg, name))
+    positive("ent_coef", cfg.ent_coef, allow_zero=True)
+    for name in ("gamma", "gae_lambda"):
+        value = getattr(cfg, name)
+        if not 0.0 < value <= 1.0:
+            raise ConfigError(f"{name}: must be in (0, 1], got {value!r}")
+    for name in ("learning_rate", "clip_range"):
+        value = getattr(cfg, name)
+        ends = (value.start, value.end) if isinstance(value, Schedule) else (value,)
+        if isinstance(value, Schedule):
+            positive(f"{name}.start", value.start)
+            positive(f"{name}.end", value.end, allow_zero=True)
+        else:
+            positive(name, ends[0])
+    if cfg.target_kl is not None:
+        positive("target_kl", cfg.target_kl)
+    from auvbench.envs.tasks import EVAL_SEEDS
+
+    if cfg.n_eval_episodes > len(EVAL_SEEDS):
+        raise ConfigError(
+            f"n_eval_episodes: at most {len(EVAL_SEEDS)} (the evaluation seeds), "
+            f"got {cfg.n_eval_episodes}"
+        )
+    if cfg.n_steps * cfg.n_envs < 2:
+        raise ConfigError("n_steps: n_steps * n_envs must be > 1 (advantage normalisation)")
+    if cfg.batch_size > cfg.n_steps * cfg.n_envs:
+        raise ConfigError(
+            f"batch_size: {cfg.batch_size} exceeds the rollout buffer "
+            f"n_steps * n_envs = {cfg.n_steps * cfg.n_envs}"
+        )
+    if set(cfg.net_arch) != {"pi", "vf"}:
+        raise ConfigError(
+            f"net_arch: needs exactly the keys 'pi' and 'vf', got {list(cfg.net_arch)}"
+        )
+    for key, sizes in cfg.net_arch.items():
+        for i, size in enumerate(sizes):
+            positive(f"net_arch.{key}[{i}]", size)
+    if cfg.norm_obs_keys is not None:
+        for i, key in enumerate(cfg.norm_obs_keys):
+            if key not in OBS_KEYS:
+                raise ConfigError(
+                    f"norm_obs_keys[{i}]: unknown observation key {key!r}; valid: {list(OBS_KEYS)}"
+                )
+    if cfg.env.get("randomize", True) is not True:
+        raise ConfigError("env.randomize: training uses the randomised task form; must be true")
+
+
+def from_mapping(mapping: dict[str, Any], where: str = "config") -> PPOConfig:
+    """A validated :class:`PPOConfig` from a plain mapping (e.g. one YAML section, merged).
+
+    :param mapping: field -> literal value.
+    :param where: prefix of error messages (the section name).
+    :raises ConfigError: unknown key, wrong type or out-of-range value, naming the field.
+    """
+    return _dataclass_from(PPOConfig, mapping, where)
+
+
+def read_yaml(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Parse a hyperparameter file with ``yaml.safe_load`` and check its section names.
+
+    :raises ConfigError: not a mapping of sections, or an unknown section.
+    """
+    from auvbench.envs.tasks import TASKS
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
+    valid = [*SPECIAL_SECTIONS, *TASKS]
+    for section, body in data.items():
+        if section not in valid:
+            raise ConfigError(f"{path}: {section}: unknown section; valid: {valid}")
+        if not isinstance(body, dict):
+            raise ConfigError(f"{path}: {section}: expected a mapping, got {body!r}")
+    return data
+
+
+def load_config(
+    task: str,
+    path: str | Path | None = None,
+    quick: bool = False,
+    overrides: dict[str, Any] | None = None,
+) -> PPOConfig:
+    """The resolved settings of ``task``: ``default`` < task section < ``quick`` < overrides.
+
+    :param task: task name (``"UTrap"`` or ``"auvbench/UTrap-v0"``; a name without a section
+        gets the defaults).
+    :param path: hyperparameter YAML file (default: the packaged ``hyperparams.yaml``).
+    :param quick: apply the ``quick`` section (a small budget).
+    :param overrides: field -> value, applied last.
+    :raises ConfigError: an invalid file, section or value (the message names the field).
+    """
+    path = DEFAULT_HYPERPARAMS if path is None else Path(path)
+    data = read_yaml(path)
+    short = task.removeprefix("auvbench/").removesuffix("-v0")
+    merged: dict[str, Any] = {}
+    layers = [("default", data.get("default", {})), (short, data.get(short, {}))]
+    if quick:
+        layers.append(("quick", data.get("quick", {})))
+    layers.append(("override", overrides or {}))
+    for name, layer in layers:
+        # Validate each layer on its own so the message names the section that is wrong.
+        for key, value in layer.items():
+            _check_field(key, value, name)
+        merged.update(layer)
+    return from_mapping(merged, where=short)
+
+
+def _check_field(key: str, value: Any, where: str) -> None:
+    hints = typing.get_type_hints(PPOConfig)
+    if key not in hints:
+        raise ConfigError(f"{where}.{key}: unknown field; valid: {sorted(hints)}")
+    _convert(value, hints[key], f"{where}.{key}")

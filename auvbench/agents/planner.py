@@ -1,0 +1,159 @@
+"""A trained PPO agent as a :class:`~auvbench.baselines.base.Planner`, like the scripted ones."""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from auvbench.agents.safe_io import (
+    MANIFEST_FILE,
+    ObsNormalizer,
+    SafeFormatError,
+    load_safe,
+    spaces_equal,
+)
+from auvbench.baselines.base import Planner
+from auvbench.envs import physics
+from auvbench.envs.tasks import Scene, Task
+
+
+class PPOPlanner(Planner):
+    """A PPO policy that reads only the observation (normalised as in training) and acts.
+
+    Load from a safe agent folder (:mod:`auvbench.agents.safe_io`; nothing is unpickled)::
+
+        planner = PPOPlanner("runs/UTrap__ppo__3/agent")
+
+    or, for your own runs only, from an SB3 ``.zip`` with its ``VecNormalize`` pickle, which can
+    run code when loaded and therefore needs ``trust_pickle=True``::
+
+        planner = PPOPlanner("runs/UTrap__ppo__3/model.zip", trust_pickle=True)
+
+    :param model: a safe agent folder (holding ``manifest.json``) or an SB3 ``.zip``.
+    :param trust_pickle: allow unpickling an SB3 zip and a VecNormalize ``.pkl``.
+    :param vecnormalize: with a zip: the VecNormalize pickle (default: ``vecnormalize.pkl``
+        beside the zip, or the checkpoint's ``*_vecnormalize_<N>_steps.pkl``); ``False``: the
+        model was trained without normalisation.
+    :param manifest_sha256: with a safe folder: optional pinned SHA-256 of its manifest.
+    :param deterministic: default of ``predict``'s ``deterministic`` (the mean action).
+    """
+
+    name = "ppo"
+
+    def __init__(
+        self,
+        model: str | Path,
+        trust_pickle: bool = False,
+        vecnormalize: str | Path | bool | None = None,
+        manifest_sha256: str | None = None,
+        deterministic: bool = True,
+    ) -> None:
+        path = Path(model)
+        self.deterministic = deterministic
+        self.meta: dict[str, Any] = {}
+        if path.is_dir():
+            if not (path / MANIFEST_FILE).is_file():
+                raise SafeFormatError(f"{path}: no {MANIFEST_FILE}; not a safe agent folder")
+            agent = load_safe(path, manifest_sha256)
+            self.policy, self.normalizer, self.meta = agent.policy, agent.normalizer, agent.meta
+        elif path.suffix == ".zip":
+            if not trust_pickle:
+                raise PermissionError(
+                    f"{path} is an SB3 zip, which is unpickled on loading and can run code; "
+                    "load a safe agent folder instead, or pass trust_pickle=True "
+                    "(CLI: --trust-pickle) for a file you made yourself"
+                )
+            self.policy, self.normalizer = _load_trusted_zip(path, vecnormalize)
+        elif not path.exists():
+            raise FileNotFoundError(f"no agent at {path}")
+        else:
+            raise ValueError(f"{path}: expected a safe agent folder or an SB3 .zip")
+        self.policy.set_training_mode(False)
+
+    @classmethod
+    def from_model(cls, model: Any, vec_normalize: Any = None, deterministic: bool = True) -> Any:
+        """A planner around an in-memory SB3 model (e.g. right after training).
+
+        :param model: an SB3 ``PPO``.
+        :param vec_normalize: its training ``VecNormalize`` (statistics are copied), or ``None``.
+        """
+        planner = cls.__new__(cls)
+        planner.policy = model.policy
+        planner.normalizer = (
+            None if vec_normalize is None else ObsNormalizer.from_vec_normalize(vec_normalize)
+        )
+        planner.deterministic = deterministic
+        planner.meta = {}
+        planner.policy.set_training_mode(False)
+        return planner
+
+    @property
+    def observation_space(self) -> Any:
+        """The observation space the policy was trained on."""
+        return self.policy.observation_space
+
+    def reset(self, task: Task, seed: int | None = None, scene: Scene | None = None) -> None:
+        """Check that ``task``'s observations fit the policy, then start an episode.
+
+        :raises ValueError: the task's observation space differs from the training one.
+        """
+        super().reset(task, seed=seed, scene=scene)
+        space = physics.observation_space(task)
+        if not spaces_equal(space, self.policy.observation_space):
+            raise ValueError(
+                f"task {task.name!r} has observation space {space}, but the agent was trained "
+                f"on {self.policy.observation_space}"
+            )
+
+    def normalize(self, observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The observation as the policy saw it in training."""
+        return observation if self.normalizer is None else self.normalizer.normalize(observation)
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool | None = None,
+        info: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, Any]:
+        """The policy's action for a raw (un-normalised) observation.
+
+        :param observation: the env's Dict observation (single or batched).
+        :param deterministic: the mean action (default: the constructor's setting); stochastic
+            actions draw from torch's global generator.
+        :param info: ignored (a learned planner reads only the observation).
+        :return: ``(action float32, None)``.
+        """
+        det = self.deterministic if deterministic is None else deterministic
+        action, _ = self.policy.predict(self.normalize(observation), deterministic=det)
+        return np.asarray(action, dtype=np.float32), None
+
+
+def _load_trusted_zip(path: Path, vecnormalize: str | Path | bool | None) -> tuple[Any, Any]:
+    """Policy and normalisation of an SB3 zip (unpickles; the caller has opted in)."""
+    from stable_baselines3 import PPO
+
+    model = PPO.load(path, device="cpu")
+    if vecnormalize is False:
+        return model.policy, None
+    if vecnormalize is None or vecnormalize is True:
+        candidates = [path.with_name("vecnormalize.pkl")]
+        stem = path.stem  # e.g. ppo_20000_steps -> ppo_vecnormalize_20000_steps
+        prefix, sep, rest = stem.partition("_")
+        if sep and rest.endswith("_steps"):
+            candidates.insert(0, path.with_name(f"{prefix}_vecnormalize_{rest}.pkl"))
+        found = [c for c in candidates if c.is_file()]
+        if not found:
+            raise FileNotFoundError(
+                f"no VecNormalize statistics beside {path} (looked for "
+                f"{', '.join(c.name for c in candidates)}); pass vecnormalize=<path>, or "
+                "vecnormalize=False if the model was trained without normalisation"
+            )
+        vecnormalize = found[0]
+    with open(vecnormalize, "rb") as f:
+        vec = pickle.load(f)  # noqa: S301  (trust_pickle=True was given)
+    return model.policy, ObsNormalizer.from_vec_normalize(vec)

@@ -1,0 +1,902 @@
+"""PPO training on the randomised form of a task: seeded, logged, checkpointed and resumable.
+
+One run = one task x one seed, in one folder ``<out>/<task>__ppo__<seed>/``::
+
+    run.json            resolved config, exact command, git commit, versions, timings, resumes
+    tb/                 TensorBoard logs (``tensorboard --logdir <run>/tb``)
+    monitor/            per-episode training records (SB3 Monitor CSV, with each episode's seed)
+    checkpoints/        ppo_<N>_steps.zip + ppo_vecnormalize_<N>_steps.pkl (resume points),
+                        + ppo_curriculum_<N>_steps.json with a curriculum (its state)
+    eval/               evaluations.npz (SB3 EvalCallback) and eval_curve.csv (ours, see below)
+    model.zip           final SB3 model     } trusted forms, for your own use (pickles)
+    vecnormalize.pkl    final VecNormalize  }
+    agent/              final agent in the safe format (:mod:`auvbench.agents.safe_io`)
+
+Seeds. ``seed`` seeds Python, NumPy and torch (``set_random_seed``) and the policy. Training
+episodes reset with seeds drawn by :class:`TrainSeeds` from a generator keyed on the run seed, the
+env's rank and the step count at which the (re)started training began; every one is below
+:data:`~auvbench.envs.tasks.TRAIN_SEED_LIMIT`, so none is an evaluation seed. The evaluation env
+resets with the first ``n_eval_episodes`` of :data:`~auvbench.envs.tasks.EVAL_SEEDS`, in order, at
+every evaluation (:class:`EvalSeeds`, rewound by :class:`SeededEvalCallback`). The evaluation
+during training is for monitoring only: the final model is exported (no best-model selection on
+evaluation seeds).
+
+Curriculum. With ``config.curriculum`` the training envs start at its ``start`` tolerance and
+tighten it as the training success rate allows (:mod:`auvbench.agents.curriculum`); the
+evaluation env always uses the task's own tolerance. The tolerance in force is logged to
+TensorBoard and to each evaluation row (``train_goal_tolerance``), and is restored on resume.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import functools
+import json
+import math
+import platform
+import re
+import shlex
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from auvbench.agents.config import (
+    ConfigError,
+    PPOConfig,
+    activation_class,
+    from_mapping,
+    load_config,
+)
+from auvbench.agents.curriculum import (
+    STATE_PATTERN,
+    GoalTolerance,
+    ToleranceCurriculum,
+    curriculum_callback_class,
+    load_state,
+    save_state,
+)
+from auvbench.agents.safe_io import ObsNormalizer, save_safe
+from auvbench.envs.auv_env import AUVEnv
+from auvbench.envs.tasks import (
+    EVAL_SEEDS,
+    TRAIN_SEED_LIMIT,
+    TRAIN_SEEDS,
+    RewardWeights,
+    Task,
+    make_task,
+)
+
+_EVAL_SEED_SET = frozenset(EVAL_SEEDS)
+RUN_FILE = "run.json"
+CURVE_FILE = "eval_curve.csv"
+#: An evaluation episode whose closest approach is within this distance of G counts as "near"
+#: (``near_rate``), m: progress that the 0.02 m success rate does not show yet.
+NEAR_RADIUS = 0.5
+CURVE_FIELDS = (
+    "timesteps",
+    "success_rate",
+    "near_rate",
+    "train_goal_tolerance",
+    "collision_rate",
+    "mean_reward",
+    "mean_ep_length",
+    "mean_closest_approach",
+    "median_closest_approach",
+    "eval_seconds",
+    "seeds",
+)
+
+
+# --------------------------------------------------------------------------- seeding wrappers
+
+
+class TrainSeeds(gym.Wrapper):
+    """Resets the wrapped env with a fresh training seed every episode.
+
+    Seeds are drawn from this wrapper's own generator, uniformly in ``[0, TRAIN_SEED_LIMIT)``, so a
+    training episode is never an evaluation episode. A seed passed to ``reset`` (SB3 passes
+    ``run_seed + rank`` once, at the start) re-keys the generator instead of being used directly.
+    Each step's ``info["episode_seed"]`` is the seed of the running episode.
+
+    :param env: the env to wrap.
+    :param entropy: integers that key the generator (run seed, rank, resume step).
+    """
+
+    def __init__(self, env: gym.Env, entropy: Sequence[int]) -> None:
+        super().__init__(env)
+        self._entropy = tuple(int(e) for e in entropy)
+        self._rng = np.random.default_rng(np.random.SeedSequence(self._entropy))
+        self.episode_seed: int | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Start an episode with the next training seed."""
+        if seed is not None:
+            self._rng = np.random.default_rng(np.random.SeedSequence((*self._entropy, int(seed))))
+        episode_seed = int(self._rng.integers(0, TRAIN_SEED_LIMIT))
+        if episode_seed in _EVAL_SEED_SET:  # impossible with the fixed lists; kept as a guard
+            raise RuntimeError(f"training seed {episode_seed} is an evaluation seed")
+        self.episode_seed = episode_seed
+        obs, info = self.env.reset(seed=episode_seed, options=options)
+        info["episode_seed"] = episode_seed
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Step the env and tag ``info`` with the episode's seed."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info["episode_seed"] = self.episode_seed
+        return obs, reward, terminated, truncated, info
+
+
+class EvalSeeds(gym.Wrapper):
+    """Resets the wrapped env with ``seeds`` in order (cycling); :meth:`rewind` starts over.
+
+    SB3's ``evaluate_policy`` resets without seeds, so the episodes of an evaluation are the
+    evaluation seeds only if the env supplies them itself.
+
+    :param env: the env to wrap.
+    :param seeds: the seeds, e.g. ``EVAL_SEEDS[:n]``.
+    """
+
+    def __init__(self, env: gym.Env, seeds: Sequence[int]) -> None:
+        super().__init__(env)
+        if not seeds:
+            raise ValueError("EvalSeeds needs at least one seed")
+        self.seeds = tuple(int(s) for s in seeds)
+        self._next = 0
+        self.episode_seed: int | None = None
+
+    def rewind(self) -> None:
+        """The next reset uses ``seeds[0]``."""
+        self._next = 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Start an episode with the next seed of the list (a passed ``seed`` is ignored)."""
+        self.episode_seed = self.seeds[self._next % len(self.seeds)]
+        self._next += 1
+        obs, info = self.env.reset(seed=self.episode_seed, options=options)
+        info["episode_seed"] = self.episode_seed
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Step the env and tag ``info`` with the episode's seed."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info["episode_seed"] = self.episode_seed
+        return obs, reward, terminated, truncated, info
+
+
+#: Step-info keys that the Monitor writes into the per-episode CSV.
+MONITOR_KEYS = ("episode_seed", "is_success", "collision", "closest_approach", "goal_tolerance")
+
+
+def make_train_env(task: Task, entropy: Sequence[int], monitor_file: str | None = None) -> gym.Env:
+    """One training env: ``AUVEnv`` -> :class:`~auvbench.agents.curriculum.GoalTolerance` ->
+    :class:`TrainSeeds` -> SB3 ``Monitor`` (module-level, so a ``functools.partial`` of it
+    pickles for ``SubprocVecEnv``)."""
+    from stable_baselines3.common.monitor import Monitor
+
+    env = TrainSeeds(GoalTolerance(AUVEnv(task)), entropy)
+    return Monitor(env, monitor_file, info_keywords=MONITOR_KEYS)
+
+
+def make_eval_env(task: Task, seeds: Sequence[int]) -> gym.Env:
+    """One evaluation env: ``AUVEnv`` -> :class:`EvalSeeds` -> ``Monitor``."""
+    from stable_baselines3.common.monitor import Monitor
+
+    return Monitor(EvalSeeds(AUVEnv(task), seeds))
+
+
+def _vec_normalize(venv: Any, cfg: PPOConfig, training: bool) -> Any:
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    return VecNormalize(
+        venv,
+        training=training,
+        norm_obs=cfg.norm_obs,
+        norm_reward=cfg.norm_reward and training,
+        norm_obs_keys=None if cfg.norm_obs_keys is None else list(cfg.norm_obs_keys),
+        clip_obs=cfg.clip_obs,
+        clip_reward=cfg.clip_reward,
+        gamma=cfg.gamma,
+    )
+
+
+def make_train_venv(
+    task: Task,
+    cfg: PPOConfig,
+    seed: int,
+    vec: str = "dummy",
+    salt: int = 0,
+    monitor_dir: Path | None = None,
+) -> Any:
+    """The raw training ``VecEnv`` (``n_envs`` envs; no normalisation yet).
+
+    :param vec: ``"dummy"`` (one process) or ``"subproc"`` (one process per env).
+    :param salt: mixed into each env's seed generator (the step count a resumed run starts at).
+    """
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    fns = []
+    for rank in range(cfg.n_envs):
+        monitor = None
+        if monitor_dir is not None:
+            monitor = str(monitor_dir / f"train_{salt}_{rank}")
+        fns.append(functools.partial(make_train_env, task, (seed, rank, salt), monitor))
+    if vec == "dummy":
+        return DummyVecEnv(fns)
+    if vec == "subproc":
+        return SubprocVecEnv(fns)
+    raise ValueError(f"vec must be 'dummy' or 'subproc', got {vec!r}")
+
+
+def make_eval_venv(task: Task, cfg: PPOConfig) -> Any:
+    """The evaluation ``VecEnv``: one env over ``EVAL_SEEDS[:n_eval_episodes]``, normalised with
+    statistics that :class:`SeededEvalCallback` copies from training (never updated)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    seeds = EVAL_SEEDS[: max(cfg.n_eval_episodes, 1)]
+    venv = DummyVecEnv([functools.partial(make_eval_env, task, seeds)])
+    return _vec_normalize(venv, cfg, training=False)
+
+
+# --------------------------------------------------------------------------- eval callback
+
+
+def _eval_callback_class() -> type:
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    class SeededEvalCallback(EvalCallback):
+        """``EvalCallback`` whose every evaluation runs the same evaluation seeds, in order, and
+        that also records collisions and the closest approach to the goal in ``eval_curve.csv``
+        (one row per evaluation, appended, so a resumed run extends it) and TensorBoard.
+
+        :param curve_path: the CSV to append to.
+        :param train_tolerance: returns the goal tolerance of the training episodes now (the
+            curriculum's), recorded in each row.
+        :param kwargs: ``EvalCallback`` arguments.
+        """
+
+        def __init__(
+            self,
+            eval_env: Any,
+            curve_path: Path,
+            train_tolerance: Callable[[], float],
+            **kwargs: Any,
+        ) -> None:
+            super().__init__(eval_env, **kwargs)
+            self.curve_path = Path(curve_path)
+            self.train_tolerance = train_tolerance
+            self.rows: list[dict[str, Any]] = []
+            self._episodes: list[tuple[int, bool, bool, float]] = []
+            if self.log_path is not None and Path(self.log_path + ".npz").is_file():
+                with np.load(self.log_path + ".npz", allow_pickle=False) as old:
+                    self.evaluations_timesteps = old["timesteps"].tolist()
+                    self.evaluations_results = old["results"].tolist()
+                    self.evaluations_length = old["ep_lengths"].tolist()
+                    if "successes" in old:
+                        self.evaluations_successes = old["successes"].tolist()
+
+        def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
+            super()._log_success_callback(locals_, globals_)
+            if locals_["done"]:
+                info = locals_["info"]
+                self._episodes.append(
+                    (
+                        int(info.get("episode_seed", -1)),
+                        bool(info.get("is_success", False)),
+                        bool(info.get("collision", False)),
+                        float(info.get("closest_approach", math.nan)),
+                    )
+                )
+                if len(self._episodes) == self.n_eval_episodes:
+                    closest = np.array([e[3] for e in self._episodes])
+                    # Recorded before EvalCallback dumps the logger, so it lands at this step.
+                    self.logger.record("eval/mean_closest_approach", float(np.mean(closest)))
+                    self.logger.record("eval/near_rate", float(np.mean(closest <= NEAR_RADIUS)))
+                    self.logger.record("curriculum/goal_tolerance", self.train_tolerance())
+                    self.logger.record(
+                        "eval/collision_rate", float(np.mean([e[2] for e in self._episodes]))
+                    )
+
+        def _on_step(self) -> bool:
+            if not (self.eval_freq > 0 and self.n_calls % self.eval_freq == 0):
+                return super()._on_step()
+            self.eval_env.env_method("rewind")
+            self._episodes = []
+            start = time.perf_counter()
+            keep_going = super()._on_step()
+            episodes = self._episodes[: self.n_eval_episodes]
+            closest = np.array([e[3] for e in episodes])
+            row = {
+                "timesteps": self.num_timesteps,
+                "success_rate": float(np.mean([e[1] for e in episodes])),
+                "near_rate": float(np.mean(closest <= NEAR_RADIUS)),
+                "train_goal_tolerance": float(self.train_tolerance()),
+                "collision_rate": float(np.mean([e[2] for e in episodes])),
+                "mean_reward": self.last_mean_reward,
+                "mean_ep_length": float(np.mean(self.evaluations_length[-1])),
+                "mean_closest_approach": float(np.mean(closest)),
+                "median_closest_approach": float(np.median(closest)),
+                "eval_seconds": round(time.perf_counter() - start, 3),
+                "seeds": [e[0] for e in episodes],
+            }
+            self.rows.append(row)
+            new = not self.curve_path.is_file()
+            self.curve_path.parent.mkdir(parents=True, exist_ok=True)
+            with open(self.curve_path, "a", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=CURVE_FIELDS)
+                if new:
+                    writer.writeheader()
+                writer.writerow({**row, "seeds": " ".join(str(x) for x in row["seeds"])})
+            return keep_going
+
+    return SeededEvalCallback
+
+
+def _checkpoint_callback_class() -> type:
+    from stable_baselines3.common.callbacks import CheckpointCallback
+
+    class CurriculumCheckpointCallback(CheckpointCallback):
+        """``CheckpointCallback`` that first writes the curriculum state of the same step
+        (``ppo_curriculum_<N>_steps.json``), so every complete checkpoint has one.
+
+        :param curriculum: the run's curriculum, or ``None``.
+        :param kwargs: ``CheckpointCallback`` arguments.
+        """
+
+        def __init__(self, curriculum: ToleranceCurriculum | None, **kwargs: Any) -> None:
+            super().__init__(**kwargs)
+            self.curriculum = curriculum
+
+        def _on_step(self) -> bool:
+            if self.curriculum is not None and self.n_calls % self.save_freq == 0:
+                path = Path(self.save_path) / STATE_PATTERN.format(steps=self.num_timesteps)
+                save_state(path, self.curriculum)
+            return super()._on_step()
+
+    return CurriculumCheckpointCallback
+
+
+def read_curve(path: str | Path) -> list[dict[str, Any]]:
+    """Rows of an ``eval_curve.csv`` (numbers parsed, a missing value as ``nan``; ``seeds`` as a
+    list of ints)."""
+    rows = []
+    with open(path, newline="") as f:
+        for raw in csv.DictReader(f):
+            row: dict[str, Any] = {
+                k: float(v) if v not in ("", None) else math.nan
+                for k, v in raw.items()
+                if k != "seeds"
+            }
+            row["timesteps"] = int(row["timesteps"])
+            row["seeds"] = [int(s) for s in raw["seeds"].split()]
+            rows.append(row)
+    return rows
+
+
+# --------------------------------------------------------------------------- run bookkeeping
+
+
+def git_commit() -> str:
+    """``git rev-parse HEAD`` of the source tree, or ``"unknown"``."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    commit = out.stdout.strip()
+    return commit if out.returncode == 0 and re.fullmatch(r"[0-9a-f]{40}", commit) else "unknown"
+
+
+def _versions() -> dict[str, str]:
+    import stable_baselines3
+    import torch
+
+    import auvbench
+
+    return {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "torch": torch.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "gymnasium": gym.__version__,
+        "auvbench": auvbench.__version__,
+    }
+
+
+def run_dir_for(out: str | Path, task_name: str, seed: int) -> Path:
+    """``<out>/<task>__ppo__<seed>`` (the layout of SPEC section 8)."""
+    return Path(out) / f"{task_name}__ppo__{seed}"
+
+
+_CKPT = re.compile(r"^ppo_(\d+)_steps\.zip$")
+
+
+def latest_checkpoint(run_dir: str | Path) -> tuple[int, Path, Path] | None:
+    """``(steps, model zip, vecnormalize pkl)`` of the newest complete checkpoint, or ``None``."""
+    folder = Path(run_dir) / "checkpoints"
+    found = []
+    for p in folder.glob("ppo_*_steps.zip") if folder.is_dir() else ():
+        m = _CKPT.match(p.name)
+        vec = folder / f"ppo_vecnormalize_{m.group(1)}_steps.pkl" if m else None
+        if m and vec is not None and vec.is_file():
+            found.append((int(m.group(1)), p, vec))
+    return max(found) if found else None
+
+
+def _truncate_eval_logs(folder: Path, steps: int) -> None:
+    """Drop evaluations after ``steps`` (made after the checkpoint a run resumes from), so the
+    resumed run's curve has no duplicate or out-of-order rows."""
+    curve = folder / CURVE_FILE
+    if curve.is_file():
+        with open(curve, newline="") as f:
+            rows = [r for r in csv.DictReader(f) if int(r["timesteps"]) <= steps]
+        with open(curve, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=CURVE_FIELDS)
+            writer.writeheader()
+            writer.writerows(rows)
+    npz = folder / "evaluations.npz"
+    if npz.is_file():
+        with np.load(npz, allow_pickle=False) as old:
+            keep = old["timesteps"] <= steps
+            arrays = {k: old[k][keep] for k in old.files}
+        np.savez(npz, **arrays)
+
+
+def env_overrides(env: dict[str, Any]) -> dict[str, Any]:
+    """Task overrides from the config's literal ``env`` mapping (lists -> tuples, ``reward``
+    mapping -> :class:`RewardWeights`)."""
+    out: dict[str, Any] = {}
+    for key, value in env.items():
+        if key == "reward" and isinstance(value, dict):
+            names = {f.name for f in dataclasses.fields(RewardWeights)}
+            unknown = sorted(set(value) - names)
+            if unknown:
+                raise ConfigError(f"env.reward.{unknown[0]}: unknown field; valid: {sorted(names)}")
+            value = RewardWeights(**value)
+        elif isinstance(value, list):
+            value = tuple(value)
+        out[key] = value
+    return out
+
+
+def build_task(task: str | Task, cfg: PPOConfig) -> Task:
+    """The training task: ``task`` with the config's ``env`` overrides, in the randomised form.
+
+    :raises ConfigError: an unknown or invalid override (naming it), or a non-randomised task.
+    """
+    overrides = env_overrides(cfg.env)
+    try:
+        if isinstance(task, str):
+            built = make_task(task, **overrides)
+        else:
+            built = task.replace(**overrides) if overrides else task
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"env: {exc}") from None
+    if not built.randomize:
+        raise ConfigError(f"env.randomize: {built.name} must be trained in the randomised form")
+    return built
+
+
+@dataclass
+class TrainResult:
+    """What :func:`train` returns (the envs are closed)."""
+
+    run_dir: Path
+    """The run folder."""
+    agent_dir: Path
+    """The safe agent folder (``run_dir / "agent"``)."""
+    model: Any
+    """The trained SB3 ``PPO``."""
+    vec_normalize: Any
+    """The training ``VecNormalize`` (statistics only; its envs are closed)."""
+    config: PPOConfig
+    """The resolved settings."""
+    num_timesteps: int
+    """Training steps done in total."""
+    seconds: float
+    """Wall time of this (possibly resumed) session's ``learn``, s."""
+    steps_per_second: float
+    """Training throughput of this session (rollouts + updates + evaluations)."""
+    eval_curve: list[dict[str, Any]]
+    """The evaluation rows of this session (see ``eval_curve.csv``)."""
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    tmp.replace(path)
+
+
+def train(
+    task: str | Task,
+    seed: int = 0,
+    *,
+    config: PPOConfig | None = None,
+    timesteps: int | None = None,
+    quick: bool = False,
+    out: str | Path = "runs",
+    vec: str = "dummy",
+    resume: bool = False,
+    hyperparams: str | Path | None = None,
+    command: Sequence[str] | None = None,
+    progress_bar: bool | None = None,
+    verbose: int = 1,
+) -> TrainResult:
+    """Train one PPO agent on the randomised form of ``task`` and export it in the safe format.
+
+    :param task: a registered task name (``"UTrap"``, ``"auvbench/UTrap-v0"``) or a :class:`Task`.
+    :param seed: run seed, ``0 <= seed < TRAIN_SEED_LIMIT``.
+    :param config: the settings (default: :func:`load_config` of the task, ``quick`` and
+        ``timesteps``).
+    :param timesteps: total training steps (overrides the config's ``total_timesteps``; with
+        ``resume``, a larger value extends a finished run).
+    :param quick: use the ``quick`` budget of the hyperparameter file.
+    :param out: parent folder of the run folder ``<out>/<task>__ppo__<seed>``.
+    :param vec: ``"dummy"`` (all envs in this process) or ``"subproc"`` (a process per env).
+    :param resume: continue the run in its folder from its latest checkpoint, with its saved
+        config (``timesteps`` may raise the total).
+    :param hyperparams: a hyperparameter YAML file instead of the packaged one.
+    :param command: the command line to record (default ``sys.argv``).
+    :param progress_bar: SB3's progress bar (default: only when stderr is a terminal).
+    :param verbose: SB3 verbosity (0 silent, 1 rollout tables and evaluations).
+    :raises ConfigError: invalid settings; ``FileExistsError``: the run folder is taken (use
+        ``resume``); ``FileNotFoundError``: nothing to resume; ``ValueError``: a bad seed or
+        nothing left to train.
+    """
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if not (isinstance(seed, int) and 0 <= seed < TRAIN_SEED_LIMIT):
+        raise ValueError(f"seed must be an integer in [0, {TRAIN_SEED_LIMIT}), got {seed!r}")
+    name = task if isinstance(task, str) else task.name
+    short = name.removeprefix("auvbench/").removesuffix("-v0")
+    run_dir = run_dir_for(out, short, seed)
+    run_file = run_dir / RUN_FILE
+    command = list(sys.argv if command is None else command)
+    commit = git_commit()
+
+    checkpoint = None
+    if resume:
+        if not run_file.is_file():
+            raise FileNotFoundError(f"nothing to resume: {run_file} does not exist")
+        record = json.loads(run_file.read_text())
+        cfg = from_mapping(record["config"], where=f"{run_file}: config")
+        if timesteps is not None:
+            cfg = cfg.replace(total_timesteps=timesteps)
+        checkpoint = latest_checkpoint(run_dir)
+        if checkpoint is None:
+            raise FileNotFoundError(
+                f"nothing to resume: no checkpoint in {run_dir / 'checkpoints'}"
+            )
+        if checkpoint[0] >= cfg.total_timesteps:
+            raise ValueError(
+                f"{run_dir} already has {checkpoint[0]} steps >= total_timesteps "
+                f"{cfg.total_timesteps}; pass a larger timesteps to extend it"
+            )
+        if cfg.curriculum is not None:
+            state_file = run_dir / "checkpoints" / STATE_PATTERN.format(steps=checkpoint[0])
+            if not state_file.is_file():
+                raise FileNotFoundError(
+                    f"cannot resume: the run has a curriculum but {state_file} is missing"
+                )
+            curriculum_state = load_state(state_file)
+    else:
+        curriculum_state = None
+        if run_file.exists():
+            raise FileExistsError(f"{run_dir} already holds a run; resume it or choose another out")
+        if config is None:
+            overrides = {} if timesteps is None else {"total_timesteps": timesteps}
+            cfg = load_config(short, hyperparams, quick=quick, overrides=overrides)
+        else:
+            cfg = config if timesteps is None else config.replace(total_timesteps=timesteps)
+        record = {
+            "task": short,
+            "seed": seed,
+            "config": cfg.to_dict(),
+            "command": command,
+            "command_line": shlex.join(command),
+            "git_commit": commit,
+            "versions": _versions(),
+            "vec": vec,
+            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "resumes": [],
+            "finished": False,
+        }
+    eval_task = build_task(task, cfg)
+    curriculum = None
+    train_task = eval_task
+    if cfg.curriculum is not None:
+        if cfg.curriculum.end != eval_task.goal_tolerance:
+            raise ConfigError(
+                f"curriculum.end: must equal the task's goal_tolerance "
+                f"{eval_task.goal_tolerance} (the evaluation tolerance), got {cfg.curriculum.end}"
+            )
+        curriculum = ToleranceCurriculum(cfg.curriculum, curriculum_state)
+        train_task = eval_task.replace(goal_tolerance=curriculum.tolerance)
+
+    torch.set_num_threads(1)
+    set_random_seed(seed)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "monitor").mkdir(exist_ok=True)
+    (run_dir / "checkpoints").mkdir(exist_ok=True)
+    salt = 0 if checkpoint is None else checkpoint[0]
+    raw = make_train_venv(train_task, cfg, seed, vec, salt, run_dir / "monitor")
+    if checkpoint is None:
+        venv = _vec_normalize(raw, cfg, training=True)
+    else:
+        venv = VecNormalize.load(str(checkpoint[2]), raw)  # our own checkpoint (trusted pickle)
+        venv.training = True
+        record["resumes"].append(
+            {
+                "from_timesteps": checkpoint[0],
+                "command": command,
+                "git_commit": commit,
+                "total_timesteps": cfg.total_timesteps,
+                "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            }
+        )
+        record["config"] = cfg.to_dict()
+        _truncate_eval_logs(run_dir / "eval", checkpoint[0])
+    record["finished"] = False
+    _write_json(run_file, record)
+    eval_venv = make_eval_venv(eval_task, cfg)
+
+    policy_kwargs_json = cfg.policy_kwargs()
+    tb = str(run_dir / "tb")
+    if checkpoint is None:
+        policy_kwargs = dict(policy_kwargs_json)
+        policy_kwargs["activation_fn"] = activation_class(cfg.activation)
+        model = PPO(
+            "MultiInputPolicy",
+            venv,
+            policy_kwargs=policy_kwargs,
+            seed=seed,
+            device="cpu",
+            tensorboard_log=tb,
+            verbose=verbose,
+            **cfg.sb3_kwargs(),
+        )
+    else:
+        model = PPO.load(checkpoint[1], env=venv, device="cpu", tensorboard_log=tb)
+        model.verbose = verbose
+        model._last_obs = None  # the saved last observation belongs to the old envs: reset them
+    callbacks = []
+    if curriculum is not None:
+        callbacks.append(curriculum_callback_class()(curriculum, verbose=verbose))
+    if cfg.checkpoint_freq > 0:
+        callbacks.append(
+            _checkpoint_callback_class()(
+                curriculum,
+                save_freq=max(cfg.checkpoint_freq // cfg.n_envs, 1),
+                save_path=str(run_dir / "checkpoints"),
+                name_prefix="ppo",
+                save_vecnormalize=True,
+            )
+        )
+    eval_cb = None
+    if cfg.eval_freq > 0 and cfg.n_eval_episodes > 0:
+        eval_cb = _eval_callback_class()(
+            eval_venv,
+            curve_path=run_dir / "eval" / CURVE_FILE,
+            train_tolerance=lambda: (
+                eval_task.goal_tolerance if curriculum is None else curriculum.tolerance
+            ),
+            n_eval_episodes=cfg.n_eval_episodes,
+            eval_freq=max(cfg.eval_freq // cfg.n_envs, 1),
+            log_path=str(run_dir / "eval"),
+            best_model_save_path=None,
+            deterministic=True,
+            verbose=verbose,
+        )
+        callbacks.append(eval_cb)
+    if progress_bar is None:
+        progress_bar = sys.stderr.isatty()
+    start_steps = model.num_timesteps
+    start = time.perf_counter()
+    try:
+        model.learn(
+            total_timesteps=cfg.total_timesteps - start_steps,
+            callback=CallbackList(callbacks),
+            progress_bar=progress_bar,
+            tb_log_name="PPO",
+            reset_num_timesteps=checkpoint is None,
+        )
+        seconds = time.perf_counter() - start
+        final = model.num_timesteps
+        # The final state is also a checkpoint, so a later resume can extend a finished run.
+        if curriculum is not None:
+            save_state(run_dir / "checkpoints" / STATE_PATTERN.format(steps=final), curriculum)
+        model.save(run_dir / "checkpoints" / f"ppo_{final}_steps.zip")
+        venv.save(str(run_dir / "checkpoints" / f"ppo_vecnormalize_{final}_steps.pkl"))
+        model.save(run_dir / "model.zip")
+        venv.save(str(run_dir / "vecnormalize.pkl"))
+        agent_dir = save_safe(
+            run_dir / "agent",
+            model.policy,
+            policy_kwargs_json,
+            ObsNormalizer.from_vec_normalize(venv),
+            metadata={
+                "task": short,
+                "seed": seed,
+                "timesteps": final,
+                "seconds": round(seconds + record.get("seconds", 0.0), 2),
+                "curriculum": None if curriculum is None else curriculum.state(),
+                "config": cfg.to_dict(),
+                "env_overrides": cfg.env,
+                "git_commit": commit,
+                "versions": _versions(),
+            },
+        )
+    finally:
+        venv.close()
+        eval_venv.close()
+    steps_per_second = (final - start_steps) / seconds if seconds > 0 else math.nan
+    record.update(
+        finished=True,
+        num_timesteps=final,
+        finished_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        seconds=round(seconds + record.get("seconds", 0.0), 2),
+        steps_per_second_last_session=round(steps_per_second, 1),
+        curriculum=None if curriculum is None else curriculum.state(),
+    )
+    _write_json(run_file, record)
+    return TrainResult(
+        run_dir=run_dir,
+        agent_dir=agent_dir,
+        model=model,
+        vec_normalize=venv,
+        config=cfg,
+        num_timesteps=final,
+        seconds=seconds,
+        steps_per_second=steps_per_second,
+        eval_curve=[] if eval_cb is None else list(eval_cb.rows),
+    )
+
+
+# --------------------------------------------------------------------------- committed agents
+
+#: Safe-format files copied from a run's ``agent/`` folder into ``models/<task>/seed<k>/``.
+AGENT_FILES = ("policy.pt", "agent.json", "vecnormalize.npz", "manifest.json")
+#: The learning curve exported beside each committed agent.
+CURVE_JSON = "curve.json"
+
+
+def _json_number(value: Any) -> Any:
+    return None if isinstance(value, float) and not math.isfinite(value) else value
+
+
+def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
+    """Copy a finished run's safe agent and its evaluation curve into ``dest``.
+
+    ``dest`` gets the files of ``run_dir/agent`` (checked against their manifest before and
+    after the copy) and ``curve.json``: the evaluation rows, in order, as a list of
+    ``{"timesteps": int, "success_rate": float, "near_rate": ..., "train_goal_tolerance": ...,
+    ...}`` (the ``seeds`` column left out; a missing value as ``null``).
+
+    :param run_dir: a run folder written by :func:`train`.
+    :param dest: the agent folder to (re)write, e.g. ``models/GNRON/seed0``.
+    :return: ``dest``.
+    :raises FileNotFoundError: the run has no exported agent.
+    """
+    import shutil
+
+    from auvbench.agents.safe_io import verify
+
+    run_dir, dest = Path(run_dir), Path(dest)
+    agent = run_dir / "agent"
+    if not (agent / "manifest.json").is_file():
+        raise FileNotFoundError(f"{run_dir} has no exported agent ({agent / 'manifest.json'})")
+    manifest = verify(agent)
+    dest.mkdir(parents=True, exist_ok=True)
+    (dest / "manifest.json").unlink(missing_ok=True)  # invalid until the copy is complete
+    for name in AGENT_FILES:
+        if name != "manifest.json" and name in manifest["sha256"]:
+            shutil.copyfile(agent / name, dest / name)
+        elif name != "manifest.json":
+            (dest / name).unlink(missing_ok=True)
+    curve_csv = run_dir / "eval" / CURVE_FILE
+    rows = read_curve(curve_csv) if curve_csv.is_file() else []
+    curve = [{k: _json_number(v) for k, v in row.items() if k != "seeds"} for row in rows]
+    tmp = dest / (CURVE_JSON + ".tmp")
+    tmp.write_text(json.dumps(curve, indent=1, allow_nan=False) + "\n")
+    tmp.replace(dest / CURVE_JSON)
+    shutil.copyfile(agent / "manifest.json", dest / "manifest.json")
+    verify(dest)
+    return dest
+
+
+def _run_status(run_dir: Path, total_timesteps: int) -> str:
+    """``"new"``, ``"finished"`` (at least ``total_timesteps`` trained), ``"resume"`` (has a
+    checkpoint to continue from) or ``"stale"`` (started, no checkpoint yet)."""
+    run_file = run_dir / RUN_FILE
+    if not run_file.is_file():
+        return "new"
+    record = json.loads(run_file.read_text())
+    # The agent is exported before the record says "finished".
+    if record.get("finished") and record.get("num_timesteps", 0) >= total_timesteps:
+        return "finished"
+    return "resume" if latest_checkpoint(run_dir) is not None else "stale"
+
+
+def train_committed_agents(
+    models: Path,
+    tasks: Sequence[str],
+    quick: bool = False,
+    *,
+    runs: str | Path | None = None,
+    seeds: Sequence[int] = TRAIN_SEEDS,
+    hyperparams: str | Path | None = None,
+    vec: str = "dummy",
+    verbose: int = 0,
+) -> dict[str, dict[int, Path]]:
+    """Train the committed agents (every seed of ``TRAIN_SEEDS`` for each task) and export them.
+
+    Each run trains in ``<runs>/<task>__ppo__<seed>/`` with the task's settings from the
+    hyperparameter file; a finished run is skipped, an interrupted one resumes from its latest
+    checkpoint (one started but without a checkpoint starts again). Every agent is then exported
+    by :func:`export_agent` to ``models/<task>/seed<k>/`` (safe format + ``curve.json``). Runs
+    are trained one after the other in this process (one torch thread); train different tasks
+    in different processes to use more cores.
+
+    :param models: folder of the committed agents.
+    :param tasks: task names (``"GNRON"`` or ``"auvbench/GNRON-v0"``).
+    :param quick: the ``quick`` budget (smoke runs); its runs go to their own folder.
+    :param runs: folder of the run folders (default ``runs/agents``, ``runs/agents-quick`` with
+        ``quick``).
+    :param seeds: training seeds (default :data:`~auvbench.envs.tasks.TRAIN_SEEDS`).
+    :param hyperparams: a hyperparameter YAML file instead of the packaged one.
+    :param vec: ``"dummy"`` or ``"subproc"`` (see :func:`train`).
+    :param verbose: SB3 verbosity.
+    :return: task -> seed -> exported agent folder.
+    """
+    import shutil
+
+    if runs is None:
+        runs = Path("runs") / ("agents-quick" if quick else "agents")
+    runs, models = Path(runs), Path(models)
+    out: dict[str, dict[int, Path]] = {}
+    for name in tasks:
+        short = name.removeprefix("auvbench/").removesuffix("-v0")
+        cfg = load_config(short, hyperparams, quick=quick)
+        for seed in seeds:
+            run_dir = run_dir_for(runs, short, seed)
+            status = _run_status(run_dir, cfg.total_timesteps)
+            print(f"{short} seed {seed}: {status} ({run_dir})", flush=True)
+            if status == "stale":
+                shutil.rmtree(run_dir)  # nothing to resume from: start again
+                status = "new"
+            if status != "finished":
+                train(
+                    short,
+                    seed,
+                    config=None if status == "resume" else cfg,
+                    timesteps=cfg.total_timesteps if status == "resume" else None,
+                    out=runs,
+                    vec=vec,
+                    resume=status == "resume",
+                    verbose=verbose,
+                )
+            dest = export_agent(run_dir, models / short / f"seed{seed}")
+            out.setdefault(short, {})[seed] = dest
+    return out

@@ -1,0 +1,298 @@
+"""PPO training: it learns at all, seeds stay disjoint, runs record and resume themselves."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvbench.agents import (
+    EvalSeeds,
+    PPOConfig,
+    PPOPlanner,
+    TrainSeeds,
+    latest_checkpoint,
+    load_config,
+    read_curve,
+    train,
+    train_committed_agents,
+)
+from auvbench.agents.safe_io import verify
+from auvbench.agents.train import make_train_venv
+from auvbench.envs import EVAL_SEEDS, TRAIN_SEED_LIMIT, AUVEnv, NoCurrent, Sonar, Task
+from auvbench.experiments.cli import CliError
+from auvbench.experiments.train_cli import add_train_parser
+
+
+def tiny_task() -> Task:
+    """Still water, no obstacles, goal 6 m away, 0.5 m tolerance, 12 s, random initial heading.
+
+    The initial heading is uniform in (-pi, pi) (pitch up to +-60 deg), so flying straight on
+    (what an untrained policy's near-zero mean action does) almost never reaches the goal; a
+    policy must learn to turn towards it.
+    """
+    return Task(
+        name="Tiny",
+        start=(0.0, 0.0, 0.0),
+        goal=(6.0, 0.0, 0.0),
+        current=NoCurrent(),
+        goal_tolerance=0.5,
+        time_limit=12.0,
+        attitude_jitter=math.pi,
+        start_jitter=0.5,
+        domain_low=(-10.0, -10.0, -10.0),
+        domain_high=(16.0, 10.0, 10.0),
+        sonar=Sonar(n_azimuth=3, n_elevation=2),
+    )
+
+
+def success_rate(planner, task: Task, seeds) -> float:
+    """Deterministic evaluation on ``seeds`` with the planner protocol of ``baselines.base``."""
+    env, wins = AUVEnv(task), 0
+    for seed in seeds:
+        obs, info = env.reset(seed=seed)
+        planner.reset(task, seed=seed, scene=env.scene)
+        while True:
+            action, _ = planner.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        wins += info["success"]
+    return wins / len(seeds)
+
+
+def quick_config(**overrides) -> PPOConfig:
+    """The quick budget on the tiny task (no curriculum unless given: its 0.5 m is the end)."""
+    return load_config("Tiny", quick=True, overrides={"curriculum": None, **overrides})
+
+
+def test_training_reaches_the_goal_and_the_untrained_policy_does_not(tmp_path: Path) -> None:
+    """The oracle that PPO learns at all (fails if rewards, observations, normalisation, the
+    policy wiring or the export are broken). Tuned on seeds 0-7: every one reached >= 0.9."""
+    from stable_baselines3 import PPO
+
+    cfg = PPOConfig(
+        n_envs=4,
+        n_steps=256,
+        batch_size=256,
+        n_epochs=10,
+        learning_rate=1e-3,
+        gamma=0.98,
+        total_timesteps=16_384,
+        eval_freq=0,
+        checkpoint_freq=0,
+    )
+    task, seeds = tiny_task(), EVAL_SEEDS[:20]
+    result = train(task, 0, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
+    untrained = PPOPlanner.from_model(PPO("MultiInputPolicy", AUVEnv(task), seed=0, device="cpu"))
+    assert success_rate(untrained, task, seeds) <= 0.2
+    assert success_rate(PPOPlanner(result.agent_dir), task, seeds) >= 0.8
+
+
+def test_train_seeds_are_below_the_limit_and_deterministic() -> None:
+    def draws(entropy, reseed=None, n=300):
+        env = TrainSeeds(AUVEnv(tiny_task()), entropy)
+        out = [env.reset(seed=reseed)[1]["episode_seed"]]
+        out += [env.reset()[1]["episode_seed"] for _ in range(n - 1)]
+        return out
+
+    a = draws((0, 0, 0))
+    assert all(0 <= s < TRAIN_SEED_LIMIT for s in a)
+    assert not set(a) & set(EVAL_SEEDS)
+    assert a == draws((0, 0, 0))
+    assert a != draws((0, 1, 0))  # another rank
+    assert draws((0, 0, 0), reseed=5) == draws((0, 0, 0), reseed=5) != a
+
+
+def test_eval_seeds_cycle_in_order_and_rewind() -> None:
+    env = EvalSeeds(AUVEnv(tiny_task()), EVAL_SEEDS[:3])
+    got = [env.reset()[1]["episode_seed"] for _ in range(4)]
+    assert got == [*EVAL_SEEDS[:3], EVAL_SEEDS[0]]
+    env.rewind()
+    assert env.reset(seed=123)[1]["episode_seed"] == EVAL_SEEDS[0]  # a passed seed is ignored
+
+
+def test_seed_sets_used_by_a_real_run_are_disjoint(tmp_path: Path) -> None:
+    """What the envs actually used, from the run's own records: every training episode's seed
+    (Monitor CSVs) is a training seed; every evaluation ran EVAL_SEEDS[:n] in order."""
+    cfg = quick_config(total_timesteps=2048, eval_freq=512, n_eval_episodes=3)
+    result = train(tiny_task(), 1, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
+    train_seeds = []
+    for path in sorted((result.run_dir / "monitor").glob("*.monitor.csv")):
+        with open(path) as f:
+            next(f)  # the Monitor's JSON header line
+            train_seeds += [int(row["episode_seed"]) for row in csv.DictReader(f)]
+    assert len(train_seeds) >= 10
+    assert all(0 <= s < TRAIN_SEED_LIMIT for s in train_seeds)
+    assert not set(train_seeds) & set(EVAL_SEEDS)
+    curve = read_curve(result.run_dir / "eval" / "eval_curve.csv")
+    assert [row["timesteps"] for row in curve] == [512, 1024, 1536, 2048]
+    assert all(row["seeds"] == list(EVAL_SEEDS[:3]) for row in curve)
+    assert curve == result.eval_curve
+
+
+def test_same_seed_gives_the_same_training_episodes(tmp_path: Path) -> None:
+    cfg = quick_config(n_envs=2)
+    a = make_train_venv(tiny_task(), cfg, seed=3)
+    b = make_train_venv(tiny_task(), cfg, seed=3)
+    c = make_train_venv(tiny_task(), cfg, seed=4)
+    for venv in (a, b, c):
+        venv.seed(3)
+    oa, ob, oc = a.reset(), b.reset(), c.reset()
+    assert all(np.array_equal(oa[k], ob[k]) for k in oa)
+    assert not np.array_equal(oa["goal"], oc["goal"])
+
+
+def test_subproc_envs_match_dummy_envs() -> None:
+    cfg = quick_config(n_envs=2)
+    dummy = make_train_venv(tiny_task(), cfg, seed=2, vec="dummy")
+    sub = make_train_venv(tiny_task(), cfg, seed=2, vec="subproc")
+    try:
+        od, osub = dummy.reset(), sub.reset()
+        assert all(np.array_equal(od[k], osub[k]) for k in od)
+        action = np.full((2, 2), 0.3, dtype=np.float32)
+        for _ in range(5):
+            od, rd, _, _ = dummy.step(action)
+            osub, rs, _, _ = sub.step(action)
+        # (DummyVecEnv stores rewards as float32, SubprocVecEnv passes float64 through.)
+        assert np.array_equal(rd, rs.astype(np.float32))
+        assert all(np.array_equal(od[k], osub[k]) for k in od)
+    finally:
+        sub.close()
+        dummy.close()
+
+
+def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) -> None:
+    cfg = quick_config(total_timesteps=512, eval_freq=256, checkpoint_freq=256)
+    first = train(
+        tiny_task(), 2, config=cfg, out=tmp_path, verbose=0, progress_bar=False,
+        command=["auvbench", "train", "--task", "Tiny"],
+    )  # fmt: skip
+    run = first.run_dir
+    assert run == tmp_path / "Tiny__ppo__2"
+    record = json.loads((run / "run.json").read_text())
+    assert record["config"] == cfg.to_dict() and record["finished"] is True
+    assert record["command"] == ["auvbench", "train", "--task", "Tiny"]
+    assert record["git_commit"] == "unknown" or len(record["git_commit"]) == 40
+    assert record["num_timesteps"] == 512
+    assert any((run / "tb").rglob("events.out.tfevents.*"))
+    assert latest_checkpoint(run)[0] == 512
+    # A crash after the last checkpoint leaves evaluations the resumed run must not duplicate.
+    for name in ("ppo_512_steps.zip", "ppo_vecnormalize_512_steps.pkl"):
+        (run / "checkpoints" / name).unlink()
+    assert latest_checkpoint(run)[0] == 256
+    with pytest.raises(FileExistsError):
+        train(tiny_task(), 2, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
+    with pytest.raises(ValueError, match="already has 256 steps"):
+        train(tiny_task(), 2, out=tmp_path, resume=True, timesteps=256, verbose=0)
+
+    second = train(
+        tiny_task(), 2, timesteps=1024, out=tmp_path, resume=True, verbose=0, progress_bar=False
+    )
+    assert second.num_timesteps == 1024
+    record = json.loads((run / "run.json").read_text())
+    assert record["resumes"][0]["from_timesteps"] == 256
+    assert record["config"]["total_timesteps"] == 1024
+    steps = [row["timesteps"] for row in read_curve(run / "eval" / "eval_curve.csv")]
+    assert steps == [256, 512, 768, 1024]
+    with np.load(run / "eval" / "evaluations.npz") as npz:
+        assert npz["timesteps"].tolist() == steps
+    # The resumed session draws fresh training seeds, not a replay of the first session's.
+    first_seeds = (run / "monitor" / "train_0_0.monitor.csv").read_text().splitlines()[2:]
+    resumed = (run / "monitor" / "train_256_0.monitor.csv").read_text().splitlines()[2:]
+    seed_of = lambda line: line.split(",")[3]  # noqa: E731
+    assert {seed_of(x) for x in first_seeds}.isdisjoint({seed_of(x) for x in resumed})
+    assert PPOPlanner(second.agent_dir).meta["training"]["timesteps"] == 1024
+
+
+def test_resume_without_a_run_is_an_error(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="nothing to resume"):
+        train("GNRON", 0, out=tmp_path, resume=True)
+    with pytest.raises(ValueError, match="seed"):
+        train("GNRON", TRAIN_SEED_LIMIT, out=tmp_path)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="auvbench")
+    add_train_parser(parser.add_subparsers(dest="command", required=True))
+    return parser
+
+
+def test_cli_parses_the_documented_command() -> None:
+    args = _parser().parse_args(
+        "train --task UTrap --seed 3 --timesteps 300000 --quick --out runs/ --vec subproc "
+        "--resume".split()
+    )
+    assert (args.task, args.seed, args.timesteps, args.quick) == ("UTrap", 3, 300_000, True)
+    assert (args.out, args.vec, args.resume) == ("runs/", "subproc", True)
+    defaults = _parser().parse_args(["train", "--task", "GNRON"])
+    assert (defaults.seed, defaults.timesteps, defaults.vec, defaults.resume) == (
+        0,
+        None,
+        "dummy",
+        False,
+    )
+    with pytest.raises(SystemExit):
+        _parser().parse_args(["train", "--task", "GNRON", "--vec", "ray"])
+
+
+def test_cli_errors_are_cli_errors(tmp_path: Path) -> None:
+    parser = _parser()
+    for argv in (
+        ["train", "--task", "Pong"],
+        ["train", "--task", "GNRON", "--timesteps", "0"],
+        ["train", "--task", "GNRON", "--resume", "--out", str(tmp_path)],
+    ):
+        args = parser.parse_args(argv)
+        with pytest.raises(CliError):
+            args.func(args)
+    bad = tmp_path / "hp.yaml"
+    bad.write_text("GNRON: {n_stesp: 5}\n")
+    args = parser.parse_args(["train", "--task", "GNRON", "--hyperparams", str(bad)])
+    with pytest.raises(CliError, match="GNRON.n_stesp"):
+        args.func(args)
+
+
+def test_cli_quick_run_on_a_paper_task(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    args = _parser().parse_args(["train", "--task", "GNRON", "--quick", "--out", str(tmp_path)])
+    args.func(args)
+    assert "trained 1024 steps" in capsys.readouterr().out
+    agent = PPOPlanner(tmp_path / "GNRON__ppo__0" / "agent")
+    assert agent.meta["training"]["task"] == "GNRON"
+
+
+def test_committed_agents_are_trained_once_resumed_and_exported(tmp_path: Path) -> None:
+    models, runs = tmp_path / "models", tmp_path / "runs"
+    out = train_committed_agents(models, ["auvbench/GNRON-v0"], quick=True, runs=runs, seeds=(0,))
+    dest = models / "GNRON" / "seed0"
+    assert out == {"GNRON": {0: dest}}
+    verify(dest)  # every file listed and matching its SHA-256
+    curve = json.loads((dest / "curve.json").read_text())
+    run = runs / "GNRON__ppo__0"
+    assert [p["timesteps"] for p in curve] == [r["timesteps"] for r in read_curve(
+        run / "eval" / "eval_curve.csv")] == [512, 1024]  # fmt: skip
+    assert all(type(p["timesteps"]) is int and type(p["success_rate"]) is float for p in curve)
+    # Too few episodes in 1024 steps to fill the window: still at the curriculum's start.
+    start = load_config("GNRON", quick=True).curriculum.start
+    assert all(p["train_goal_tolerance"] == start for p in curve)
+    agent = PPOPlanner(dest)
+    assert agent.meta["training"]["timesteps"] == 1024
+    # A finished run is not trained again.
+    stamp = (run / "run.json").read_text()
+    train_committed_agents(models, ["GNRON"], quick=True, runs=runs, seeds=(0,))
+    assert (run / "run.json").read_text() == stamp
+    # An interrupted run (last checkpoint at 512) resumes from it.
+    record = json.loads(stamp)
+    record["finished"] = False
+    (run / "run.json").write_text(json.dumps(record))
+    for name in ("ppo_1024_steps.zip", "ppo_vecnormalize_1024_steps.pkl"):
+        (run / "checkpoints" / name).unlink()
+    train_committed_agents(models, ["GNRON"], quick=True, runs=runs, seeds=(0,))
+    record = json.loads((run / "run.json").read_text())
+    assert record["finished"] and [r["from_timesteps"] for r in record["resumes"]] == [512]
+    assert [p["timesteps"] for p in json.loads((dest / "curve.json").read_text())] == [512, 1024]
