@@ -164,7 +164,16 @@ class PPOConfig:
     """Evaluate every this many training steps (summed over envs; divided by ``n_envs`` for
     SB3's per-env callback count)."""
     n_eval_episodes: int = 20
-    """Evaluation episodes per evaluation: the first ``n_eval_episodes`` of ``EVAL_SEEDS``."""
+    """Episodes per evaluation during training: the first ``n_eval_episodes`` of
+    ``VALIDATION_SEEDS`` (never the evaluation seeds of the tables)."""
+    select: str = "final"
+    """Which agent a run exports: ``"final"`` (the last policy) or ``"best"`` (the checkpoint
+    with the highest validation success rate, ties broken by mean validation reward)."""
+    stop_success: float | None = None
+    """Stop training early once the validation success rate is at least this in
+    ``stop_patience`` consecutive evaluations (``None``: train for ``total_timesteps``)."""
+    stop_patience: int = 2
+    """Consecutive evaluations for ``stop_success``."""
     checkpoint_freq: int = 50_000
     """Save a checkpoint every this many training steps (summed over envs)."""
     env: dict[str, Any] = field(default_factory=dict)
@@ -365,13 +374,22 @@ def _check_values(cfg: PPOConfig) -> None:
             positive(name, ends[0])
     if cfg.target_kl is not None:
         positive("target_kl", cfg.target_kl)
-    from auvbench.envs.tasks import EVAL_SEEDS
+    from auvbench.envs.tasks import VALIDATION_SEEDS
 
-    if cfg.n_eval_episodes > len(EVAL_SEEDS):
+    if cfg.n_eval_episodes > len(VALIDATION_SEEDS):
         raise ConfigError(
-            f"n_eval_episodes: at most {len(EVAL_SEEDS)} (the evaluation seeds), "
+            f"n_eval_episodes: at most {len(VALIDATION_SEEDS)} (the validation seeds), "
             f"got {cfg.n_eval_episodes}"
         )
+    if cfg.select not in ("final", "best"):
+        raise ConfigError(f"select: must be 'final' or 'best', got {cfg.select!r}")
+    if cfg.stop_success is not None and not 0.0 < cfg.stop_success <= 1.0:
+        raise ConfigError(f"stop_success: must be in (0, 1] or null, got {cfg.stop_success!r}")
+    positive("stop_patience", cfg.stop_patience)
+    if (cfg.select == "best" or cfg.stop_success is not None) and not (
+        cfg.eval_freq > 0 and cfg.n_eval_episodes > 0
+    ):
+        raise ConfigError("select: 'best' and stop_success need evaluations (eval_freq > 0)")
     if cfg.n_steps * cfg.n_envs < 2:
         raise ConfigError("n_steps: n_steps * n_envs must be > 1 (advantage normalisation)")
     if cfg.batch_size > cfg.n_steps * cfg.n_envs:

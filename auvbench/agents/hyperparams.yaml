@@ -4,7 +4,8 @@
 # Schedules are data: {schedule: linear, start: 3.0e-4, end: 0.0}.
 
 default:
-  learning_rate: 3.0e-4
+  learning_rate: {schedule: linear, start: 3.0e-4, end: 0.0}  # decays to 0 over the run: with a
+                            # constant rate the policy at 0.02 m kept collapsing (collisions)
   n_steps: 128              # per env; rollout buffer = n_steps * n_envs = 2048
   batch_size: 256
   n_epochs: 10
@@ -26,9 +27,16 @@ default:
   clip_obs: 10.0
   clip_reward: 10.0
   n_envs: 16                # DummyVecEnv in one process: batched policy inference, one core
-  total_timesteps: 500000    # per run; the GNRON pilot reached 100% at 0.02 m by 260k steps
+  total_timesteps: 1000000   # per run at most (the issue's budget); most runs stop earlier
   eval_freq: 20000
-  n_eval_episodes: 20
+  n_eval_episodes: 20       # validation episodes (VALIDATION_SEEDS), never the table's seeds
+  # At 0.02 m the validation success of one run flips between 0 and 1 from one evaluation to
+  # the next (the 20 episodes differ only by the start jitter, so they fail together: a few cm of
+  # drift in the final approach). So a run exports its best validated policy, not its last, and
+  # stops once two evaluations in a row reach 100%.
+  select: best
+  stop_success: 1.0
+  stop_patience: 2
   checkpoint_freq: 50000
   env: {}
   # Goal-tolerance curriculum of the training episodes (evaluation always uses the task's own
@@ -57,3 +65,4 @@ quick:
   eval_freq: 512
   n_eval_episodes: 2
   checkpoint_freq: 512
+  stop_success: null

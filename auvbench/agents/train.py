@@ -10,16 +10,21 @@ One run = one task x one seed, in one folder ``<out>/<task>__ppo__<seed>/``::
     eval/               evaluations.npz (SB3 EvalCallback) and eval_curve.csv (ours, see below)
     model.zip           final SB3 model     } trusted forms, for your own use (pickles)
     vecnormalize.pkl    final VecNormalize  }
-    agent/              final agent in the safe format (:mod:`auvbench.agents.safe_io`)
+    best/<N>/           with ``select: best``: each new best validated policy (safe format, with
+                        best.json), at its step N; the last one is the run's best
+    last/               with ``select: best``: the final policy (safe format)
+    agent/              the exported agent in the safe format (:mod:`auvbench.agents.safe_io`):
+                        the final policy, or with ``select: best`` a copy of ``best/``
 
 Seeds. ``seed`` seeds Python, NumPy and torch (``set_random_seed``) and the policy. Training
 episodes reset with seeds drawn by :class:`TrainSeeds` from a generator keyed on the run seed, the
 env's rank and the step count at which the (re)started training began; every one is below
 :data:`~auvbench.envs.tasks.TRAIN_SEED_LIMIT`, so none is an evaluation seed. The evaluation env
-resets with the first ``n_eval_episodes`` of :data:`~auvbench.envs.tasks.EVAL_SEEDS`, in order, at
-every evaluation (:class:`EvalSeeds`, rewound by :class:`SeededEvalCallback`). The evaluation
-during training is for monitoring only: the final model is exported (no best-model selection on
-evaluation seeds).
+resets with the first ``n_eval_episodes`` of :data:`~auvbench.envs.tasks.VALIDATION_SEEDS`, in
+order, at every evaluation (:class:`EvalSeeds`, rewound by :class:`SeededEvalCallback`). These
+validation episodes give the learning curve and, with ``select: best`` and ``stop_success``, the
+choice of the exported checkpoint and the early stop; the evaluation seeds of the tables
+(:data:`~auvbench.envs.tasks.EVAL_SEEDS`) are never seen during training or selection.
 
 Curriculum. With ``config.curriculum`` the training envs start at its ``start`` tolerance and
 tighten it as the training success rate allows (:mod:`auvbench.agents.curriculum`); the
@@ -63,12 +68,13 @@ from auvbench.agents.curriculum import (
     load_state,
     save_state,
 )
-from auvbench.agents.safe_io import ObsNormalizer, save_safe
+from auvbench.agents.safe_io import ObsNormalizer, save_safe, verify
 from auvbench.envs.auv_env import AUVEnv
 from auvbench.envs.tasks import (
     EVAL_SEEDS,
     TRAIN_SEED_LIMIT,
     TRAIN_SEEDS,
+    VALIDATION_SEEDS,
     RewardWeights,
     Task,
     make_task,
@@ -240,13 +246,32 @@ def make_train_venv(
     raise ValueError(f"vec must be 'dummy' or 'subproc', got {vec!r}")
 
 
+#: Most envs of the evaluation VecEnv (one batched policy call steps them all).
+MAX_EVAL_ENVS = 10
+
+
+def eval_seed_chunks(seeds: Sequence[int], n_envs: int) -> list[tuple[int, ...]]:
+    """Split ``seeds`` over ``n_envs`` envs as SB3's ``evaluate_policy`` counts episodes (env
+    ``i`` runs ``(n + i) // n_envs`` of them), in order; an env with none gets ``seeds[0]``
+    (it steps, but ``evaluate_policy`` does not count it)."""
+    n, chunks, at = len(seeds), [], 0
+    for i in range(n_envs):
+        k = (n + i) // n_envs
+        chunks.append(tuple(seeds[at : at + k]) or (seeds[0],))
+        at += k
+    return chunks
+
+
 def make_eval_venv(task: Task, cfg: PPOConfig) -> Any:
-    """The evaluation ``VecEnv``: one env over ``EVAL_SEEDS[:n_eval_episodes]``, normalised with
-    statistics that :class:`SeededEvalCallback` copies from training (never updated)."""
+    """The evaluation ``VecEnv`` over ``VALIDATION_SEEDS[:n_eval_episodes]``: up to
+    :data:`MAX_EVAL_ENVS` envs, each running its share of the seeds in order (so the episodes do
+    not depend on the number of envs), normalised with statistics that
+    :class:`SeededEvalCallback` copies from training (never updated)."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    seeds = EVAL_SEEDS[: max(cfg.n_eval_episodes, 1)]
-    venv = DummyVecEnv([functools.partial(make_eval_env, task, seeds)])
+    seeds = VALIDATION_SEEDS[: max(cfg.n_eval_episodes, 1)]
+    chunks = eval_seed_chunks(seeds, min(len(seeds), MAX_EVAL_ENVS))
+    venv = DummyVecEnv([functools.partial(make_eval_env, task, c) for c in chunks])
     return _vec_normalize(venv, cfg, training=False)
 
 
@@ -261,9 +286,18 @@ def _eval_callback_class() -> type:
         that also records collisions and the closest approach to the goal in ``eval_curve.csv``
         (one row per evaluation, appended, so a resumed run extends it) and TensorBoard.
 
+        With ``on_new_best`` it keeps the best evaluation so far (highest success rate, then
+        highest mean reward) and calls ``on_new_best(score)`` when an evaluation beats it; with
+        ``stop_success`` it stops training once ``stop_patience`` consecutive evaluations reach
+        that success rate (:attr:`stopped_early`).
+
         :param curve_path: the CSV to append to.
         :param train_tolerance: returns the goal tolerance of the training episodes now (the
             curriculum's), recorded in each row.
+        :param on_new_best: called with ``(success_rate, mean_reward)`` of a new best evaluation.
+        :param best_score: the best score of the run so far (a resumed run), or ``None``.
+        :param stop_success: early-stop success rate, or ``None``.
+        :param stop_patience: consecutive evaluations for ``stop_success``.
         :param kwargs: ``EvalCallback`` arguments.
         """
 
@@ -272,12 +306,27 @@ def _eval_callback_class() -> type:
             eval_env: Any,
             curve_path: Path,
             train_tolerance: Callable[[], float],
+            on_new_best: Callable[[tuple[float, float]], None] | None = None,
+            best_score: tuple[float, float] | None = None,
+            stop_success: float | None = None,
+            stop_patience: int = 2,
             **kwargs: Any,
         ) -> None:
             super().__init__(eval_env, **kwargs)
             self.curve_path = Path(curve_path)
             self.train_tolerance = train_tolerance
+            self.on_new_best = on_new_best
+            self.best_score = best_score
+            self.stop_success = stop_success
+            self.stop_patience = stop_patience
+            self.stopped_early = False
             self.rows: list[dict[str, Any]] = []
+            # consecutive evaluations at stop_success so far (a resumed run continues its count)
+            self._streak = 0
+            if stop_success is not None and self.curve_path.is_file():
+                for row in read_curve(self.curve_path):
+                    ok = row["success_rate"] >= stop_success
+                    self._streak = self._streak + 1 if ok else 0
             self._episodes: list[tuple[int, bool, bool, float]] = []
             if self.log_path is not None and Path(self.log_path + ".npz").is_file():
                 with np.load(self.log_path + ".npz", allow_pickle=False) as old:
@@ -316,7 +365,7 @@ def _eval_callback_class() -> type:
             self._episodes = []
             start = time.perf_counter()
             keep_going = super()._on_step()
-            episodes = self._episodes[: self.n_eval_episodes]
+            episodes = sorted(self._episodes[: self.n_eval_episodes])  # by seed
             closest = np.array([e[3] for e in episodes])
             row = {
                 "timesteps": self.num_timesteps,
@@ -339,6 +388,17 @@ def _eval_callback_class() -> type:
                 if new:
                     writer.writeheader()
                 writer.writerow({**row, "seeds": " ".join(str(x) for x in row["seeds"])})
+            score = (row["success_rate"], float(row["mean_reward"]))
+            if self.on_new_best is not None and (
+                self.best_score is None or score > self.best_score
+            ):
+                self.best_score = score
+                self.on_new_best(score)
+            if self.stop_success is not None:
+                self._streak = self._streak + 1 if score[0] >= self.stop_success else 0
+                if self._streak >= self.stop_patience:
+                    self.stopped_early = True
+                    keep_going = False
             return keep_going
 
     return SeededEvalCallback
@@ -439,6 +499,32 @@ def latest_checkpoint(run_dir: str | Path) -> tuple[int, Path, Path] | None:
         if m and vec is not None and vec.is_file():
             found.append((int(m.group(1)), p, vec))
     return max(found) if found else None
+
+
+#: Score file of a ``best/<N>/`` folder.
+BEST_FILE = "best.json"
+
+
+def latest_best(run_dir: str | Path) -> tuple[Path, tuple[float, float]] | None:
+    """The run's best validated agent so far: ``(folder, (success_rate, mean_reward))``."""
+    found = []
+    for d in (Path(run_dir) / "best").glob("*"):
+        if d.name.isdigit() and (d / BEST_FILE).is_file() and (d / "manifest.json").is_file():
+            found.append((int(d.name), d))
+    if not found:
+        return None
+    folder = max(found)[1]
+    score = json.loads((folder / BEST_FILE).read_text())
+    return folder, (float(score["success_rate"]), float(score["mean_reward"]))
+
+
+def _truncate_best(folder: Path, steps: int) -> None:
+    """Forget the best agents found after ``steps`` (a resume from that checkpoint redoes them)."""
+    import shutil
+
+    for d in folder.glob("*"):
+        if not d.name.isdigit() or int(d.name) > steps or not (d / BEST_FILE).is_file():
+            shutil.rmtree(d, ignore_errors=True)
 
 
 def _truncate_eval_logs(folder: Path, steps: int) -> None:
@@ -658,6 +744,7 @@ def train(
         )
         record["config"] = cfg.to_dict()
         _truncate_eval_logs(run_dir / "eval", checkpoint[0])
+        _truncate_best(run_dir / "best", checkpoint[0])
     record["finished"] = False
     _write_json(run_file, record)
     eval_venv = make_eval_venv(eval_task, cfg)
@@ -694,8 +781,38 @@ def train(
                 save_vecnormalize=True,
             )
         )
+    clock = {"start": time.perf_counter(), "before": record.get("seconds", 0.0)}
+
+    def save_best(score: tuple[float, float]) -> None:
+        steps = model.num_timesteps
+        folder = save_safe(
+            run_dir / "best" / str(steps),
+            model.policy,
+            policy_kwargs_json,
+            ObsNormalizer.from_vec_normalize(venv),
+            metadata=agent_metadata(steps, time.perf_counter() - clock["start"]),
+        )
+        _write_json(
+            folder / BEST_FILE,
+            {"timesteps": steps, "success_rate": score[0], "mean_reward": score[1]},
+        )
+
+    def agent_metadata(steps: int, seconds: float) -> dict[str, Any]:
+        return {
+            "task": short,
+            "seed": seed,
+            "timesteps": steps,
+            "seconds": round(seconds + clock["before"], 2),
+            "curriculum": None if curriculum is None else curriculum.state(),
+            "config": cfg.to_dict(),
+            "env_overrides": cfg.env,
+            "git_commit": commit,
+            "versions": _versions(),
+        }
+
     eval_cb = None
     if cfg.eval_freq > 0 and cfg.n_eval_episodes > 0:
+        best = latest_best(run_dir)
         eval_cb = _eval_callback_class()(
             eval_venv,
             curve_path=run_dir / "eval" / CURVE_FILE,
@@ -708,12 +825,16 @@ def train(
             best_model_save_path=None,
             deterministic=True,
             verbose=verbose,
+            on_new_best=save_best if cfg.select == "best" else None,
+            best_score=None if best is None else best[1],
+            stop_success=cfg.stop_success,
+            stop_patience=cfg.stop_patience,
         )
         callbacks.append(eval_cb)
     if progress_bar is None:
         progress_bar = sys.stderr.isatty()
     start_steps = model.num_timesteps
-    start = time.perf_counter()
+    start = clock["start"] = time.perf_counter()
     try:
         model.learn(
             total_timesteps=cfg.total_timesteps - start_steps,
@@ -731,29 +852,32 @@ def train(
         venv.save(str(run_dir / "checkpoints" / f"ppo_vecnormalize_{final}_steps.pkl"))
         model.save(run_dir / "model.zip")
         venv.save(str(run_dir / "vecnormalize.pkl"))
-        agent_dir = save_safe(
-            run_dir / "agent",
+        last = save_safe(
+            run_dir / ("last" if cfg.select == "best" else "agent"),
             model.policy,
             policy_kwargs_json,
             ObsNormalizer.from_vec_normalize(venv),
-            metadata={
-                "task": short,
-                "seed": seed,
-                "timesteps": final,
-                "seconds": round(seconds + record.get("seconds", 0.0), 2),
-                "curriculum": None if curriculum is None else curriculum.state(),
-                "config": cfg.to_dict(),
-                "env_overrides": cfg.env,
-                "git_commit": commit,
-                "versions": _versions(),
-            },
+            metadata=agent_metadata(final, seconds),
         )
+        best = latest_best(run_dir) if cfg.select == "best" else None
+        agent_dir = run_dir / "agent"
+        if cfg.select == "best":
+            import shutil
+
+            shutil.rmtree(agent_dir, ignore_errors=True)
+            tmp = run_dir / "agent.tmp"
+            shutil.rmtree(tmp, ignore_errors=True)
+            # no evaluation ever ran (a tiny budget): the final policy is the only candidate
+            shutil.copytree(last if best is None else best[0], tmp)
+            tmp.replace(agent_dir)
     finally:
         venv.close()
         eval_venv.close()
     steps_per_second = (final - start_steps) / seconds if seconds > 0 else math.nan
     record.update(
         finished=True,
+        stopped_early=bool(eval_cb is not None and eval_cb.stopped_early),
+        selected_timesteps=None if best is None else int(best[0].name),
         num_timesteps=final,
         finished_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         seconds=round(seconds + record.get("seconds", 0.0), 2),
@@ -801,8 +925,6 @@ def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
     """
     import shutil
 
-    from auvbench.agents.safe_io import verify
-
     run_dir, dest = Path(run_dir), Path(dest)
     agent = run_dir / "agent"
     if not (agent / "manifest.json").is_file():
@@ -834,7 +956,9 @@ def _run_status(run_dir: Path, total_timesteps: int) -> str:
         return "new"
     record = json.loads(run_file.read_text())
     # The agent is exported before the record says "finished".
-    if record.get("finished") and record.get("num_timesteps", 0) >= total_timesteps:
+    if record.get("finished") and (
+        record.get("num_timesteps", 0) >= total_timesteps or record.get("stopped_early")
+    ):
         return "finished"
     return "resume" if latest_checkpoint(run_dir) is not None else "stale"
 
@@ -849,6 +973,7 @@ def train_committed_agents(
     hyperparams: str | Path | None = None,
     vec: str = "dummy",
     verbose: int = 0,
+    retrain: bool = False,
 ) -> dict[str, dict[int, Path]]:
     """Train the committed agents (every seed of ``TRAIN_SEEDS`` for each task) and export them.
 
@@ -868,6 +993,8 @@ def train_committed_agents(
     :param hyperparams: a hyperparameter YAML file instead of the packaged one.
     :param vec: ``"dummy"`` or ``"subproc"`` (see :func:`train`).
     :param verbose: SB3 verbosity.
+    :param retrain: train even where ``models/<task>/seed<k>/`` already holds an agent (by
+        default a committed agent with no run folder beside it is kept as it is).
     :return: task -> seed -> exported agent folder.
     """
     import shutil
@@ -881,7 +1008,13 @@ def train_committed_agents(
         cfg = load_config(short, hyperparams, quick=quick)
         for seed in seeds:
             run_dir = run_dir_for(runs, short, seed)
+            dest = models / short / f"seed{seed}"
             status = _run_status(run_dir, cfg.total_timesteps)
+            if status == "new" and not retrain and (dest / "manifest.json").is_file():
+                verify(dest)  # a committed agent: keep it (its checksums must hold)
+                print(f"{short} seed {seed}: committed ({dest})", flush=True)
+                out.setdefault(short, {})[seed] = dest
+                continue
             print(f"{short} seed {seed}: {status} ({run_dir})", flush=True)
             if status == "stale":
                 shutil.rmtree(run_dir)  # nothing to resume from: start again
@@ -897,6 +1030,6 @@ def train_committed_agents(
                     resume=status == "resume",
                     verbose=verbose,
                 )
-            dest = export_agent(run_dir, models / short / f"seed{seed}")
+            dest = export_agent(run_dir, dest)
             out.setdefault(short, {})[seed] = dest
     return out

@@ -120,7 +120,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> None:
     if args.train:
         from auvbench.agents.train import train_committed_agents
 
-        train_committed_agents(Path(args.models), tasks, quick=args.quick)
+        train_committed_agents(Path(args.models), tasks, quick=args.quick, retrain=True)
     # --quick writes beside the committed full-budget results, never over them
     out = Path(args.out or ("results/quick" if args.quick else "results"))
     runs = Path(args.runs or ("runs/quick" if args.quick else "runs"))

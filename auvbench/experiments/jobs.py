@@ -60,10 +60,23 @@ def job_dir(runs_dir: Path, spec: dict[str, Any]) -> Path:
     return Path(runs_dir) / run_name(spec["task"], spec["label"], spec["seed"])
 
 
+def job_done(runs_dir: Path, spec: dict[str, Any]) -> bool:
+    """A job is done when its run folder is complete and was made from this very spec (a
+    retrained agent pins a new manifest SHA-256, so its old evaluation is redone)."""
+    out = job_dir(runs_dir, spec)
+    if not is_complete(out):
+        return False
+    try:
+        saved = json.loads((out / "config.json").read_text()).get("spec")
+    except (OSError, json.JSONDecodeError):
+        return False
+    return saved == json.loads(json.dumps(spec))
+
+
 def run_job(spec: dict[str, Any], runs_dir: str) -> str:
-    """Run one job (if not complete) and return its folder. Pure function of ``spec``."""
+    """Run one job (if not done) and return its folder. Pure function of ``spec``."""
     out = job_dir(Path(runs_dir), spec)
-    if is_complete(out):
+    if job_done(Path(runs_dir), spec):
         return str(out)
     import torch
 
@@ -103,7 +116,7 @@ def run_jobs(
     runs_dir = str(runs_dir)
     git_commit()  # record the commit of the code that runs, before any file is written
     clean_partial(Path(runs_dir))
-    todo = [s for s in specs if not is_complete(job_dir(Path(runs_dir), s))]
+    todo = [s for s in specs if not job_done(Path(runs_dir), s)]
     bar = _progress(len(todo), progress)
     done: list[str] = []
 

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from auvbench.agents.safe_io import sha256_file
 from auvbench.envs.tasks import EVAL_SEEDS, TRAIN_SEEDS
 from auvbench.experiments.jobs import job_dir, job_spec, run_jobs
 from auvbench.experiments.runs import write_text_atomic
@@ -100,9 +101,13 @@ def job_list(cfg: ReproduceConfig) -> dict[str, list[dict[str, Any]]]:
             for planner in cfg.planners:
                 if planner == "ppo":
                     for seed, path in sorted(ppo_models(cfg.models, task).items()):
+                        # the manifest's digest pins the agent: a retrained one is re-evaluated
+                        params = {
+                            "model": str(path),
+                            "manifest_sha256": sha256_file(path / "manifest.json"),
+                        }
                         specs.append(
-                            job_spec(task, "ppo", episodes, seed=seed,
-                                     params={"model": str(path)}, env=env,
+                            job_spec(task, "ppo", episodes, seed=seed, params=params, env=env,
                                      save_paths=cond != "eval")
                         )  # fmt: skip
                 else:

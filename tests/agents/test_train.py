@@ -24,7 +24,15 @@ from auvbench.agents import (
 )
 from auvbench.agents.safe_io import verify
 from auvbench.agents.train import make_train_venv
-from auvbench.envs import EVAL_SEEDS, TRAIN_SEED_LIMIT, AUVEnv, NoCurrent, Sonar, Task
+from auvbench.envs import (
+    EVAL_SEEDS,
+    TRAIN_SEED_LIMIT,
+    VALIDATION_SEEDS,
+    AUVEnv,
+    NoCurrent,
+    Sonar,
+    Task,
+)
 from auvbench.experiments.cli import CliError
 from auvbench.experiments.train_cli import add_train_parser
 
@@ -94,6 +102,78 @@ def test_training_reaches_the_goal_and_the_untrained_policy_does_not(tmp_path: P
     assert success_rate(PPOPlanner(result.agent_dir), task, seeds) >= 0.8
 
 
+def test_best_validated_agent_is_exported_and_training_stops_early(tmp_path: Path) -> None:
+    """``select: best`` exports the policy of the best validation evaluation (success, then
+    reward) bit for bit, and ``stop_success`` stops at the first run of ``stop_patience``
+    evaluations at that success rate."""
+    import torch
+
+    cfg = PPOConfig(
+        n_envs=4,
+        n_steps=256,
+        batch_size=256,
+        learning_rate=1e-3,
+        gamma=0.98,
+        total_timesteps=40_960,
+        eval_freq=2048,
+        n_eval_episodes=5,
+        checkpoint_freq=0,
+        select="best",
+        stop_success=0.8,
+        stop_patience=2,
+    )
+    result = train(tiny_task(), 0, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
+    curve, record = result.eval_curve, json.loads((result.run_dir / "run.json").read_text())
+    ok = [row["success_rate"] >= 0.8 for row in curve]
+    first_pair = next(i for i in range(1, len(ok)) if ok[i] and ok[i - 1])  # it must learn
+    assert len(curve) == first_pair + 1 and record["stopped_early"]
+    assert result.num_timesteps == curve[-1]["timesteps"] < cfg.total_timesteps
+    scores = [(row["success_rate"], row["mean_reward"]) for row in curve]
+    best_step = curve[scores.index(max(scores))]["timesteps"]
+    assert record["selected_timesteps"] == best_step
+    best = PPOPlanner(result.run_dir / "best" / str(best_step))
+    exported, last = PPOPlanner(result.agent_dir), PPOPlanner(result.run_dir / "last")
+    assert exported.meta["training"]["timesteps"] == best_step
+    same = [
+        torch.equal(a, b)
+        for a, b in zip(
+            exported.policy.state_dict().values(), best.policy.state_dict().values(), strict=True
+        )
+    ]
+    assert all(same)
+    if best_step != result.num_timesteps:
+        assert not all(
+            torch.equal(a, b)
+            for a, b in zip(
+                exported.policy.state_dict().values(),
+                last.policy.state_dict().values(),
+                strict=True,
+            )
+        )
+
+
+@pytest.mark.parametrize("n,n_envs", [(20, 10), (3, 3), (7, 4), (1, 1)])
+def test_eval_seed_chunks_follow_sb3_episode_targets(n: int, n_envs: int) -> None:
+    from auvbench.agents.train import eval_seed_chunks
+
+    seeds = VALIDATION_SEEDS[:n]
+    chunks = eval_seed_chunks(seeds, n_envs)
+    targets = [(n + i) // n_envs for i in range(n_envs)]  # stable_baselines3 evaluate_policy
+    assert [s for chunk, t in zip(chunks, targets, strict=True) for s in chunk[:t]] == list(seeds)
+    assert all(len(c) == max(t, 1) for c, t in zip(chunks, targets, strict=True))
+
+
+def test_bad_selection_settings_name_the_field() -> None:
+    from auvbench.agents.config import ConfigError
+
+    with pytest.raises(ConfigError, match="select"):
+        quick_config(select="median")
+    with pytest.raises(ConfigError, match="stop_success"):
+        quick_config(stop_success=1.5)
+    with pytest.raises(ConfigError, match="select"):
+        quick_config(select="best", eval_freq=0)
+
+
 def test_train_seeds_are_below_the_limit_and_deterministic() -> None:
     def draws(entropy, reseed=None, n=300):
         env = TrainSeeds(AUVEnv(tiny_task()), entropy)
@@ -119,7 +199,8 @@ def test_eval_seeds_cycle_in_order_and_rewind() -> None:
 
 def test_seed_sets_used_by_a_real_run_are_disjoint(tmp_path: Path) -> None:
     """What the envs actually used, from the run's own records: every training episode's seed
-    (Monitor CSVs) is a training seed; every evaluation ran EVAL_SEEDS[:n] in order."""
+    (Monitor CSVs) is a training seed; every evaluation during training ran VALIDATION_SEEDS[:n]
+    in order; no evaluation seed of the tables was ever used."""
     cfg = quick_config(total_timesteps=2048, eval_freq=512, n_eval_episodes=3)
     result = train(tiny_task(), 1, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
     train_seeds = []
@@ -129,10 +210,11 @@ def test_seed_sets_used_by_a_real_run_are_disjoint(tmp_path: Path) -> None:
             train_seeds += [int(row["episode_seed"]) for row in csv.DictReader(f)]
     assert len(train_seeds) >= 10
     assert all(0 <= s < TRAIN_SEED_LIMIT for s in train_seeds)
-    assert not set(train_seeds) & set(EVAL_SEEDS)
+    assert not set(train_seeds) & (set(EVAL_SEEDS) | set(VALIDATION_SEEDS))
+    assert not set(VALIDATION_SEEDS) & set(EVAL_SEEDS)
     curve = read_curve(result.run_dir / "eval" / "eval_curve.csv")
     assert [row["timesteps"] for row in curve] == [512, 1024, 1536, 2048]
-    assert all(row["seeds"] == list(EVAL_SEEDS[:3]) for row in curve)
+    assert all(row["seeds"] == list(VALIDATION_SEEDS[:3]) for row in curve)
     assert curve == result.eval_curve
 
 
