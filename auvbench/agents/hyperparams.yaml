@@ -65,4 +65,5 @@ quick:
   eval_freq: 512
   n_eval_episodes: 2
   checkpoint_freq: 512
+  select: final             # a smoke run exports its last policy
   stop_success: null

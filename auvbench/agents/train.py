@@ -904,6 +904,20 @@ def train(
 AGENT_FILES = ("policy.pt", "agent.json", "vecnormalize.npz", "manifest.json")
 #: The learning curve exported beside each committed agent.
 CURVE_JSON = "curve.json"
+#: The run's totals exported beside each committed agent (steps, seconds, stop, selection).
+TRAINING_JSON = "training.json"
+#: Keys of ``run.json`` copied into ``training.json``.
+TRAINING_KEYS = (
+    "task",
+    "seed",
+    "num_timesteps",
+    "seconds",
+    "steps_per_second_last_session",
+    "stopped_early",
+    "selected_timesteps",
+    "command_line",
+    "git_commit",
+)
 
 
 def _json_number(value: Any) -> Any:
@@ -916,7 +930,8 @@ def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
     ``dest`` gets the files of ``run_dir/agent`` (checked against their manifest before and
     after the copy) and ``curve.json``: the evaluation rows, in order, as a list of
     ``{"timesteps": int, "success_rate": float, "near_rate": ..., "train_goal_tolerance": ...,
-    ...}`` (the ``seeds`` column left out; a missing value as ``null``).
+    ...}`` (the ``seeds`` column left out; a missing value as ``null``), and ``training.json``:
+    the run's totals from ``run.json`` (:data:`TRAINING_KEYS`).
 
     :param run_dir: a run folder written by :func:`train`.
     :param dest: the agent folder to (re)write, e.g. ``models/GNRON/seed0``.
@@ -943,6 +958,11 @@ def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
     tmp = dest / (CURVE_JSON + ".tmp")
     tmp.write_text(json.dumps(curve, indent=1, allow_nan=False) + "\n")
     tmp.replace(dest / CURVE_JSON)
+    run_file = run_dir / RUN_FILE
+    record = json.loads(run_file.read_text()) if run_file.is_file() else {}
+    tmp = dest / (TRAINING_JSON + ".tmp")
+    tmp.write_text(json.dumps({k: record.get(k) for k in TRAINING_KEYS}, indent=1) + "\n")
+    tmp.replace(dest / TRAINING_JSON)
     shutil.copyfile(agent / "manifest.json", dest / "manifest.json")
     verify(dest)
     return dest

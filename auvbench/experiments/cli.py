@@ -111,10 +111,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> None:
 
 def _cmd_reproduce(args: argparse.Namespace) -> None:
     """Rebuild results/ from the run folders (running the missing jobs)."""
-    from auvbench.experiments.reproduce import PAPER_TASKS, SCRIPTED, ReproduceConfig, reproduce
+    from auvbench.experiments.reproduce import (
+        GENERALIST,
+        METHODS,
+        PAPER_TASKS,
+        ReproduceConfig,
+        reproduce,
+    )
 
     tasks = [check_task(t) for t in (args.tasks or PAPER_TASKS)]
-    planners = [check_planner(p) for p in (args.planners or (*SCRIPTED, "ppo", "reference"))]
+    planners = [p if p == GENERALIST else check_planner(p) for p in (args.planners or METHODS)]
     if args.jobs < 1:
         raise CliError(f"--jobs must be >= 1, got {args.jobs}")
     if args.train:

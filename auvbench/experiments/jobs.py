@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -84,13 +85,18 @@ def run_job(spec: dict[str, Any], runs_dir: str) -> str:
     from auvbench.baselines.registry import make_planner
     from auvbench.experiments.evaluate import evaluate
 
+    start = time.perf_counter()
     planner = make_planner(spec["planner"], **spec["params"])
     paths: dict[int, Any] | None = {} if spec.get("save_paths") else None
     records: dict[int, dict[str, Any]] = {}
     rows = evaluate(
         planner, spec["task"], spec["episodes"], paths=paths, records=records, **spec["env"]
     )
-    write_run(Path(runs_dir), out.name, rows, {"spec": spec}, paths=paths, records=records)
+    seconds = time.perf_counter() - start
+    write_run(
+        Path(runs_dir), out.name, rows, {"spec": spec}, paths=paths, records=records,
+        seconds=seconds,
+    )  # fmt: skip
     return str(out)
 
 

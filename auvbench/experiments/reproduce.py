@@ -42,6 +42,11 @@ TITLES = {
     "eval": "Randomised tasks on the evaluation seeds, rate-limited vehicle",
 }
 FIGURE_METHODS = {"apf": "APF", "mpf-vs": "MPF-VS", "ppo": "PPO"}
+#: The row of the generalist agents (trained on ``GENERALIST_TASK``, evaluated on each task).
+GENERALIST = "ppo-generalist"
+GENERALIST_TASK = "Random"
+#: Every method of a full reproduction, in table order.
+METHODS = (*SCRIPTED, "ppo", GENERALIST, "reference")
 
 
 @dataclass
@@ -60,8 +65,8 @@ class ReproduceConfig:
     """Evaluation episodes per cell (default 100; 10 with ``quick``)."""
     tasks: Sequence[str] = PAPER_TASKS
     """Tasks."""
-    planners: Sequence[str] = (*SCRIPTED, "ppo", "reference")
-    """Methods (``ppo`` rows appear when agents exist)."""
+    planners: Sequence[str] = METHODS
+    """Methods (``ppo`` and ``ppo-generalist`` rows appear when agents exist)."""
     jobs: int = 1
     """Worker processes (local backend)."""
     backend: str = "local"
@@ -91,29 +96,44 @@ def ppo_models(models: Path, task: str) -> dict[int, Path]:
     return found
 
 
+def _agent_specs(
+    cfg: ReproduceConfig,
+    task: str,
+    trained_on: str,
+    label: str,
+    episodes: list[int],
+    env: dict[str, Any],
+    save_paths: bool,
+) -> list[dict[str, Any]]:
+    """One job per committed agent trained on ``trained_on``, evaluated on ``task``; the
+    manifest's digest pins the agent, so a retrained one is evaluated again."""
+    specs = []
+    for seed, path in sorted(ppo_models(cfg.models, trained_on).items()):
+        params = {"model": str(path), "manifest_sha256": sha256_file(path / "manifest.json")}
+        specs.append(
+            job_spec(task, "ppo", episodes, seed=seed, params=params, env=env, label=label,
+                     save_paths=save_paths)
+        )  # fmt: skip
+    return specs
+
+
 def job_list(cfg: ReproduceConfig) -> dict[str, list[dict[str, Any]]]:
     """The job specs of every condition."""
     out: dict[str, list[dict[str, Any]]] = {}
     for cond, env in CONDITIONS.items():
         episodes = [0] if cond != "eval" else list(EVAL_SEEDS[: cfg.n_episodes])
+        save_paths = cond != "eval"
         specs = []
         for task in cfg.tasks:
             for planner in cfg.planners:
                 if planner == "ppo":
-                    for seed, path in sorted(ppo_models(cfg.models, task).items()):
-                        # the manifest's digest pins the agent: a retrained one is re-evaluated
-                        params = {
-                            "model": str(path),
-                            "manifest_sha256": sha256_file(path / "manifest.json"),
-                        }
-                        specs.append(
-                            job_spec(task, "ppo", episodes, seed=seed, params=params, env=env,
-                                     save_paths=cond != "eval")
-                        )  # fmt: skip
-                else:
-                    specs.append(
-                        job_spec(task, planner, episodes, env=env, save_paths=cond != "eval")
+                    specs += _agent_specs(cfg, task, task, "ppo", episodes, env, save_paths)
+                elif planner == GENERALIST:
+                    specs += _agent_specs(
+                        cfg, task, GENERALIST_TASK, GENERALIST, episodes, env, save_paths
                     )
+                else:
+                    specs.append(job_spec(task, planner, episodes, env=env, save_paths=save_paths))
         out[cond] = specs
     return out
 
@@ -142,31 +162,39 @@ def trajectory_figure(cfg: ReproduceConfig, runs_dir: Path, task: str) -> Path |
 
 
 def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
-    """Evaluation success vs training steps of the committed agents, with seed bands."""
+    """Validation success vs training steps of the committed agents, one panel per task (the
+    generalist's on its own training task): each seed's curve and the mean over seeds with its
+    min-max band. A run that stopped early holds its last value to the longest run's end."""
     import matplotlib.pyplot as plt
 
     curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
-    for task in cfg.tasks:
+    for task in (*cfg.tasks, GENERALIST_TASK):
         for seed in TRAIN_SEEDS:
             f = cfg.models / task / f"seed{seed}" / "curve.json"
             if f.is_file():
                 data = json.loads(f.read_text())
-                steps = np.array([p["timesteps"] for p in data], float)
-                succ = np.array([p["success_rate"] for p in data], float)
-                curves.setdefault(task, []).append((steps, succ))
+                if data:
+                    steps = np.array([p["timesteps"] for p in data], float)
+                    succ = np.array([p["success_rate"] for p in data], float)
+                    curves.setdefault(task, []).append((steps, succ))
     if not curves:
         return None
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for task, runs in curves.items():
-        n = min(len(s) for s, _ in runs)
-        steps = runs[0][0][:n]
-        ys = np.stack([y[:n] for _, y in runs])
-        ax.plot(steps, ys.mean(0), label=f"{task} (n={len(runs)})")
-        ax.fill_between(steps, ys.min(0), ys.max(0), alpha=0.2)
-    ax.set_xlabel("training steps")
-    ax.set_ylabel("eval success rate")
-    ax.set_ylim(-0.02, 1.02)
-    ax.legend()
+    fig, axes = plt.subplots(1, len(curves), figsize=(3.2 * len(curves), 3.2), squeeze=False)
+    for ax, (task, runs) in zip(axes[0], curves.items(), strict=True):
+        grid = np.unique(np.concatenate([s for s, _ in runs]))
+        ys = []
+        for steps, succ in runs:
+            idx = np.searchsorted(steps, grid, side="right") - 1  # last evaluation at or before
+            ys.append(np.where(idx >= 0, succ[np.clip(idx, 0, None)], 0.0))
+            ax.plot(steps / 1e3, succ, lw=0.7, alpha=0.5)
+        y = np.stack(ys)
+        ax.plot(grid / 1e3, y.mean(0), color="k", lw=1.5, label=f"mean of {len(runs)} seeds")
+        ax.fill_between(grid / 1e3, y.min(0), y.max(0), color="k", alpha=0.12)
+        ax.set_title(task if task != GENERALIST_TASK else f"{task} (generalist)")
+        ax.set_xlabel("training steps (thousands)")
+        ax.set_ylim(-0.02, 1.02)
+    axes[0][0].set_ylabel("validation success rate")
+    axes[0][0].legend(loc="lower right", fontsize=7)
     fig.tight_layout()
     out = cfg.out / "figures" / "learning_curves.png"
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -175,6 +203,49 @@ def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
     os.replace(tmp, out)
     plt.close(fig)
     return out
+
+
+def training_table(cfg: ReproduceConfig) -> str:
+    """Markdown table of the committed agents' training (from each agent's ``training.json`` and
+    ``curve.json``): steps, early stop, the exported checkpoint and its validation success, time
+    and throughput on the machine that trained it."""
+    lines = []
+    total_s = 0.0
+    for task in (*cfg.tasks, GENERALIST_TASK):
+        for seed in TRAIN_SEEDS:
+            d = cfg.models / task / f"seed{seed}"
+            if not (d / "training.json").is_file():
+                continue
+            tr = json.loads((d / "training.json").read_text())
+            curve = (
+                json.loads((d / "curve.json").read_text()) if (d / "curve.json").is_file() else []
+            )
+            sel = tr.get("selected_timesteps")
+            at = [p for p in curve if p["timesteps"] == sel]
+            val = f"{100 * at[0]['success_rate']:.0f}%" if at else "-"
+            seconds = float(tr.get("seconds") or 0.0)
+            total_s += seconds
+            lines.append(
+                f"| {task} | {seed} | {tr['num_timesteps']:,} | "
+                f"{'yes' if tr.get('stopped_early') else 'no'} | "
+                f"{'-' if sel is None else f'{sel:,}'} | {val} | {seconds / 60:.1f} | "
+                f"{tr['num_timesteps'] / seconds if seconds else float('nan'):,.0f} |"
+            )
+    if not lines:
+        return ""
+    head = [
+        "#### PPO training (committed agents)",
+        "",
+        "One process per run, one torch thread, 16 envs in a DummyVecEnv, evaluations included; "
+        f"{total_s / 3600:.1f} CPU-hours in all. The exported checkpoint is the one with the best "
+        "success on the 20 validation episodes (seeds disjoint from the evaluation seeds of the "
+        "tables); the generalist trains on Random-v0 and is evaluated on the paper tasks.",
+        "",
+        "| task | seed | steps trained | stopped early | exported checkpoint | validation success "
+        "| minutes | steps/s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    return "\n".join(head + lines) + "\n"
 
 
 def reference_table(runs_dir: Path, tasks: Sequence[str]) -> str:
@@ -219,6 +290,11 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
         if ref_csv:
             write_text_atomic(cfg.out / f"reference_{cond}.csv", ref_csv)
         summary["conditions"][cond] = [str(job_dir(runs_dir, s)) for s in specs]
+    training_md = training_table(cfg)
+    if training_md:
+        write_text_atomic(cfg.out / "ppo_training.md", training_md)
+    else:
+        (cfg.out / "ppo_training.md").unlink(missing_ok=True)  # no agents: no stale table
     figures = [trajectory_figure(cfg, cfg.runs / "paper", t) for t in cfg.tasks]
     figures.append(learning_curves_figure(cfg))
     summary["figures"] = [str(f) for f in figures if f is not None]
@@ -229,13 +305,45 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
     )
     for cond in CONDITIONS:
         report += ["", (cfg.out / f"{cond}.md").read_text().rstrip()]
+    if training_md:
+        report += ["", training_md.rstrip()]
     for f in summary["figures"]:
         report += ["", f"![{Path(f).stem}](figures/{Path(f).name})"]
     write_text_atomic(cfg.out / "summary.md", "\n".join(report) + "\n")
     if cfg.readme is not None and cfg.readme.is_file():
         update_readme(cfg.readme, cfg.out)
     summary["seconds"] = time.perf_counter() - t0
+    write_text_atomic(
+        cfg.out / "build.json", json.dumps(build_record(cfg, jobs, summary), indent=1)
+    )
     return summary
+
+
+def build_record(
+    cfg: ReproduceConfig, jobs: dict[str, list[dict[str, Any]]], summary: dict[str, Any]
+) -> dict[str, Any]:
+    """How long the tables took: this invocation's wall time, and the jobs' own wall seconds
+    (from each run's ``done.json``; jobs made before timing was recorded are counted apart)."""
+    from auvbench.experiments.runs import git_commit
+
+    job_seconds, untimed = 0.0, 0
+    for cond, specs in jobs.items():
+        for spec in specs:
+            done = job_dir(cfg.runs / cond, spec) / "done.json"
+            seconds = json.loads(done.read_text()).get("seconds") if done.is_file() else None
+            if seconds is None:
+                untimed += 1
+            else:
+                job_seconds += float(seconds)
+    return {
+        "command": "auvbench reproduce" + (" --quick" if cfg.quick else ""),
+        "jobs": sum(len(v) for v in jobs.values()),
+        "job_seconds": round(job_seconds, 1),
+        "jobs_untimed": untimed,
+        "invocation_seconds": round(summary["seconds"], 1),
+        "worker_processes": cfg.jobs,
+        "git_commit": git_commit(),
+    }
 
 
 README_START = "<!-- results:start -->"
@@ -252,6 +360,8 @@ def update_readme(readme: Path, out: Path) -> None:
         md = (out / f"{cond}.md").read_text()
         # the summary table of each condition: heading, note and first table only
         body.append(md.split("\n### ")[0].strip().replace("## ", "#### ", 1))
+    if (out / "ppo_training.md").is_file():
+        body.append((out / "ppo_training.md").read_text().strip())
     block = f"{README_START}\n" + "\n\n".join(body) + f"\n{README_END}"
     pattern = re.compile(re.escape(README_START) + ".*?" + re.escape(README_END), re.S)
     write_text_atomic(readme, pattern.sub(lambda _: block, text))

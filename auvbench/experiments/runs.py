@@ -116,11 +116,13 @@ def write_run(
     config: Mapping[str, Any],
     paths: Mapping[int, Any] | None = None,
     records: Mapping[int, Any] | None = None,
+    seconds: float | None = None,
 ) -> Path:
     """Write a complete run folder atomically (temporary folder, then rename).
 
     :param paths: optional trajectories by episode seed, saved as ``paths.npz`` (key ``seed_<s>``).
     :param records: optional per-episode planner records by seed, saved as ``records.json``.
+    :param seconds: the job's wall-clock seconds, recorded in ``done.json``.
     """
     runs_dir.mkdir(parents=True, exist_ok=True)
     final = runs_dir / name
@@ -139,7 +141,10 @@ def write_run(
         "git_commit": git_commit(),
     }
     (tmp / "config.json").write_text(json.dumps(meta, indent=2, sort_keys=True, default=str))
-    (tmp / "done.json").write_text(json.dumps({"episodes": len(rows)}))
+    done = {"episodes": len(rows)}
+    if seconds is not None:
+        done["seconds"] = round(seconds, 3)
+    (tmp / "done.json").write_text(json.dumps(done))
     if final.exists():
         shutil.rmtree(final)
     os.replace(tmp, final)

@@ -378,3 +378,15 @@ def test_committed_agents_are_trained_once_resumed_and_exported(tmp_path: Path) 
     record = json.loads((run / "run.json").read_text())
     assert record["finished"] and [r["from_timesteps"] for r in record["resumes"]] == [512]
     assert [p["timesteps"] for p in json.loads((dest / "curve.json").read_text())] == [512, 1024]
+    totals = json.loads((dest / "training.json").read_text())
+    assert totals["num_timesteps"] == 1024 and totals["seed"] == 0 and totals["seconds"] > 0
+    # Without its run folder a committed agent is kept; retrain=True trains it again.
+    import shutil
+
+    shutil.rmtree(runs)
+    before = (dest / "manifest.json").read_text()
+    train_committed_agents(models, ["GNRON"], quick=True, runs=runs, seeds=(0,))
+    assert not runs.exists() and (dest / "manifest.json").read_text() == before
+    train_committed_agents(models, ["GNRON"], quick=True, runs=runs, seeds=(0,), retrain=True)
+    assert (runs / "GNRON__ppo__0" / "run.json").is_file()
+    verify(dest)
