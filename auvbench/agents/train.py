@@ -182,6 +182,30 @@ class EvalSeeds(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+class NativeTrainSeeds:
+    """The training seeds of :class:`TrainSeeds` for a native vector env: ``draw(i)`` is the
+    seed of env ``i``'s next episode, from the generator that ``TrainSeeds`` of rank ``i`` uses
+    after SB3 seeds the envs (``run_seed + rank`` at the first reset), so ``--vec native`` trains
+    on the very episodes of ``--vec dummy``.
+
+    :param seed: the run seed.
+    :param n_envs: number of envs.
+    :param salt: the step count a resumed run starts at.
+    """
+
+    def __init__(self, seed: int, n_envs: int, salt: int = 0) -> None:
+        self._rngs = [
+            np.random.default_rng(np.random.SeedSequence((seed, rank, salt, seed + rank)))
+            for rank in range(n_envs)
+        ]
+
+    def __call__(self, i: int) -> int:
+        episode_seed = int(self._rngs[i].integers(0, TRAIN_SEED_LIMIT))
+        if episode_seed in _EVAL_SEED_SET:  # impossible with the fixed lists; kept as a guard
+            raise RuntimeError(f"training seed {episode_seed} is an evaluation seed")
+        return episode_seed
+
+
 #: Step-info keys that the Monitor writes into the per-episode CSV.
 MONITOR_KEYS = ("episode_seed", "is_success", "collision", "closest_approach", "goal_tolerance")
 
@@ -196,11 +220,13 @@ def make_train_env(task: Task, entropy: Sequence[int], monitor_file: str | None 
     return Monitor(env, monitor_file, info_keywords=MONITOR_KEYS)
 
 
-def make_eval_env(task: Task, seeds: Sequence[int]) -> gym.Env:
-    """One evaluation env: ``AUVEnv`` -> :class:`EvalSeeds` -> ``Monitor``."""
+def make_eval_env(task: Task, seeds: Sequence[int], monitor: bool = True) -> gym.Env:
+    """One evaluation env: ``AUVEnv`` -> :class:`EvalSeeds` -> ``Monitor`` (unless
+    ``monitor=False``: a ``VecMonitor`` outside does its work)."""
     from stable_baselines3.common.monitor import Monitor
 
-    return Monitor(EvalSeeds(AUVEnv(task), seeds))
+    env = EvalSeeds(AUVEnv(task), seeds)
+    return Monitor(env) if monitor else env
 
 
 def _vec_normalize(venv: Any, cfg: PPOConfig, training: bool) -> Any:
@@ -228,11 +254,21 @@ def make_train_venv(
 ) -> Any:
     """The raw training ``VecEnv`` (``n_envs`` envs; no normalisation yet).
 
-    :param vec: ``"dummy"`` (one process) or ``"subproc"`` (one process per env).
+    :param vec: ``"dummy"`` (one process), ``"subproc"`` (one process per env) or ``"native"``
+        (one :class:`~auvbench.envs.sb3_vec_env.AUVSB3VecEnv` stepping every env in one batch,
+        with the same training seeds as the others, a ``VecMonitor`` writing the episode CSV,
+        and curriculum tolerance changes that apply to running episodes at once).
     :param salt: mixed into each env's seed generator (the step count a resumed run starts at).
     """
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
+    if vec == "native":
+        from auvbench.envs.sb3_vec_env import AUVSB3VecEnv
+
+        draws = NativeTrainSeeds(seed, cfg.n_envs, salt)
+        native = AUVSB3VecEnv(task, cfg.n_envs, episode_seeds=draws)
+        monitor = None if monitor_dir is None else str(monitor_dir / f"train_{salt}_native")
+        return VecMonitor(native, monitor, info_keywords=MONITOR_KEYS)
     fns = []
     for rank in range(cfg.n_envs):
         monitor = None
@@ -243,7 +279,7 @@ def make_train_venv(
         return DummyVecEnv(fns)
     if vec == "subproc":
         return SubprocVecEnv(fns)
-    raise ValueError(f"vec must be 'dummy' or 'subproc', got {vec!r}")
+    raise ValueError(f"vec must be 'dummy', 'subproc' or 'native', got {vec!r}")
 
 
 #: Most envs of the evaluation VecEnv (one batched policy call steps them all).
@@ -262,16 +298,21 @@ def eval_seed_chunks(seeds: Sequence[int], n_envs: int) -> list[tuple[int, ...]]
     return chunks
 
 
-def make_eval_venv(task: Task, cfg: PPOConfig) -> Any:
+def make_eval_venv(task: Task, cfg: PPOConfig, vec: str = "dummy") -> Any:
     """The evaluation ``VecEnv`` over ``VALIDATION_SEEDS[:n_eval_episodes]``: up to
     :data:`MAX_EVAL_ENVS` envs, each running its share of the seeds in order (so the episodes do
     not depend on the number of envs), normalised with statistics that
-    :class:`SeededEvalCallback` copies from training (never updated)."""
-    from stable_baselines3.common.vec_env import DummyVecEnv
+    :class:`SeededEvalCallback` copies from training (never updated). With ``vec="native"``
+    the envs are wrapped like the training ones (a ``VecMonitor``), as SB3's statistics sync
+    requires."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     seeds = VALIDATION_SEEDS[: max(cfg.n_eval_episodes, 1)]
     chunks = eval_seed_chunks(seeds, min(len(seeds), MAX_EVAL_ENVS))
-    venv = DummyVecEnv([functools.partial(make_eval_env, task, c) for c in chunks])
+    native = vec == "native"
+    venv = DummyVecEnv([functools.partial(make_eval_env, task, c, not native) for c in chunks])
+    if native:
+        venv = VecMonitor(venv)
     return _vec_normalize(venv, cfg, training=False)
 
 
@@ -636,7 +677,8 @@ def train(
         ``resume``, a larger value extends a finished run).
     :param quick: use the ``quick`` budget of the hyperparameter file.
     :param out: parent folder of the run folder ``<out>/<task>__ppo__<seed>``.
-    :param vec: ``"dummy"`` (all envs in this process) or ``"subproc"`` (a process per env).
+    :param vec: ``"dummy"`` (all envs in this process), ``"subproc"`` (a process per env) or
+        ``"native"`` (one batched env, see :func:`make_train_venv`).
     :param resume: continue the run in its folder from its latest checkpoint, with its saved
         config (``timesteps`` may raise the total).
     :param hyperparams: a hyperparameter YAML file instead of the packaged one.
@@ -747,7 +789,7 @@ def train(
         _truncate_best(run_dir / "best", checkpoint[0])
     record["finished"] = False
     _write_json(run_file, record)
-    eval_venv = make_eval_venv(eval_task, cfg)
+    eval_venv = make_eval_venv(eval_task, cfg, vec)
 
     policy_kwargs_json = cfg.policy_kwargs()
     tb = str(run_dir / "tb")
@@ -1011,7 +1053,7 @@ def train_committed_agents(
         ``quick``).
     :param seeds: training seeds (default :data:`~auvbench.envs.tasks.TRAIN_SEEDS`).
     :param hyperparams: a hyperparameter YAML file instead of the packaged one.
-    :param vec: ``"dummy"`` or ``"subproc"`` (see :func:`train`).
+    :param vec: ``"dummy"``, ``"subproc"`` or ``"native"`` (see :func:`train`).
     :param verbose: SB3 verbosity.
     :param retrain: train even where ``models/<task>/seed<k>/`` already holds an agent (by
         default a committed agent with no run folder beside it is kept as it is).

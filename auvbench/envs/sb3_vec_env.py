@@ -134,6 +134,7 @@ class AUVSB3VecEnv(VecEnv):
             shape = venv.task.sonar.shape
             for k, i in enumerate(ended):
                 info = _slot_dict(last, k)
+                info["goal_tolerance"] = venv.task.goal_tolerance
                 info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
                 info["terminal_observation"] = physics.split_observation(rows[k], shape)
                 infos[i] = info

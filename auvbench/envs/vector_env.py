@@ -228,6 +228,13 @@ class AUVVectorEnv(VectorEnv):
             self._ended = done.copy()
         return reward, terminated, truncated, final
 
+    def set_goal_tolerance(self, tolerance: float) -> None:
+        """Judge success with ``tolerance`` (m) from now on, in every slot (a goal-tolerance
+        curriculum). Unlike ``AUVEnv.set_task``, which waits for the next reset, the slots share
+        one task, so running episodes switch at once too."""
+        task = self.task.replace(goal_tolerance=float(tolerance))
+        self.task = self.batch.task = task
+
     def close_extras(self, **kwargs: Any) -> None:
         """Nothing to release."""
 

@@ -28,8 +28,8 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
             "the training episodes (evaluation always uses the task's tolerance). The run "
             "folder <out>/<task>__ppo__<seed>/ holds run.json (config, command, git commit), "
             "TensorBoard logs, checkpoints (with the curriculum state, so --resume continues at "
-            "the tolerance reached), the evaluation curve, and the final agent in the safe "
-            "format (agent/)."
+            "the tolerance reached), the validation curve, and the exported agent in the safe "
+            "format (agent/: the best validated checkpoint with select: best)."
         ),
     )
     p.add_argument("--task", required=True, help="task name: GNRON, UTrap, Clutter or Random")
@@ -41,9 +41,10 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs", help="parent folder of the run folder (default runs)")
     p.add_argument(
         "--vec",
-        choices=("dummy", "subproc"),
+        choices=("dummy", "subproc", "native"),
         default="dummy",
-        help="dummy: all envs in this process (default); subproc: one process per env",
+        help="dummy: all envs in this process (default); subproc: one process per env; "
+        "native: one batched AUVSB3VecEnv (same training episodes, faster)",
     )
     p.add_argument(
         "--resume", action="store_true", help="continue the run from its latest checkpoint"

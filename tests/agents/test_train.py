@@ -230,6 +230,51 @@ def test_same_seed_gives_the_same_training_episodes(tmp_path: Path) -> None:
     assert not np.array_equal(oa["goal"], oc["goal"])
 
 
+def test_native_training_env_matches_dummy_envs() -> None:
+    """``--vec native`` trains on the same episodes as ``--vec dummy``: same seeds, same
+    observations, rewards and ends over several autoresets (slot i = env i bit for bit)."""
+    cfg = quick_config(n_envs=3)
+    dummy = make_train_venv(tiny_task(), cfg, seed=5)
+    native = make_train_venv(tiny_task(), cfg, seed=5, vec="native")
+    for venv in (dummy, native):
+        venv.seed(5)  # what SB3 does with PPO(seed=5)
+    od, on = dummy.reset(), native.reset()
+    assert all(np.array_equal(od[k], on[k]) for k in od)
+    rng, ends = np.random.default_rng(0), 0
+    for _ in range(400):
+        actions = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
+        od, rd, dd, infd = dummy.step(actions)
+        on, rn, dn, infn = native.step(actions)
+        assert all(np.array_equal(od[k], on[k]) for k in od)
+        assert np.array_equal(rd, rn) and np.array_equal(dd, dn)
+        for i in np.flatnonzero(dd):
+            ends += 1
+            for key in ("episode_seed", "is_success", "goal_tolerance"):
+                assert infd[i][key] == infn[i][key], key
+            assert infd[i]["episode"]["r"] == pytest.approx(infn[i]["episode"]["r"], abs=1e-5)
+            td, tn = infd[i]["terminal_observation"], infn[i]["terminal_observation"]
+            assert all(np.array_equal(td[k], tn[k]) for k in td)
+    assert ends >= 6
+
+
+def test_native_training_runs_with_the_curriculum(tmp_path: Path) -> None:
+    cfg = quick_config(
+        curriculum={"start": 2.0, "end": 0.5, "factor": 0.5, "promote_at": 0.5, "window": 2},
+        total_timesteps=2048,
+    )
+    result = train(
+        tiny_task(), 0, config=cfg, out=tmp_path, vec="native", verbose=0, progress_bar=False
+    )
+    record = json.loads((result.run_dir / "run.json").read_text())
+    assert record["finished"] and record["vec"] == "native" and result.num_timesteps == 2048
+    monitor = next((result.run_dir / "monitor").glob("*native*.monitor.csv"))
+    with open(monitor) as f:
+        next(f)
+        rows = list(csv.DictReader(f))
+    assert rows and all(0 <= int(r["episode_seed"]) < TRAIN_SEED_LIMIT for r in rows)
+    assert {float(r["goal_tolerance"]) for r in rows} <= {2.0, 1.0, 0.5}
+
+
 def test_subproc_envs_match_dummy_envs() -> None:
     cfg = quick_config(n_envs=2)
     dummy = make_train_venv(tiny_task(), cfg, seed=2, vec="dummy")
