@@ -57,7 +57,8 @@ def stratified_bootstrap(
     """Point estimate and percentile interval of ``statistic`` over the pooled ``samples``.
 
     :param samples: one array per stratum (a run); each is resampled with replacement within
-        itself.
+        itself (a stratum of one value is therefore constant: it joins every resample as it is,
+        and with no stratum of two or more values the interval is the point itself).
     :param statistic: ``f(x, axis)`` of the pooled values, e.g. :func:`iqm` or :func:`mean`.
     :param seed: seed of the resampling generator.
     :return: ``(estimate, low, high)``.
@@ -70,11 +71,17 @@ def stratified_bootstrap(
     if len(pooled) < 2 or np.all(pooled == pooled[0]):
         return (estimate, estimate, estimate)
 
+    varying = [x for x in samples if len(x) >= 2]
+    fixed = np.concatenate([x for x in samples if len(x) < 2] or [np.empty(0)])
+    if not varying:
+        return (estimate, estimate, estimate)
+
     def stat(*xs: np.ndarray, axis: int = -1) -> np.ndarray:
-        return statistic(np.concatenate(xs, axis=axis), axis=axis)
+        const = np.broadcast_to(fixed, (*xs[0].shape[:-1], len(fixed)))
+        return statistic(np.concatenate((*xs, const), axis=axis), axis=axis)
 
     res = stats.bootstrap(
-        tuple(samples),
+        tuple(varying),
         stat,
         n_resamples=n_resamples,
         confidence_level=confidence,

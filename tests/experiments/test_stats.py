@@ -55,6 +55,21 @@ def test_bootstrap_is_stratified() -> None:
     assert pooled.confidence_interval.high - pooled.confidence_interval.low > 1.0
 
 
+def test_bootstrap_with_single_value_strata() -> None:
+    """A stratum of one value is constant under resampling within strata: it shifts the pooled
+    mean exactly as a fixed value would, and strata of one value only give a point interval
+    (the paper condition: one episode per training seed)."""
+    rng = np.random.default_rng(3)
+    big = rng.normal(0.0, 1.0, 400)
+    est, lo, hi = stratified_bootstrap([np.array([100.0]), big], mean, seed=2)
+    assert est == pytest.approx((100.0 + big.sum()) / 401)
+    # the spread comes from `big` alone: its mean's interval, scaled by 400/401 and shifted
+    _, blo, bhi = stratified_bootstrap([big], mean, seed=2)
+    assert lo == pytest.approx(100.0 / 401 + blo * 400 / 401, abs=1e-12)
+    assert hi == pytest.approx(100.0 / 401 + bhi * 400 / 401, abs=1e-12)
+    assert stratified_bootstrap([np.array([1.0]), np.array([3.0])], mean) == (2.0, 2.0, 2.0)
+
+
 def test_probability_of_improvement() -> None:
     assert probability_of_improvement(np.array([1.0, 1.0]), np.array([0.0, 0.0])) == 1.0
     assert probability_of_improvement(np.array([1.0, 0.0]), np.array([1.0, 0.0])) == 0.5
