@@ -530,6 +530,18 @@ def run_dir_for(out: str | Path, task_name: str, seed: int) -> Path:
 _CKPT = re.compile(r"^ppo_(\d+)_steps\.zip$")
 
 
+def monitor_seconds(monitor_dir: Path, salt: int) -> float:
+    """Wall seconds of the training session that started at step ``salt``, from its Monitor
+    CSVs (``train_<salt>_*.monitor.csv``): the largest episode end time ``t`` among them."""
+    seconds = 0.0
+    for path in Path(monitor_dir).glob(f"train_{salt}_*.monitor.csv"):
+        with open(path) as f:
+            next(f, None)  # the Monitor's JSON header line
+            for row in csv.DictReader(f):
+                seconds = max(seconds, float(row["t"]))
+    return seconds
+
+
 def latest_checkpoint(run_dir: str | Path) -> tuple[int, Path, Path] | None:
     """``(steps, model zip, vecnormalize pkl)`` of the newest complete checkpoint, or ``None``."""
     folder = Path(run_dir) / "checkpoints"
@@ -775,6 +787,13 @@ def train(
     else:
         venv = VecNormalize.load(str(checkpoint[2]), raw)  # our own checkpoint (trusted pickle)
         venv.training = True
+        if not record.get("finished"):
+            # The interrupted session never wrote its time: take it from its Monitor CSVs (the
+            # time since the envs were made, at each env's last finished episode).
+            prev = record["resumes"][-1]["from_timesteps"] if record["resumes"] else 0
+            lost = monitor_seconds(run_dir / "monitor", prev)
+            record["seconds"] = round(record.get("seconds", 0.0) + lost, 2)
+            record["interrupted_seconds"] = round(record.get("interrupted_seconds", 0.0) + lost, 2)
         record["resumes"].append(
             {
                 "from_timesteps": checkpoint[0],

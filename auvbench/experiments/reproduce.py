@@ -138,11 +138,20 @@ def job_list(cfg: ReproduceConfig) -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-def trajectory_figure(cfg: ReproduceConfig, runs_dir: Path, task: str) -> Path | None:
-    """APF vs MPF-VS vs PPO on the paper-exact scene (like the paper's Figs. 6-11)."""
+#: Trajectory figures: condition -> (file suffix, title).
+FIGURE_CONDITIONS = {
+    "paper": ("", "paper-exact, point mass (PPO was trained on the rate-limited vehicle)"),
+    "vehicle": ("_vehicle", "paper-exact, rate-limited vehicle"),
+}
+
+
+def trajectory_figure(cfg: ReproduceConfig, task: str, condition: str = "paper") -> Path | None:
+    """APF vs MPF-VS vs PPO (training seed 0) on the paper-exact scene of ``task`` in
+    ``condition`` (like the paper's Figs. 6-11), from the runs' saved paths."""
     from auvbench.envs.render import plot_paths
     from auvbench.envs.tasks import make_task
 
+    runs_dir = cfg.runs / condition
     paths = {}
     for method, label in FIGURE_METHODS.items():
         d = runs_dir / f"{task}__{method}__0"
@@ -151,10 +160,11 @@ def trajectory_figure(cfg: ReproduceConfig, runs_dir: Path, task: str) -> Path |
                 paths[label] = z["seed_0"]
     if not paths:
         return None
-    t = make_task(task, **CONDITIONS["paper"])
+    t = make_task(task, **CONDITIONS[condition])
     scene = t.sample(np.random.default_rng(0))
-    out = cfg.out / "figures" / f"trajectories_{task}.png"
-    fig = plot_paths(t, scene, paths, out, title=f"{t.id}, paper-exact, point mass")
+    suffix, title = FIGURE_CONDITIONS[condition]
+    out = cfg.out / "figures" / f"trajectories_{task}{suffix}.png"
+    fig = plot_paths(t, scene, paths, out, title=f"{t.id}, {title}")
     import matplotlib.pyplot as plt
 
     plt.close(fig)
@@ -236,7 +246,7 @@ def training_table(cfg: ReproduceConfig) -> str:
     head = [
         "#### PPO training (committed agents)",
         "",
-        "One process per run, one torch thread, 16 envs in a DummyVecEnv, evaluations included; "
+        "One process per run, one torch thread, 16 envs in a DummyVecEnv, validations included; "
         f"{total_s / 3600:.1f} CPU-hours in all. The exported checkpoint is the one with the best "
         "success on the 20 validation episodes (seeds disjoint from the evaluation seeds of the "
         "tables); the generalist trains on Random-v0 and is evaluated on the paper tasks.",
@@ -295,7 +305,7 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
         write_text_atomic(cfg.out / "ppo_training.md", training_md)
     else:
         (cfg.out / "ppo_training.md").unlink(missing_ok=True)  # no agents: no stale table
-    figures = [trajectory_figure(cfg, cfg.runs / "paper", t) for t in cfg.tasks]
+    figures = [trajectory_figure(cfg, t, c) for c in FIGURE_CONDITIONS for t in cfg.tasks]
     figures.append(learning_curves_figure(cfg))
     summary["figures"] = [str(f) for f in figures if f is not None]
     report = ["# auvbench results", ""]

@@ -337,6 +337,18 @@ def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) ->
     assert PPOPlanner(second.agent_dir).meta["training"]["timesteps"] == 1024
 
 
+def test_monitor_seconds_is_the_latest_episode_end_of_a_session(tmp_path: Path) -> None:
+    from auvbench.agents.train import monitor_seconds
+
+    header = '#{"t_start": 0, "env_id": "None"}\nr,l,t,episode_seed\n'
+    (tmp_path / "train_0_0.monitor.csv").write_text(header + "1,5,3.5,1\n2,5,7.25,2\n")
+    (tmp_path / "train_0_1.monitor.csv").write_text(header + "1,5,9.0,3\n")
+    (tmp_path / "train_512_0.monitor.csv").write_text(header + "1,5,99.0,4\n")
+    assert monitor_seconds(tmp_path, 0) == 9.0
+    assert monitor_seconds(tmp_path, 512) == 99.0
+    assert monitor_seconds(tmp_path, 7) == 0.0
+
+
 def test_resume_without_a_run_is_an_error(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="nothing to resume"):
         train("GNRON", 0, out=tmp_path, resume=True)
@@ -422,6 +434,11 @@ def test_committed_agents_are_trained_once_resumed_and_exported(tmp_path: Path) 
     train_committed_agents(models, ["GNRON"], quick=True, runs=runs, seeds=(0,))
     record = json.loads((run / "run.json").read_text())
     assert record["finished"] and [r["from_timesteps"] for r in record["resumes"]] == [512]
+    # the interrupted session's time comes from its Monitor CSVs
+    from auvbench.agents.train import monitor_seconds
+
+    lost = monitor_seconds(run / "monitor", 0)
+    assert lost > 0 and record["interrupted_seconds"] == pytest.approx(lost, abs=0.01)
     assert [p["timesteps"] for p in json.loads((dest / "curve.json").read_text())] == [512, 1024]
     totals = json.loads((dest / "training.json").read_text())
     assert totals["num_timesteps"] == 1024 and totals["seed"] == 0 and totals["seconds"] > 0

@@ -52,3 +52,27 @@ def test_the_paper_findings_at_the_paper_tolerance() -> None:
         apf = _cell(evaluation, task, "apf")
         # APF's Wilson upper bound lies below MPF-VS's lower bound: a real difference
         assert float(apf["success_high"]) < float(_cell(evaluation, task, "mpf-vs")["success_low"])
+
+
+def test_ppo_rows_cover_every_task_with_three_seeds_and_intervals() -> None:
+    evaluation = _rows("eval.csv")
+    for task in ("GNRON", "UTrap", "Clutter"):
+        for method in ("ppo", "ppo-generalist"):
+            row = _cell(evaluation, task, method)
+            assert int(row["n_seeds"]) == 3 and int(row["n_episodes"]) == 300, row
+            lo, p, hi = (float(row[k]) for k in ("success_low", "success", "success_high"))
+            assert 0.0 <= lo <= p <= hi <= 1.0
+
+
+def test_readme_results_block_is_the_generated_one(tmp_path: Path) -> None:
+    """The README's results block is what `reproduce --readme` writes from results/ (nobody
+    typed it in or left it stale)."""
+    import shutil
+
+    from auvbench.experiments.reproduce import update_readme
+
+    readme = RESULTS.parent / "README.md"
+    copy = tmp_path / "README.md"
+    shutil.copyfile(readme, copy)
+    update_readme(copy, RESULTS)
+    assert copy.read_text() == readme.read_text()
