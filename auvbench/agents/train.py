@@ -8,6 +8,8 @@ One run = one task x one seed, in one folder ``<out>/<task>__ppo__<seed>/``::
     checkpoints/        ppo_<N>_steps.zip + ppo_vecnormalize_<N>_steps.pkl (resume points),
                         + ppo_curriculum_<N>_steps.json with a curriculum (its state)
     eval/               evaluations.npz (SB3 EvalCallback) and eval_curve.csv (ours, see below)
+                        on the evaluation seeds: the learning curve, for monitoring only
+    validation/         the same on the validation seeds: checkpoint choice and early stop
     model.zip           final SB3 model     } trusted forms, for your own use (pickles)
     vecnormalize.pkl    final VecNormalize  }
     best/<N>/           with ``select: best``: each new best validated policy (safe format, with
@@ -20,11 +22,13 @@ Seeds. ``seed`` seeds Python, NumPy and torch (``set_random_seed``) and the poli
 episodes reset with seeds drawn by :class:`TrainSeeds` from a generator keyed on the run seed, the
 env's rank and the step count at which the (re)started training began; every one is below
 :data:`~auvbench.envs.tasks.TRAIN_SEED_LIMIT`, so none is an evaluation seed. The evaluation env
-resets with the first ``n_eval_episodes`` of :data:`~auvbench.envs.tasks.VALIDATION_SEEDS`, in
-order, at every evaluation (:class:`EvalSeeds`, rewound by :class:`SeededEvalCallback`). These
-validation episodes give the learning curve and, with ``select: best`` and ``stop_success``, the
-choice of the exported checkpoint and the early stop; the evaluation seeds of the tables
-(:data:`~auvbench.envs.tasks.EVAL_SEEDS`) are never seen during training or selection.
+resets with the first ``n_eval_episodes`` of :data:`~auvbench.envs.tasks.EVAL_SEEDS`, in order,
+at every evaluation (:class:`EvalSeeds`, rewound by :class:`SeededEvalCallback`): that is the
+learning curve, and nothing reads it during training. A second evaluation, on the first
+``n_eval_episodes`` of :data:`~auvbench.envs.tasks.VALIDATION_SEEDS`, chooses the exported
+checkpoint (``select: best``) and stops early (``stop_success``), so no choice made in training
+ever sees an evaluation episode. Neither evaluation touches the training's random streams: the
+agents are the same with or without them.
 
 Curriculum. With ``config.curriculum`` the training envs start at its ``start`` tolerance and
 tighten it as the training success rate allows (:mod:`auvbench.agents.curriculum`); the
@@ -83,6 +87,8 @@ from auvbench.envs.tasks import (
 _EVAL_SEED_SET = frozenset(EVAL_SEEDS)
 RUN_FILE = "run.json"
 CURVE_FILE = "eval_curve.csv"
+#: Folder of the validation evaluations in a run folder (beside ``eval/``).
+VALIDATION_DIR = "validation"
 #: An evaluation episode whose closest approach is within this distance of G counts as "near"
 #: (``near_rate``), m: progress that the 0.02 m success rate does not show yet.
 NEAR_RADIUS = 0.5
@@ -298,8 +304,10 @@ def eval_seed_chunks(seeds: Sequence[int], n_envs: int) -> list[tuple[int, ...]]
     return chunks
 
 
-def make_eval_venv(task: Task, cfg: PPOConfig, vec: str = "dummy") -> Any:
-    """The evaluation ``VecEnv`` over ``VALIDATION_SEEDS[:n_eval_episodes]``: up to
+def make_eval_venv(
+    task: Task, cfg: PPOConfig, vec: str = "dummy", seeds: Sequence[int] = VALIDATION_SEEDS
+) -> Any:
+    """An evaluation ``VecEnv`` over ``seeds[:n_eval_episodes]``: up to
     :data:`MAX_EVAL_ENVS` envs, each running its share of the seeds in order (so the episodes do
     not depend on the number of envs), normalised with statistics that
     :class:`SeededEvalCallback` copies from training (never updated). With ``vec="native"``
@@ -307,7 +315,7 @@ def make_eval_venv(task: Task, cfg: PPOConfig, vec: str = "dummy") -> Any:
     requires."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
-    seeds = VALIDATION_SEEDS[: max(cfg.n_eval_episodes, 1)]
+    seeds = tuple(seeds[: max(cfg.n_eval_episodes, 1)])
     chunks = eval_seed_chunks(seeds, min(len(seeds), MAX_EVAL_ENVS))
     native = vec == "native"
     venv = DummyVecEnv([functools.partial(make_eval_env, task, c, not native) for c in chunks])
@@ -317,6 +325,22 @@ def make_eval_venv(task: Task, cfg: PPOConfig, vec: str = "dummy") -> Any:
 
 
 # --------------------------------------------------------------------------- eval callback
+
+
+class _PrefixLogger:
+    """An SB3 logger view that records ``eval/<name>`` as ``<prefix>/<name>`` (two evaluation
+    callbacks share one logger)."""
+
+    def __init__(self, logger: Any, prefix: str) -> None:
+        self._logger, self._prefix = logger, prefix
+
+    def record(self, key: str, value: Any, exclude: Any = None) -> None:
+        if key.startswith("eval/"):
+            key = f"{self._prefix}/{key.removeprefix('eval/')}"
+        self._logger.record(key, value, exclude)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._logger, name)
 
 
 def _eval_callback_class() -> type:
@@ -339,8 +363,14 @@ def _eval_callback_class() -> type:
         :param best_score: the best score of the run so far (a resumed run), or ``None``.
         :param stop_success: early-stop success rate, or ``None``.
         :param stop_patience: consecutive evaluations for ``stop_success``.
+        :param log_prefix: TensorBoard section of its figures (``eval/`` renamed to it).
         :param kwargs: ``EvalCallback`` arguments.
         """
+
+        @property
+        def logger(self) -> Any:
+            base = self.model.logger
+            return base if self.log_prefix == "eval" else _PrefixLogger(base, self.log_prefix)
 
         def __init__(
             self,
@@ -351,9 +381,11 @@ def _eval_callback_class() -> type:
             best_score: tuple[float, float] | None = None,
             stop_success: float | None = None,
             stop_patience: int = 2,
+            log_prefix: str = "eval",
             **kwargs: Any,
         ) -> None:
             super().__init__(eval_env, **kwargs)
+            self.log_prefix = log_prefix
             self.curve_path = Path(curve_path)
             self.train_tolerance = train_tolerance
             self.on_new_best = on_new_best
@@ -655,7 +687,9 @@ class TrainResult:
     steps_per_second: float
     """Training throughput of this session (rollouts + updates + evaluations)."""
     eval_curve: list[dict[str, Any]]
-    """The evaluation rows of this session (see ``eval_curve.csv``)."""
+    """The evaluation rows of this session (``eval/eval_curve.csv``, evaluation seeds)."""
+    validation_curve: list[dict[str, Any]] = dataclasses.field(default_factory=list)
+    """The validation rows of this session (``validation/eval_curve.csv``)."""
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
@@ -805,10 +839,12 @@ def train(
         )
         record["config"] = cfg.to_dict()
         _truncate_eval_logs(run_dir / "eval", checkpoint[0])
+        _truncate_eval_logs(run_dir / VALIDATION_DIR, checkpoint[0])
         _truncate_best(run_dir / "best", checkpoint[0])
     record["finished"] = False
     _write_json(run_file, record)
-    eval_venv = make_eval_venv(eval_task, cfg, vec)
+    eval_venv = make_eval_venv(eval_task, cfg, vec, EVAL_SEEDS)
+    val_venv = make_eval_venv(eval_task, cfg, vec, VALIDATION_SEEDS)
 
     policy_kwargs_json = cfg.policy_kwargs()
     tb = str(run_dir / "tb")
@@ -871,27 +907,38 @@ def train(
             "versions": _versions(),
         }
 
-    eval_cb = None
+    eval_cb = val_cb = None
     if cfg.eval_freq > 0 and cfg.n_eval_episodes > 0:
         best = latest_best(run_dir)
-        eval_cb = _eval_callback_class()(
-            eval_venv,
-            curve_path=run_dir / "eval" / CURVE_FILE,
-            train_tolerance=lambda: (
+        common = {
+            "train_tolerance": lambda: (
                 eval_task.goal_tolerance if curriculum is None else curriculum.tolerance
             ),
-            n_eval_episodes=cfg.n_eval_episodes,
-            eval_freq=max(cfg.eval_freq // cfg.n_envs, 1),
-            log_path=str(run_dir / "eval"),
-            best_model_save_path=None,
-            deterministic=True,
-            verbose=verbose,
+            "n_eval_episodes": cfg.n_eval_episodes,
+            "eval_freq": max(cfg.eval_freq // cfg.n_envs, 1),
+            "best_model_save_path": None,
+            "deterministic": True,
+            "verbose": verbose,
+        }
+        # The learning curve on the evaluation seeds (monitoring only; runs first, so the step
+        # at which the validation stops training has its row too) ...
+        eval_cb = _eval_callback_class()(
+            eval_venv, curve_path=run_dir / "eval" / CURVE_FILE,
+            log_path=str(run_dir / "eval"), **common,
+        )  # fmt: skip
+        # ... and the validation that chooses the checkpoint and stops.
+        val_cb = _eval_callback_class()(
+            val_venv,
+            curve_path=run_dir / VALIDATION_DIR / CURVE_FILE,
+            log_path=str(run_dir / VALIDATION_DIR),
+            log_prefix="validation",
             on_new_best=save_best if cfg.select == "best" else None,
             best_score=None if best is None else best[1],
             stop_success=cfg.stop_success,
             stop_patience=cfg.stop_patience,
+            **common,
         )
-        callbacks.append(eval_cb)
+        callbacks += [eval_cb, val_cb]
     if progress_bar is None:
         progress_bar = sys.stderr.isatty()
     start_steps = model.num_timesteps
@@ -934,10 +981,11 @@ def train(
     finally:
         venv.close()
         eval_venv.close()
+        val_venv.close()
     steps_per_second = (final - start_steps) / seconds if seconds > 0 else math.nan
     record.update(
         finished=True,
-        stopped_early=bool(eval_cb is not None and eval_cb.stopped_early),
+        stopped_early=bool(val_cb is not None and val_cb.stopped_early),
         selected_timesteps=None if best is None else int(best[0].name),
         num_timesteps=final,
         finished_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -956,6 +1004,7 @@ def train(
         seconds=seconds,
         steps_per_second=steps_per_second,
         eval_curve=[] if eval_cb is None else list(eval_cb.rows),
+        validation_curve=[] if val_cb is None else list(val_cb.rows),
     )
 
 
@@ -963,8 +1012,10 @@ def train(
 
 #: Safe-format files copied from a run's ``agent/`` folder into ``models/<task>/seed<k>/``.
 AGENT_FILES = ("policy.pt", "agent.json", "vecnormalize.npz", "manifest.json")
-#: The learning curve exported beside each committed agent.
+#: The learning curve (evaluation seeds) exported beside each committed agent.
 CURVE_JSON = "curve.json"
+#: The validation curve (the checkpoint choice) exported beside each committed agent.
+VALIDATION_JSON = "validation_curve.json"
 #: The run's totals exported beside each committed agent (steps, seconds, stop, selection).
 TRAINING_JSON = "training.json"
 #: Keys of ``run.json`` copied into ``training.json``.
@@ -989,9 +1040,10 @@ def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
     """Copy a finished run's safe agent and its evaluation curve into ``dest``.
 
     ``dest`` gets the files of ``run_dir/agent`` (checked against their manifest before and
-    after the copy) and ``curve.json``: the evaluation rows, in order, as a list of
+    after the copy), ``curve.json``: the evaluation rows (evaluation seeds), in order, as a list of
     ``{"timesteps": int, "success_rate": float, "near_rate": ..., "train_goal_tolerance": ...,
-    ...}`` (the ``seeds`` column left out; a missing value as ``null``), and ``training.json``:
+    ...}`` (the ``seeds`` column left out; a missing value as ``null``),
+    ``validation_curve.json``: the validation rows alike, and ``training.json``:
     the run's totals from ``run.json`` (:data:`TRAINING_KEYS`).
 
     :param run_dir: a run folder written by :func:`train`.
@@ -1013,12 +1065,13 @@ def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
             shutil.copyfile(agent / name, dest / name)
         elif name != "manifest.json":
             (dest / name).unlink(missing_ok=True)
-    curve_csv = run_dir / "eval" / CURVE_FILE
-    rows = read_curve(curve_csv) if curve_csv.is_file() else []
-    curve = [{k: _json_number(v) for k, v in row.items() if k != "seeds"} for row in rows]
-    tmp = dest / (CURVE_JSON + ".tmp")
-    tmp.write_text(json.dumps(curve, indent=1, allow_nan=False) + "\n")
-    tmp.replace(dest / CURVE_JSON)
+    for folder, name in (("eval", CURVE_JSON), (VALIDATION_DIR, VALIDATION_JSON)):
+        curve_csv = run_dir / folder / CURVE_FILE
+        rows = read_curve(curve_csv) if curve_csv.is_file() else []
+        curve = [{k: _json_number(v) for k, v in row.items() if k != "seeds"} for row in rows]
+        tmp = dest / (name + ".tmp")
+        tmp.write_text(json.dumps(curve, indent=1, allow_nan=False) + "\n")
+        tmp.replace(dest / name)
     run_file = run_dir / RUN_FILE
     record = json.loads(run_file.read_text()) if run_file.is_file() else {}
     tmp = dest / (TRAINING_JSON + ".tmp")

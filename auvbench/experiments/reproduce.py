@@ -172,9 +172,10 @@ def trajectory_figure(cfg: ReproduceConfig, task: str, condition: str = "paper")
 
 
 def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
-    """Validation success vs training steps of the committed agents, one panel per task (the
-    generalist's on its own training task): each seed's curve and the mean over seeds with its
-    min-max band. A run that stopped early holds its last value to the longest run's end."""
+    """Success on the first evaluation seeds vs training steps of the committed agents (their
+    ``curve.json``, monitoring only), one panel per task (the generalist's on its own training
+    task): each seed's curve and the mean over seeds with its min-max band. A run that stopped
+    early holds its last value to the longest run's end."""
     import matplotlib.pyplot as plt
 
     curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -203,7 +204,7 @@ def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
         ax.set_title(task if task != GENERALIST_TASK else f"{task} (generalist)")
         ax.set_xlabel("training steps (thousands)")
         ax.set_ylim(-0.02, 1.02)
-    axes[0][0].set_ylabel("validation success rate")
+    axes[0][0].set_ylabel("success, 20 evaluation seeds")
     axes[0][0].legend(loc="lower right", fontsize=7)
     fig.tight_layout()
     out = cfg.out / "figures" / "learning_curves.png"
@@ -217,8 +218,8 @@ def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
 
 def training_table(cfg: ReproduceConfig) -> str:
     """Markdown table of the committed agents' training (from each agent's ``training.json`` and
-    ``curve.json``): steps, early stop, the exported checkpoint and its validation success, time
-    and throughput on the machine that trained it."""
+    ``validation_curve.json``): steps, early stop, the exported checkpoint and its validation
+    success, time and throughput on the machine that trained it."""
     lines = []
     total_s = 0.0
     for task in (*cfg.tasks, GENERALIST_TASK):
@@ -227,9 +228,8 @@ def training_table(cfg: ReproduceConfig) -> str:
             if not (d / "training.json").is_file():
                 continue
             tr = json.loads((d / "training.json").read_text())
-            curve = (
-                json.loads((d / "curve.json").read_text()) if (d / "curve.json").is_file() else []
-            )
+            vfile = d / "validation_curve.json"
+            curve = json.loads(vfile.read_text()) if vfile.is_file() else []
             sel = tr.get("selected_timesteps")
             at = [p for p in curve if p["timesteps"] == sel]
             val = f"{100 * at[0]['success_rate']:.0f}%" if at else "-"

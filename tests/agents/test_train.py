@@ -123,7 +123,7 @@ def test_best_validated_agent_is_exported_and_training_stops_early(tmp_path: Pat
         stop_patience=2,
     )
     result = train(tiny_task(), 0, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
-    curve, record = result.eval_curve, json.loads((result.run_dir / "run.json").read_text())
+    curve, record = result.validation_curve, json.loads((result.run_dir / "run.json").read_text())
     ok = [row["success_rate"] >= 0.8 for row in curve]
     first_pair = next(i for i in range(1, len(ok)) if ok[i] and ok[i - 1])  # it must learn
     assert len(curve) == first_pair + 1 and record["stopped_early"]
@@ -150,6 +150,21 @@ def test_best_validated_agent_is_exported_and_training_stops_early(tmp_path: Pat
                 strict=True,
             )
         )
+
+
+def test_evaluations_do_not_change_what_is_trained(tmp_path: Path) -> None:
+    """The evaluation and validation runs during training touch none of the training's random
+    streams: with or without them, the final policy is the same bit for bit."""
+    import torch
+
+    policies = []
+    for k, eval_freq in enumerate((0, 512)):
+        cfg = quick_config(total_timesteps=2048, eval_freq=eval_freq, n_eval_episodes=2)
+        result = train(tiny_task(), 4, config=cfg, out=tmp_path / str(k), verbose=0,
+                       progress_bar=False)  # fmt: skip
+        assert len(result.eval_curve) == (4 if eval_freq else 0)
+        policies.append(result.model.policy.state_dict())
+    assert all(torch.equal(a, b) for a, b in zip(*(p.values() for p in policies), strict=True))
 
 
 @pytest.mark.parametrize("n,n_envs", [(20, 10), (3, 3), (7, 4), (1, 1)])
@@ -199,8 +214,8 @@ def test_eval_seeds_cycle_in_order_and_rewind() -> None:
 
 def test_seed_sets_used_by_a_real_run_are_disjoint(tmp_path: Path) -> None:
     """What the envs actually used, from the run's own records: every training episode's seed
-    (Monitor CSVs) is a training seed; every evaluation during training ran VALIDATION_SEEDS[:n]
-    in order; no evaluation seed of the tables was ever used."""
+    (Monitor CSVs) is a training seed; every evaluation ran EVAL_SEEDS[:n] in order (the
+    learning curve) and every validation VALIDATION_SEEDS[:n] (the checkpoint choice)."""
     cfg = quick_config(total_timesteps=2048, eval_freq=512, n_eval_episodes=3)
     result = train(tiny_task(), 1, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
     train_seeds = []
@@ -214,8 +229,12 @@ def test_seed_sets_used_by_a_real_run_are_disjoint(tmp_path: Path) -> None:
     assert not set(VALIDATION_SEEDS) & set(EVAL_SEEDS)
     curve = read_curve(result.run_dir / "eval" / "eval_curve.csv")
     assert [row["timesteps"] for row in curve] == [512, 1024, 1536, 2048]
-    assert all(row["seeds"] == list(VALIDATION_SEEDS[:3]) for row in curve)
+    assert all(row["seeds"] == list(EVAL_SEEDS[:3]) for row in curve)
     assert curve == result.eval_curve
+    validation = read_curve(result.run_dir / "validation" / "eval_curve.csv")
+    assert [row["timesteps"] for row in validation] == [512, 1024, 1536, 2048]
+    assert all(row["seeds"] == list(VALIDATION_SEEDS[:3]) for row in validation)
+    assert validation == result.validation_curve
 
 
 def test_same_seed_gives_the_same_training_episodes(tmp_path: Path) -> None:
