@@ -74,6 +74,17 @@ def success_rate(planner, task: Task, seeds) -> float:
     return wins / len(seeds)
 
 
+#: PPO settings that learn the tiny task in a few thousand steps (the oracle's).
+ORACLE = {
+    "n_envs": 4,
+    "n_steps": 256,
+    "batch_size": 256,
+    "learning_rate": 1e-3,
+    "gamma": 0.98,
+    "checkpoint_freq": 0,
+}
+
+
 def quick_config(**overrides) -> PPOConfig:
     """The quick budget on the tiny task (no curriculum unless given: its 0.5 m is the end)."""
     return load_config("Tiny", quick=True, overrides={"curriculum": None, **overrides})
@@ -84,17 +95,7 @@ def test_training_reaches_the_goal_and_the_untrained_policy_does_not(tmp_path: P
     policy wiring or the export are broken). Tuned on seeds 0-7: every one reached >= 0.9."""
     from stable_baselines3 import PPO
 
-    cfg = PPOConfig(
-        n_envs=4,
-        n_steps=256,
-        batch_size=256,
-        n_epochs=10,
-        learning_rate=1e-3,
-        gamma=0.98,
-        total_timesteps=16_384,
-        eval_freq=0,
-        checkpoint_freq=0,
-    )
+    cfg = PPOConfig(**ORACLE, n_epochs=10, total_timesteps=16_384, eval_freq=0)
     task, seeds = tiny_task(), EVAL_SEEDS[:20]
     result = train(task, 0, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
     untrained = PPOPlanner.from_model(PPO("MultiInputPolicy", AUVEnv(task), seed=0, device="cpu"))
@@ -109,15 +110,10 @@ def test_best_validated_agent_is_exported_and_training_stops_early(tmp_path: Pat
     import torch
 
     cfg = PPOConfig(
-        n_envs=4,
-        n_steps=256,
-        batch_size=256,
-        learning_rate=1e-3,
-        gamma=0.98,
+        **ORACLE,
         total_timesteps=40_960,
         eval_freq=2048,
         n_eval_episodes=5,
-        checkpoint_freq=0,
         select="best",
         stop_success=0.8,
         stop_patience=2,
