@@ -487,6 +487,7 @@ class Batch:
             "closest_approach": float(self.closest_approach[i]),
             "min_clearance": float(self.min_clearance[i]),
             "path_length": float(self.path_length[i]),
+            "goal_tolerance": float(self.task.goal_tolerance),
             "reward_terms": dict(zip(REWARD_TERMS, terms, strict=True)),
             "action_clipped": int(self.clipped[i]),
             "state": state,

@@ -31,7 +31,14 @@ from auvbench.envs.vector_env import AUVVectorEnv
 STEP_INFOS = ("end", "all")
 _BOOL_KEYS = ("success", "is_success", "collision", "out_of_domain")
 _INT_KEYS = ("steps", "action_clipped", "episode_seed")
-_FLOAT_KEYS = ("time", "distance_to_goal", "closest_approach", "min_clearance", "path_length")
+_FLOAT_KEYS = (
+    "time",
+    "distance_to_goal",
+    "closest_approach",
+    "min_clearance",
+    "path_length",
+    "goal_tolerance",
+)
 
 
 class AUVSB3VecEnv(VecEnv):
@@ -134,7 +141,6 @@ class AUVSB3VecEnv(VecEnv):
             shape = venv.task.sonar.shape
             for k, i in enumerate(ended):
                 info = _slot_dict(last, k)
-                info["goal_tolerance"] = venv.task.goal_tolerance
                 info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
                 info["terminal_observation"] = physics.split_observation(rows[k], shape)
                 infos[i] = info

@@ -289,6 +289,7 @@ class AUVVectorEnv(VectorEnv):
             "closest_approach": b.closest_approach[sl].copy(),
             "min_clearance": b.min_clearance[sl].copy(),
             "path_length": b.path_length[sl].copy(),
+            "goal_tolerance": np.full(len(success), float(self.task.goal_tolerance)),
             "reward_terms": {k: terms[j].copy() for j, k in enumerate(physics.REWARD_TERMS)},
             "action_clipped": b.clipped[sl].copy(),
             "state": state,
