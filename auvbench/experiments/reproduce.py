@@ -246,10 +246,11 @@ def training_table(cfg: ReproduceConfig) -> str:
     head = [
         "#### PPO training (committed agents)",
         "",
-        "One process per run, one torch thread, 16 envs in a DummyVecEnv, validations included; "
-        f"{total_s / 3600:.1f} CPU-hours in all. The exported checkpoint is the one with the best "
-        "success on the 20 validation episodes (seeds disjoint from the evaluation seeds of the "
-        "tables); the generalist trains on Random-v0 and is evaluated on the paper tasks.",
+        "One process per run, one torch thread, 16 envs in a DummyVecEnv, evaluations and "
+        f"validations included; {total_s / 3600:.1f} CPU-hours in all. The exported checkpoint "
+        "is the one with the best success on the 20 validation episodes (seeds disjoint from the "
+        "evaluation seeds of the tables); the generalist trains on Random-v0 and is evaluated on "
+        "the paper tasks.",
         "",
         "| task | seed | steps trained | stopped early | exported checkpoint | validation success "
         "| minutes | steps/s |",
