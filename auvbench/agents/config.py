@@ -164,8 +164,9 @@ class PPOConfig:
     """Evaluate every this many training steps (summed over envs; divided by ``n_envs`` for
     SB3's per-env callback count)."""
     n_eval_episodes: int = 20
-    """Episodes per evaluation during training: the first ``n_eval_episodes`` of
-    ``VALIDATION_SEEDS`` (never the evaluation seeds of the tables)."""
+    """Episodes per evaluation during training, on each of two seed lists: the first
+    ``n_eval_episodes`` of ``EVAL_SEEDS`` (the learning curve, read by nothing in training) and
+    of ``VALIDATION_SEEDS`` (the checkpoint choice and the early stop)."""
     select: str = "final"
     """Which agent a run exports: ``"final"`` (the last policy) or ``"best"`` (the checkpoint
     with the highest validation success rate, ties broken by mean validation reward)."""
@@ -374,11 +375,12 @@ def _check_values(cfg: PPOConfig) -> None:
             positive(name, ends[0])
     if cfg.target_kl is not None:
         positive("target_kl", cfg.target_kl)
-    from auvbench.envs.tasks import VALIDATION_SEEDS
+    from auvbench.envs.tasks import EVAL_SEEDS, VALIDATION_SEEDS
 
-    if cfg.n_eval_episodes > len(VALIDATION_SEEDS):
+    most = min(len(EVAL_SEEDS), len(VALIDATION_SEEDS))
+    if cfg.n_eval_episodes > most:
         raise ConfigError(
-            f"n_eval_episodes: at most {len(VALIDATION_SEEDS)} (the validation seeds), "
+            f"n_eval_episodes: at most {most} (the evaluation and validation seeds), "
             f"got {cfg.n_eval_episodes}"
         )
     if cfg.select not in ("final", "best"):

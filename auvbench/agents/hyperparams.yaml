@@ -29,11 +29,11 @@ default:
   n_envs: 16                # DummyVecEnv in one process: batched policy inference, one core
   total_timesteps: 1000000   # per run at most (the issue's budget); most runs stop earlier
   eval_freq: 20000
-  n_eval_episodes: 20       # validation episodes (VALIDATION_SEEDS), never the table's seeds
-  # At 0.02 m the validation success of one run flips between 0 and 1 from one evaluation to
-  # the next (the 20 episodes differ only by the start jitter, so they fail together: a few cm of
-  # drift in the final approach). So a run exports its best validated policy, not its last, and
-  # stops once two evaluations in a row reach 100%.
+  n_eval_episodes: 20       # per evaluation: EVAL_SEEDS (learning curve) and VALIDATION_SEEDS
+  # At 0.02 m the success of one run flips between 0 and 1 from one evaluation to the next (the
+  # 20 episodes differ only by the start jitter, so they fail together: a few cm of drift in the
+  # final approach). So a run exports its best policy on the validation seeds, not its last, and
+  # stops once two validations in a row reach 100%.
   select: best
   stop_success: 1.0
   stop_patience: 2

@@ -110,6 +110,15 @@ CURVE_FIELDS = (
 # --------------------------------------------------------------------------- seeding wrappers
 
 
+def draw_train_seed(rng: np.random.Generator) -> int:
+    """One training episode seed, uniform in ``[0, TRAIN_SEED_LIMIT)`` (so never an evaluation
+    or validation seed)."""
+    episode_seed = int(rng.integers(0, TRAIN_SEED_LIMIT))
+    if episode_seed in _EVAL_SEED_SET:  # impossible with the fixed lists; kept as a guard
+        raise RuntimeError(f"training seed {episode_seed} is an evaluation seed")
+    return episode_seed
+
+
 class TrainSeeds(gym.Wrapper):
     """Resets the wrapped env with a fresh training seed every episode.
 
@@ -134,9 +143,7 @@ class TrainSeeds(gym.Wrapper):
         """Start an episode with the next training seed."""
         if seed is not None:
             self._rng = np.random.default_rng(np.random.SeedSequence((*self._entropy, int(seed))))
-        episode_seed = int(self._rng.integers(0, TRAIN_SEED_LIMIT))
-        if episode_seed in _EVAL_SEED_SET:  # impossible with the fixed lists; kept as a guard
-            raise RuntimeError(f"training seed {episode_seed} is an evaluation seed")
+        episode_seed = draw_train_seed(self._rng)
         self.episode_seed = episode_seed
         obs, info = self.env.reset(seed=episode_seed, options=options)
         info["episode_seed"] = episode_seed
@@ -206,10 +213,7 @@ class NativeTrainSeeds:
         ]
 
     def __call__(self, i: int) -> int:
-        episode_seed = int(self._rngs[i].integers(0, TRAIN_SEED_LIMIT))
-        if episode_seed in _EVAL_SEED_SET:  # impossible with the fixed lists; kept as a guard
-            raise RuntimeError(f"training seed {episode_seed} is an evaluation seed")
-        return episode_seed
+        return draw_train_seed(self._rngs[i])
 
 
 #: Step-info keys that the Monitor writes into the per-episode CSV.
@@ -692,9 +696,10 @@ class TrainResult:
     """The validation rows of this session (``validation/eval_curve.csv``)."""
 
 
-def _write_json(path: Path, data: dict[str, Any]) -> None:
+def _write_json(path: Path, data: Any, indent: int = 2) -> None:
+    """Write JSON under a temporary name, then rename."""
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    tmp.write_text(json.dumps(data, indent=indent) + "\n")
     tmp.replace(path)
 
 
@@ -1027,6 +1032,7 @@ TRAINING_KEYS = (
     "steps_per_second_last_session",
     "stopped_early",
     "selected_timesteps",
+    "vec",
     "command_line",
     "git_commit",
 )
@@ -1044,7 +1050,7 @@ def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
     ``{"timesteps": int, "success_rate": float, "near_rate": ..., "train_goal_tolerance": ...,
     ...}`` (the ``seeds`` column left out; a missing value as ``null``),
     ``validation_curve.json``: the validation rows alike, and ``training.json``:
-    the run's totals from ``run.json`` (:data:`TRAINING_KEYS`).
+    the run's totals from ``run.json`` (:data:`TRAINING_KEYS`, and the config's ``n_envs``).
 
     :param run_dir: a run folder written by :func:`train`.
     :param dest: the agent folder to (re)write, e.g. ``models/GNRON/seed0``.
@@ -1069,14 +1075,12 @@ def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
         curve_csv = run_dir / folder / CURVE_FILE
         rows = read_curve(curve_csv) if curve_csv.is_file() else []
         curve = [{k: _json_number(v) for k, v in row.items() if k != "seeds"} for row in rows]
-        tmp = dest / (name + ".tmp")
-        tmp.write_text(json.dumps(curve, indent=1, allow_nan=False) + "\n")
-        tmp.replace(dest / name)
+        _write_json(dest / name, curve, indent=1)
     run_file = run_dir / RUN_FILE
     record = json.loads(run_file.read_text()) if run_file.is_file() else {}
-    tmp = dest / (TRAINING_JSON + ".tmp")
-    tmp.write_text(json.dumps({k: record.get(k) for k in TRAINING_KEYS}, indent=1) + "\n")
-    tmp.replace(dest / TRAINING_JSON)
+    totals = {k: record.get(k) for k in TRAINING_KEYS}
+    totals["n_envs"] = record.get("config", {}).get("n_envs")
+    _write_json(dest / TRAINING_JSON, totals, indent=1)
     shutil.copyfile(agent / "manifest.json", dest / "manifest.json")
     verify(dest)
     return dest

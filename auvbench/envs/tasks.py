@@ -37,9 +37,9 @@ FloatArray = NDArray[np.float64]
 EVAL_SEEDS: tuple[int, ...] = tuple(range(1_000_000, 1_000_100))
 #: Training episode seeds and PPO run seeds are drawn below this bound (disjoint from EVAL_SEEDS).
 TRAIN_SEED_LIMIT: int = 1_000_000
-#: Seeds of the validation episodes that PPO training evaluates on (learning curves, choice of
-#: the exported checkpoint, early stop): disjoint from the training seeds and from EVAL_SEEDS, so
-#: no model selection ever sees an evaluation episode.
+#: Seeds of the validation episodes that PPO training chooses its exported checkpoint and its
+#: early stop on: disjoint from the training seeds and from EVAL_SEEDS, so no model selection
+#: ever sees an evaluation episode.
 VALIDATION_SEEDS: tuple[int, ...] = tuple(range(2_000_000, 2_000_100))
 #: Seeds of the PPO training runs (one agent per seed and task).
 TRAIN_SEEDS: tuple[int, ...] = (0, 1, 2)

@@ -216,12 +216,17 @@ def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
     return out
 
 
+#: How the training table names each ``auvbench train --vec`` choice.
+VEC_NAMES = {"dummy": "DummyVecEnv", "subproc": "SubprocVecEnv", "native": "AUVSB3VecEnv"}
+
+
 def training_table(cfg: ReproduceConfig) -> str:
     """Markdown table of the committed agents' training (from each agent's ``training.json`` and
     ``validation_curve.json``): steps, early stop, the exported checkpoint and its validation
     success, time and throughput on the machine that trained it."""
     lines = []
     total_s = 0.0
+    setups = set()
     for task in (*cfg.tasks, GENERALIST_TASK):
         for seed in TRAIN_SEEDS:
             d = cfg.models / task / f"seed{seed}"
@@ -235,6 +240,7 @@ def training_table(cfg: ReproduceConfig) -> str:
             val = f"{100 * at[0]['success_rate']:.0f}%" if at else "-"
             seconds = float(tr.get("seconds") or 0.0)
             total_s += seconds
+            setups.add(f"{tr.get('n_envs', '?')} envs in a {VEC_NAMES.get(tr.get('vec'), '?')}")
             lines.append(
                 f"| {task} | {seed} | {tr['num_timesteps']:,} | "
                 f"{'yes' if tr.get('stopped_early') else 'no'} | "
@@ -246,7 +252,7 @@ def training_table(cfg: ReproduceConfig) -> str:
     head = [
         "#### PPO training (committed agents)",
         "",
-        "One process per run, one torch thread, 16 envs in a DummyVecEnv, evaluations and "
+        f"One process per run, one torch thread, {' / '.join(sorted(setups))}, evaluations and "
         f"validations included; {total_s / 3600:.1f} CPU-hours in all. The exported checkpoint "
         "is the one with the best success on the 20 validation episodes (seeds disjoint from the "
         "evaluation seeds of the tables); the generalist trains on Random-v0 and is evaluated on "

@@ -28,7 +28,8 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
             "the training episodes (evaluation always uses the task's tolerance). The run "
             "folder <out>/<task>__ppo__<seed>/ holds run.json (config, command, git commit), "
             "TensorBoard logs, checkpoints (with the curriculum state, so --resume continues at "
-            "the tolerance reached), the validation curve, and the exported agent in the safe "
+            "the tolerance reached), the learning curve (evaluation seeds), the validation curve "
+            "(validation seeds), and the exported agent in the safe "
             "format (agent/: the best validated checkpoint with select: best)."
         ),
     )

@@ -273,8 +273,11 @@ def test_native_training_env_matches_dummy_envs() -> None:
 
 
 def test_native_training_runs_with_the_curriculum(tmp_path: Path) -> None:
+    """The curriculum reaches a native vector env: it starts at 10 m (the goal is 6 m away, so
+    every episode succeeds at once and the tolerance must tighten), and every ended episode
+    records the tolerance it was judged at, never loosening."""
     cfg = quick_config(
-        curriculum={"start": 2.0, "end": 0.5, "factor": 0.5, "promote_at": 0.5, "window": 2},
+        curriculum={"start": 10.0, "end": 0.5, "factor": 0.5, "promote_at": 0.5, "window": 2},
         total_timesteps=2048,
     )
     result = train(
@@ -287,7 +290,11 @@ def test_native_training_runs_with_the_curriculum(tmp_path: Path) -> None:
         next(f)
         rows = list(csv.DictReader(f))
     assert rows and all(0 <= int(r["episode_seed"]) < TRAIN_SEED_LIMIT for r in rows)
-    assert {float(r["goal_tolerance"]) for r in rows} <= {2.0, 1.0, 0.5}
+    rows.sort(key=lambda r: float(r["t"]))
+    tolerances = [float(r["goal_tolerance"]) for r in rows]
+    assert tolerances[0] == 10.0 and 5.0 in tolerances and record["curriculum"]["promotions"]
+    assert all(a >= b for a, b in zip(tolerances, tolerances[1:], strict=False))
+    assert min(tolerances) >= record["curriculum"]["tolerance"]
 
 
 def test_subproc_envs_match_dummy_envs() -> None:
