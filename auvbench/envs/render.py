@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+import uuid
 from pathlib import Path
 
 import matplotlib
@@ -116,7 +117,8 @@ def plot_paths(
     if out is not None:
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_name(out.stem + ".tmp" + out.suffix)
+        # a name of this call's own: two processes drawing the same figure never share it
+        tmp = out.with_name(f".{out.stem}.{uuid.uuid4().hex}.tmp{out.suffix}")
         fig.savefig(tmp, dpi=110)
         tmp.replace(out)
     return fig
