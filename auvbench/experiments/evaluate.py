@@ -141,6 +141,29 @@ def run_episode(planner: Planner, env: gym.Env, seed: int) -> dict[str, Any]:
     return trace
 
 
+def episode_seeds(seeds: Iterable[int]) -> list[int]:
+    """``seeds`` as a list of reset seeds, checked: an iterable (not a string) of integers >= 0.
+
+    :raises TypeError: a string, a non-iterable or a non-integer seed (names it).
+    :raises ValueError: a negative seed, or no seed at all.
+    """
+    if isinstance(seeds, str | bytes) or not isinstance(seeds, Iterable):
+        raise TypeError(
+            f"seeds: must be an iterable of integers (e.g. EVAL_SEEDS[:10]), got "
+            f"{type(seeds).__name__} {seeds!r}"
+        )
+    out = []
+    for i, seed in enumerate(seeds):
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+            raise TypeError(f"seeds[{i}]: must be an integer, got {type(seed).__name__} {seed!r}")
+        if seed < 0:
+            raise ValueError(f"seeds[{i}]: must be >= 0, got {seed}")
+        out.append(int(seed))
+    if not out:
+        raise ValueError("seeds: no episode seeds given")
+    return out
+
+
 def evaluate(
     planner: Planner | str,
     task_id: str,
@@ -162,6 +185,7 @@ def evaluate(
     :param env_overrides: task fields to override (e.g. ``randomize=False``, ``max_rate=None``).
     :return: one dict per episode with the keys of :data:`METRICS`.
     """
+    seeds = episode_seeds(seeds)
     if isinstance(planner, str):
         from auvbench.baselines.registry import make_planner
 
@@ -170,7 +194,7 @@ def evaluate(
     env = gym.make(task.id, **env_overrides)
     rows = []
     for seed in seeds:
-        trace = run_episode(planner, env, int(seed))
+        trace = run_episode(planner, env, seed)
         if paths is not None:
             paths[int(seed)] = trace["positions"]
         if records is not None and hasattr(planner, "episode_record"):

@@ -1,21 +1,34 @@
 """Jobs: each a pure function of a JSON-serialisable spec, run by a local pool or by Ray.
 
 A job evaluates one planner (one training seed, for PPO) on one task over a list of episode seeds
-and writes ``runs/<task>__<planner>__<seed>/`` atomically. A rerun skips complete folders, so an
-interrupted job list loses only the jobs in flight.
+and writes ``runs/<task>__<planner>__<seed>/`` atomically. A rerun skips folders that hold the
+complete run of the job's spec (checked by content, :func:`~auvbench.experiments.runs.check_run`)
+and redoes any other (saying why), so an interrupted job list loses only the jobs in flight.
+A folder made from another spec is never replaced silently: :func:`run_jobs` refuses, naming it
+(:class:`RunConflictError`), before any work starts; the one exception is an agent that was
+retrained (only its pinned manifest digest changed), whose old evaluation is redone.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from auvbench.experiments.runs import clean_partial, git_commit, is_complete, run_name, write_run
+from auvbench.experiments.runs import (
+    check_output_dir,
+    check_run,
+    clean_partial,
+    git_commit,
+    job_lock,
+    run_name,
+    write_run,
+)
 
 #: Keys every job spec has.
 SPEC_KEYS = ("task", "planner", "label", "seed", "params", "episodes", "env", "save_paths")
@@ -61,24 +74,66 @@ def job_dir(runs_dir: Path, spec: dict[str, Any]) -> Path:
     return Path(runs_dir) / run_name(spec["task"], spec["label"], spec["seed"])
 
 
+class RunConflictError(ValueError):
+    """A job's folder holds a run of another spec (names the folder and what differs)."""
+
+
 def job_done(runs_dir: Path, spec: dict[str, Any]) -> bool:
-    """A job is done when its run folder is complete and was made from this very spec (a
+    """A job is done when its folder holds the complete run of this very spec, by content (a
     retrained agent pins a new manifest SHA-256, so its old evaluation is redone)."""
-    out = job_dir(runs_dir, spec)
-    if not is_complete(out):
-        return False
+    return check_run(job_dir(runs_dir, spec), spec) is None
+
+
+def _saved_spec(folder: Path) -> dict[str, Any] | None:
     try:
-        saved = json.loads((out / "config.json").read_text()).get("spec")
-    except (OSError, json.JSONDecodeError):
-        return False
-    return saved == json.loads(json.dumps(spec))
+        saved = json.loads((folder / "config.json").read_text()).get("spec")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return saved if isinstance(saved, dict) else None
+
+
+def _without_digest(spec: dict[str, Any]) -> dict[str, Any]:
+    params = spec.get("params")
+    params = params if isinstance(params, dict) else {}
+    return {**spec, "params": {k: v for k, v in params.items() if k != "manifest_sha256"}}
+
+
+def spec_conflict(folder: Path, spec: dict[str, Any]) -> str | None:
+    """How the run in ``folder`` differs from ``spec`` in a way that makes replacing it lose a
+    result (``None``: no run there, the same spec, or only the pinned agent digest changed, i.e.
+    the agent was retrained and its old evaluation is stale)."""
+    saved = _saved_spec(folder)
+    if saved is None:
+        return None
+    strip, strip_new = _without_digest(saved), _without_digest(json.loads(json.dumps(spec)))
+    if strip == strip_new:
+        return None
+    diffs = sorted(k for k in set(strip) | set(strip_new) if strip.get(k) != strip_new.get(k))
+    parts = []
+    for k in diffs:
+        if k == "episodes":
+            parts.append(
+                f"episodes: {len(saved.get('episodes', []))} there, {len(spec['episodes'])} asked"
+            )
+        else:
+            parts.append(f"{k}: {strip.get(k)!r} there, {strip_new.get(k)!r} asked")
+    return "; ".join(parts)
 
 
 def run_job(spec: dict[str, Any], runs_dir: str) -> str:
-    """Run one job (if not done) and return its folder. Pure function of ``spec``."""
+    """Run one job (if not done) and return its folder. Pure function of ``spec``.
+
+    Holds the job's lock while it checks, runs and writes, so a concurrent process running the
+    same job waits, then finds it done.
+    """
     out = job_dir(Path(runs_dir), spec)
-    if job_done(Path(runs_dir), spec):
-        return str(out)
+    with job_lock(runs_dir, out.name):
+        if job_done(Path(runs_dir), spec):
+            return str(out)
+        return _run_locked(spec, runs_dir, out)
+
+
+def _run_locked(spec: dict[str, Any], runs_dir: str, out: Path) -> str:
     import torch
 
     torch.set_num_threads(1)
@@ -118,11 +173,28 @@ def run_jobs(
     :param ray_address: Ray cluster address (None: start Ray on this machine).
     :param progress: show a progress bar.
     :param on_done: called with each finished folder.
+    :raises OutputPathError: ``runs_dir`` cannot be written (before any job runs).
+    :raises RunConflictError: a job's folder holds a run of another spec (before any job runs).
     """
+    check_output_dir(runs_dir, "runs folder")
     runs_dir = str(runs_dir)
     git_commit()  # record the commit of the code that runs, before any file is written
     clean_partial(Path(runs_dir))
-    todo = [s for s in specs if not job_done(Path(runs_dir), s)]
+    todo = []
+    for spec in specs:
+        folder = job_dir(Path(runs_dir), spec)
+        reason = check_run(folder, spec)
+        if reason is None:
+            continue
+        conflict = spec_conflict(folder, spec)
+        if conflict is not None:
+            raise RunConflictError(
+                f"{folder} holds a run of another spec ({conflict}); nothing was run: use "
+                "another runs folder, or remove that folder to replace it"
+            )
+        if folder.exists():
+            print(f"auvbench: redoing {folder}: {reason}", file=sys.stderr, flush=True)
+        todo.append(spec)
     bar = _progress(len(todo), progress)
     done: list[str] = []
 

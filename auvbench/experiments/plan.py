@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from auvbench.experiments.cli import CliError, check_planner, check_task
+from auvbench.experiments.cli import CliError, check_planner, check_task, nonnegative_int
 
 #: Labels of the paths in the picture (the keys of ``auvbench.envs.render.PATH_COLOURS``).
 LABELS = {"apf": "APF", "mpf-vs": "MPF-VS", "ppo": "PPO"}
@@ -40,11 +40,14 @@ def add_plan_parser(subparsers: Any) -> argparse.ArgumentParser:
     plan.add_argument(
         "--obstacles", default="map", help="scripted planners' perception: map or sonar"
     )
-    plan.add_argument("--seed", type=int, default=0, help="env and planner seed")
+    plan.add_argument("--seed", type=nonnegative_int, default=0, help="env and planner seed")
     plan.add_argument(
         "--randomize", action="store_true", help="a randomised scene (default: paper-exact)"
     )
     plan.add_argument("--model", default=None, help="PPO agent folder (with --planner ppo)")
+    plan.add_argument(
+        "--trust-pickle", action="store_true", help="allow loading a raw SB3 zip (runs its code)"
+    )
     plan.add_argument("--plot", default=None, help="PNG to write (default: no picture)")
     plan.set_defaults(func=run_plan)
     return plan
@@ -60,8 +63,11 @@ def run_plan(args: argparse.Namespace) -> dict[str, Any]:
 
     import auvbench  # noqa: F401  (registers the ids)
     from auvbench.baselines.registry import make_planner
+    from auvbench.experiments.runs import check_output_file
 
     task_name = check_task(args.task)
+    if args.plot:
+        check_output_file(args.plot, "--plot")  # before the episode runs
     planner_name = check_planner(args.planner)
     if args.obstacles not in ("map", "sonar"):
         raise CliError(f"--obstacles must be map or sonar, got {args.obstacles!r}")
@@ -69,7 +75,11 @@ def run_plan(args: argparse.Namespace) -> dict[str, Any]:
     if planner_name == "ppo":
         if not args.model:
             raise CliError("--model is required for --planner ppo")
+        if not Path(args.model).exists():
+            raise CliError(f"--model {args.model}: no such file or folder")
         params["model"] = args.model
+        if args.trust_pickle:
+            params["trust_pickle"] = True
     elif planner_name != "reference":
         params["obstacles"] = args.obstacles
     elif args.obstacles != "map":

@@ -16,6 +16,7 @@ import json
 import os
 import re
 import time
+import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -78,6 +79,17 @@ class ReproduceConfig:
     progress: bool = True
     """Show progress bars."""
     extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = self.episodes
+        if n is not None and (
+            isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= len(EVAL_SEEDS)
+        ):
+            raise ValueError(f"episodes: must be an integer in 1..{len(EVAL_SEEDS)}, got {n!r}")
+        if isinstance(self.jobs, bool) or not isinstance(self.jobs, int) or self.jobs < 1:
+            raise ValueError(f"jobs: must be an integer >= 1, got {self.jobs!r}")
+        if self.backend not in ("local", "ray"):
+            raise ValueError(f"backend: must be 'local' or 'ray', got {self.backend!r}")
 
     @property
     def n_episodes(self) -> int:
@@ -209,7 +221,7 @@ def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
     fig.tight_layout()
     out = cfg.out / "figures" / "learning_curves.png"
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(".learning_curves.tmp.png")
+    tmp = out.with_name(f".learning_curves.{uuid.uuid4().hex}.tmp.png")
     fig.savefig(tmp, dpi=110)
     os.replace(tmp, out)
     plt.close(fig)
@@ -297,9 +309,8 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
     methods = list(cfg.planners)
     for cond, specs in jobs.items():
         runs_dir = cfg.runs / cond
-        run_jobs(specs, runs_dir, cfg.backend, cfg.jobs, cfg.ray_address, cfg.progress)
-        cells = load_cells(runs_dir)
-        cells = {k: v for k, v in cells.items() if k[0] in cfg.tasks and k[1] in methods}
+        folders = run_jobs(specs, runs_dir, cfg.backend, cfg.jobs, cfg.ray_address, cfg.progress)
+        cells = load_cells(runs_dir, folders)  # this job list's folders only, never stale ones
         md, csv_text = build_tables(cells, cfg.tasks, methods, TITLES[cond])
         write_text_atomic(cfg.out / f"{cond}.md", md)
         write_text_atomic(cfg.out / f"{cond}.csv", csv_text)

@@ -1,21 +1,32 @@
 """Runs are data: one folder per (task, planner, seed) with episodes.csv, config.json, done.json.
 
 Every folder is written under a temporary name and renamed when complete, so a folder that
-exists under its final name is whole; a rerun skips it.
+exists under its final name is whole. A folder is trusted by its content, not by its name or by
+``done.json`` alone: :func:`check_run` says why a folder is not a complete run of a job spec
+(missing or unreadable files, another spec, episodes missing or out of order, invalid values),
+and such a folder is redone.
+
+Concurrency: each job holds an exclusive lock (``<runs>/.locks/<name>.lock``, ``flock``) while it
+checks, runs and writes its folder, so two processes on one runs folder never run the same job
+twice at once, and a temporary folder is removed only by a process that holds its job's lock
+(so a live process's temporaries are never deleted by another's start-up cleanup).
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import fcntl
 import functools
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
 import uuid
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +38,56 @@ INT_COLUMNS = {"seed", "steps", "vs_infeasible_steps"}
 
 class RunDataError(ValueError):
     """A run folder or episodes file that cannot be read (names the file)."""
+
+
+class OutputPathError(ValueError):
+    """An output location (runs folder, results folder, figure file) that cannot be written
+    (names the path); raised before any work starts."""
+
+
+#: Suffixes a figure can be saved as (matplotlib's raster and vector formats).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+
+
+def check_output_dir(path: str | Path, what: str = "output folder") -> Path:
+    """Make sure ``path`` is (or can be made) a writable folder, before any work is done.
+
+    :param path: the folder.
+    :param what: how the error names it (e.g. ``"--runs"``).
+    :raises OutputPathError: ``path`` or one of its parents is a file, or the folder cannot be
+        created or written (names the path and the reason).
+    """
+    path = Path(path)
+    for parent in (path, *path.parents):
+        if parent.exists() and not parent.is_dir():
+            where = "is" if parent == path else f"is under {parent}, which is"
+            raise OutputPathError(f"{what} {path} {where} a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".write-test-{uuid.uuid4().hex}"
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        raise OutputPathError(f"{what} {path}: cannot write there ({exc.strerror})") from None
+    return path
+
+
+def check_output_file(path: str | Path, what: str = "output file") -> Path:
+    """Make sure a figure file can be written at ``path`` (its folder writable, a known suffix,
+    not a folder), before any work is done.
+
+    :raises OutputPathError: naming the path and the reason.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise OutputPathError(f"{what} {path} is a folder; give a file name such as plot.png")
+    if path.suffix.lower() not in FIGURE_SUFFIXES:
+        raise OutputPathError(
+            f"{what} {path}: unsupported figure format {path.suffix or '(none)'!r}; "
+            f"use one of {', '.join(FIGURE_SUFFIXES)}"
+        )
+    check_output_dir(path.parent, f"the folder of {what}")
+    return path
 
 
 def run_name(task: str, planner: str, seed: int | str) -> str:
@@ -106,7 +167,35 @@ def _parse(key: str, value: str | None) -> Any:
         return value == "1"
     if key in INT_COLUMNS:
         return int(value)
-    return math.nan if value == "" else float(value)
+    if value == "":
+        return math.nan  # how write_episodes writes a missing value
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{key} must be a finite number or empty, got {value!r}")
+    return number
+
+
+def _lock_path(runs_dir: Path, name: str) -> Path:
+    return Path(runs_dir) / ".locks" / f"{name}.lock"
+
+
+@contextlib.contextmanager
+def job_lock(runs_dir: str | Path, name: str, blocking: bool = True) -> Iterator[bool]:
+    """Hold the exclusive lock of run ``name`` in ``runs_dir`` (``flock``; released when the
+    holder exits, however it exits). Yields whether the lock is held (always ``True`` when
+    ``blocking``)."""
+    path = _lock_path(Path(runs_dir), name)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def write_run(
@@ -123,6 +212,10 @@ def write_run(
     :param paths: optional trajectories by episode seed, saved as ``paths.npz`` (key ``seed_<s>``).
     :param records: optional per-episode planner records by seed, saved as ``records.json``.
     :param seconds: the job's wall-clock seconds, recorded in ``done.json``.
+
+    The caller holds the run's :func:`job_lock`; an existing folder of that name (one that
+    :func:`check_run` refused) is moved aside under a temporary name and removed after the new
+    one is in place.
     """
     runs_dir.mkdir(parents=True, exist_ok=True)
     final = runs_dir / name
@@ -145,9 +238,13 @@ def write_run(
     if seconds is not None:
         done["seconds"] = round(seconds, 3)
     (tmp / "done.json").write_text(json.dumps(done))
+    old = None
     if final.exists():
-        shutil.rmtree(final)
+        old = runs_dir / f".tmp-{name}-{uuid.uuid4().hex}"
+        os.replace(final, old)
     os.replace(tmp, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
     return final
 
 
@@ -156,11 +253,61 @@ def is_complete(run_dir: Path) -> bool:
     return (run_dir / "done.json").is_file()
 
 
+def check_run(run_dir: Path, spec: Mapping[str, Any]) -> str | None:
+    """Why ``run_dir`` is not a complete run of ``spec`` (``None`` if it is one).
+
+    A complete run has ``done.json`` (written last), ``config.json`` holding this very spec,
+    and an ``episodes.csv`` of valid rows whose seeds are exactly the spec's episodes, in order;
+    with ``save_paths``, a readable ``paths.npz`` with one path per episode.
+    """
+    if not run_dir.is_dir():
+        return "no such folder"
+    if not is_complete(run_dir):
+        return "no done.json (the job did not finish)"
+    try:
+        saved = json.loads((run_dir / "config.json").read_text()).get("spec")
+    except (OSError, ValueError, AttributeError) as exc:
+        return f"config.json unreadable ({exc})"
+    if saved != json.loads(json.dumps(spec)):
+        return "made from another spec"
+    try:
+        rows = read_episodes(run_dir / "episodes.csv")
+    except RunDataError as exc:
+        return str(exc)
+    seeds = [r["seed"] for r in rows]
+    if seeds != list(spec["episodes"]):
+        return (
+            f"episodes.csv holds {len(seeds)} episodes, the spec asks for "
+            f"{len(spec['episodes'])} (seeds differ or are missing)"
+        )
+    if spec.get("save_paths"):
+        import numpy as np
+
+        try:
+            with np.load(run_dir / "paths.npz", allow_pickle=False) as z:
+                keys = set(z.files)
+        except (OSError, ValueError) as exc:
+            return f"paths.npz unreadable ({exc})"
+        if keys != {f"seed_{s}" for s in spec["episodes"]}:
+            return "paths.npz does not hold one path per episode"
+    return None
+
+
 def clean_partial(runs_dir: Path) -> int:
-    """Remove temporary folders left by interrupted jobs; returns how many were removed."""
+    """Remove temporary folders left by interrupted jobs; returns how many were removed.
+
+    A temporary folder ``.tmp-<name>-<hex>`` is removed only if its job's lock is free (no live
+    process is writing it); another process's work in progress is left alone.
+    """
     if not runs_dir.is_dir():
         return 0
-    stale = [p for p in runs_dir.iterdir() if p.name.startswith(".tmp-")]
-    for p in stale:
-        shutil.rmtree(p, ignore_errors=True)
-    return len(stale)
+    removed = 0
+    for p in runs_dir.iterdir():
+        m = re.fullmatch(r"\.tmp-(.+)-[0-9a-f]{32}", p.name)
+        if not m:
+            continue
+        with job_lock(runs_dir, m.group(1), blocking=False) as held:
+            if held:
+                shutil.rmtree(p, ignore_errors=True)
+                removed += 1
+    return removed

@@ -47,14 +47,32 @@ class Cell:
         return [e for seed in sorted(self.runs) for e in self.runs[seed]]
 
 
-def load_cells(runs_dir: Path) -> dict[tuple[str, str], Cell]:
-    """Read every complete run folder ``<task>__<method>__<seed>`` under ``runs_dir``."""
+def load_cells(
+    runs_dir: Path, folders: Sequence[str | Path] | None = None
+) -> dict[tuple[str, str], Cell]:
+    """Read run folders ``<task>__<method>__<seed>`` into cells.
+
+    :param runs_dir: the runs folder.
+    :param folders: exactly the run folders to read (the job list of one invocation, so stale
+        folders of earlier invocations never leak into its tables); ``None``: every complete run
+        folder under ``runs_dir``.
+    :raises RunDataError: a missing folder, a malformed name or an unreadable file (names it).
+    """
     cells: dict[tuple[str, str], Cell] = {}
     if not Path(runs_dir).is_dir():
         raise RunDataError(f"{runs_dir}: no such runs folder")
-    for d in sorted(Path(runs_dir).iterdir()):
-        if not d.is_dir() or d.name.startswith(".") or not is_complete(d):
-            continue
+    if folders is None:
+        dirs = [
+            d
+            for d in sorted(Path(runs_dir).iterdir())
+            if d.is_dir() and not d.name.startswith(".") and is_complete(d)
+        ]
+    else:
+        dirs = [Path(f) for f in folders]
+        missing = [d for d in dirs if not is_complete(d)]
+        if missing:
+            raise RunDataError(f"{missing[0]}: not a complete run folder")
+    for d in dirs:
         parts = d.name.split("__")
         if len(parts) != 3:
             raise RunDataError(f"{d}: run folder name is not <task>__<method>__<seed>")
