@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
@@ -220,7 +221,7 @@ def _cmd_plot(args: argparse.Namespace) -> None:
         try:
             with np.load(run / "paths.npz", allow_pickle=False) as z:
                 paths = {key: z[key] for key in z.files}
-        except (OSError, ValueError, EOFError) as exc:
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
             raise RunDataError(f"{run / 'paths.npz'}: unreadable ({exc})") from None
         for key, path in paths.items():
             if not key.startswith("seed_") or not key.removeprefix("seed_").isdigit():

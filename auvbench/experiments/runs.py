@@ -26,6 +26,7 @@ import shutil
 import subprocess
 import sys
 import uuid
+import zipfile
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -49,6 +50,13 @@ class OutputPathError(ValueError):
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
 
 
+def _no_file_above(path: Path, what: str, include_self: bool) -> None:
+    for parent in (path, *path.parents) if include_self else path.parents:
+        if parent.exists() and not parent.is_dir():
+            where = "is" if parent == path else f"is under {parent}, which is"
+            raise OutputPathError(f"{what} {path} {where} a file, not a folder")
+
+
 def check_output_dir(path: str | Path, what: str = "output folder") -> Path:
     """Make sure ``path`` is (or can be made) a writable folder, before any work is done.
 
@@ -58,10 +66,7 @@ def check_output_dir(path: str | Path, what: str = "output folder") -> Path:
         created or written (names the path and the reason).
     """
     path = Path(path)
-    for parent in (path, *path.parents):
-        if parent.exists() and not parent.is_dir():
-            where = "is" if parent == path else f"is under {parent}, which is"
-            raise OutputPathError(f"{what} {path} {where} a file, not a folder")
+    _no_file_above(path, what, include_self=True)
     try:
         path.mkdir(parents=True, exist_ok=True)
         probe = path / f".write-test-{uuid.uuid4().hex}"
@@ -86,6 +91,7 @@ def check_output_file(path: str | Path, what: str = "output file") -> Path:
             f"{what} {path}: unsupported figure format {path.suffix or '(none)'!r}; "
             f"use one of {', '.join(FIGURE_SUFFIXES)}"
         )
+    _no_file_above(path, what, include_self=False)
     check_output_dir(path.parent, f"the folder of {what}")
     return path
 
@@ -286,7 +292,7 @@ def check_run(run_dir: Path, spec: Mapping[str, Any]) -> str | None:
         try:
             with np.load(run_dir / "paths.npz", allow_pickle=False) as z:
                 keys = set(z.files)
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
             return f"paths.npz unreadable ({exc})"
         if keys != {f"seed_{s}" for s in spec["episodes"]}:
             return "paths.npz does not hold one path per episode"
