@@ -1,4 +1,4 @@
-"""auvbench.agents: PPO agents (stable-baselines3): settings, training, safe format, planner.
+"""auvbench.agents: PPO agents (stable-baselines3): settings, training, safe formats, planner.
 
 Train with :func:`train` (or ``auvbench train``), load with :class:`PPOPlanner`::
 
@@ -10,15 +10,21 @@ Train with :func:`train` (or ``auvbench train``), load with :class:`PPOPlanner`:
 torch and stable-baselines3 are imported only when a function needs them.
 """
 
+from auvbench.agents.checkpoint import latest_checkpoint
 from auvbench.agents.config import ConfigError, Curriculum, PPOConfig, Schedule, load_config
 from auvbench.agents.planner import PPOPlanner
-from auvbench.agents.safe_io import ObsNormalizer, SafeFormatError, load_safe, save_safe
+from auvbench.agents.safe_io import (
+    ObsNormalizer,
+    SafeFormatError,
+    UntrustedPickleError,
+    load_safe,
+    save_safe,
+)
 from auvbench.agents.train import (
     EvalSeeds,
     TrainResult,
     TrainSeeds,
     export_agent,
-    latest_checkpoint,
     read_curve,
     train,
     train_committed_agents,
@@ -35,6 +41,7 @@ __all__ = [
     "Schedule",
     "TrainResult",
     "TrainSeeds",
+    "UntrustedPickleError",
     "export_agent",
     "latest_checkpoint",
     "load_config",

@@ -38,6 +38,15 @@ SPECIAL_SECTIONS = ("default", "quick")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 #: Observation keys of the environment (``norm_obs_keys`` must be a subset).
 OBS_KEYS = ("sonar", "goal", "current", "attitude")
+#: Most hidden layers of the actor or the critic (``net_arch``), in a config or a safe agent.
+MAX_NET_LAYERS = 8
+#: Most units of one hidden layer. With :data:`MAX_NET_LAYERS` these bound what a config or a
+#: downloaded ``agent.json`` can make torch allocate (the total is bounded too, see
+#: :data:`auvbench.agents.safe_io.MAX_POLICY_PARAMETERS`).
+MAX_LAYER_UNITS = 4096
+#: ``log_std_init`` must lie in ``[-MAX_ABS_LOG_STD_INIT, MAX_ABS_LOG_STD_INIT]`` (a standard
+#: deviation of the actions between 4.5e-5 and 2.2e4).
+MAX_ABS_LOG_STD_INIT = 10.0
 
 
 class ConfigError(ValueError):
@@ -135,11 +144,13 @@ class PPOConfig:
     """Early stop of an update's epochs above this KL divergence (``None``: off)."""
     # --- policy network (MultiInputPolicy) ---
     net_arch: dict[str, list[int]] = field(default_factory=lambda: {"pi": [64, 64], "vf": [64, 64]})
-    """Hidden layer sizes of the actor (``pi``) and critic (``vf``)."""
+    """Hidden layer sizes of the actor (``pi``) and critic (``vf``): at most
+    :data:`MAX_NET_LAYERS` layers of at most :data:`MAX_LAYER_UNITS` units."""
     activation: Literal["tanh", "relu", "elu", "leaky_relu"] = "tanh"
     """Activation function of the hidden layers."""
     log_std_init: float = 0.0
-    """Initial log standard deviation of the Gaussian actions."""
+    """Initial log standard deviation of the Gaussian actions (at most
+    :data:`MAX_ABS_LOG_STD_INIT` in magnitude)."""
     ortho_init: bool = True
     """Orthogonal initialisation of the layers (SB3 default)."""
     # --- VecNormalize ---
@@ -236,6 +247,36 @@ def activation_class(name: str) -> type:
     if name not in classes:
         raise ConfigError(f"activation: unknown activation {name!r}; valid: {list(classes)}")
     return classes[name]
+
+
+def net_arch_problem(net_arch: Any) -> tuple[str, str] | None:
+    """What is wrong with an SB3 ``net_arch`` (a list of layer sizes for both the actor and the
+    critic, or ``{"pi": [...], "vf": [...]}``), or ``None`` if it is a bounded one: at most
+    :data:`MAX_NET_LAYERS` layers of 1 to :data:`MAX_LAYER_UNITS` units each.
+
+    :return: ``(field, message)``, e.g. ``(".pi[2]", "must be at most 4096 units, got 10000")``;
+        ``field`` is relative to ``net_arch``.
+    """
+    if isinstance(net_arch, dict):
+        for key in net_arch:
+            if key not in ("pi", "vf"):
+                return f" key {key!r}", "unknown key; valid: 'pi', 'vf'"
+        branches = [(f".{key}", sizes) for key, sizes in net_arch.items()]
+    else:
+        branches = [("", net_arch)]
+    for where, sizes in branches:
+        if not isinstance(sizes, list):
+            return where, f"expected a list of layer sizes, got {sizes!r}"
+        if len(sizes) > MAX_NET_LAYERS:
+            return where, f"at most {MAX_NET_LAYERS} layers, got {len(sizes)}"
+        for i, size in enumerate(sizes):
+            if not isinstance(size, int) or isinstance(size, bool):
+                return f"{where}[{i}]", f"expected an integer, got {size!r}"
+            if size <= 0:
+                return f"{where}[{i}]", f"must be > 0, got {size!r}"
+            if size > MAX_LAYER_UNITS:
+                return f"{where}[{i}]", f"must be at most {MAX_LAYER_UNITS} units, got {size}"
+    return None
 
 
 def _plain(value: Any) -> Any:
@@ -403,9 +444,14 @@ def _check_values(cfg: PPOConfig) -> None:
         raise ConfigError(
             f"net_arch: needs exactly the keys 'pi' and 'vf', got {list(cfg.net_arch)}"
         )
-    for key, sizes in cfg.net_arch.items():
-        for i, size in enumerate(sizes):
-            positive(f"net_arch.{key}[{i}]", size)
+    problem = net_arch_problem(cfg.net_arch)
+    if problem is not None:
+        raise ConfigError(f"net_arch{problem[0]}: {problem[1]}")
+    if abs(cfg.log_std_init) > MAX_ABS_LOG_STD_INIT:
+        raise ConfigError(
+            f"log_std_init: must be in [-{MAX_ABS_LOG_STD_INIT:g}, {MAX_ABS_LOG_STD_INIT:g}], "
+            f"got {cfg.log_std_init!r}"
+        )
     if cfg.norm_obs_keys is not None:
         for i, key in enumerate(cfg.norm_obs_keys):
             if key not in OBS_KEYS:

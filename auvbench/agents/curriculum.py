@@ -5,8 +5,9 @@ tolerance that episode ran under, and decides when to tighten; the training envs
 tolerance through :meth:`GoalTolerance.set_goal_tolerance` (``AUVEnv.set_task``, effective from
 their next reset, so an episode never changes tolerance half-way); :class:`CurriculumCallback`
 connects the two inside ``model.learn``, logs the tolerance to TensorBoard, and its state is
-saved beside every checkpoint (``ppo_curriculum_<N>_steps.json``) so that ``--resume`` continues
-at the tolerance the run had reached. The evaluation env is never touched.
+saved in every checkpoint (``checkpoints/<N>/curriculum.json``, :mod:`auvbench.agents.checkpoint`)
+so that ``--resume`` continues at the tolerance the run had reached. The evaluation env is never
+touched.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ import numpy as np
 
 from auvbench.agents.config import Curriculum
 
-#: ``checkpoints/ppo_curriculum_<N>_steps.json``: the curriculum state at checkpoint ``N``.
-STATE_PATTERN = "ppo_curriculum_{steps}_steps.json"
+#: ``checkpoints/<N>/curriculum.json``: the curriculum state at checkpoint ``N``.
+STATE_FILE = "curriculum.json"
 
 
 class ToleranceCurriculum:
@@ -110,11 +111,6 @@ def save_state(path: Path, curriculum: ToleranceCurriculum) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(curriculum.state(), indent=1) + "\n")
     tmp.replace(path)
-
-
-def load_state(path: Path) -> dict[str, Any]:
-    """Read a state written by :func:`save_state`."""
-    return json.loads(Path(path).read_text())
 
 
 class GoalTolerance(gym.Wrapper):

@@ -12,6 +12,7 @@ from auvbench.agents.safe_io import (
     MANIFEST_FILE,
     ObsNormalizer,
     SafeFormatError,
+    UntrustedPickleError,
     load_safe,
     spaces_equal,
 )
@@ -35,10 +36,16 @@ class PPOPlanner(Planner):
     :param model: a safe agent folder (holding ``manifest.json``) or an SB3 ``.zip``.
     :param trust_pickle: allow unpickling an SB3 zip and a VecNormalize ``.pkl``.
     :param vecnormalize: with a zip: the VecNormalize pickle (default: ``vecnormalize.pkl``
-        beside the zip, or the checkpoint's ``*_vecnormalize_<N>_steps.pkl``); ``False``: the
-        model was trained without normalisation.
+        beside the zip, or for a zip of SB3's ``CheckpointCallback`` its
+        ``*_vecnormalize_<N>_steps.pkl``); ``False``: the model was trained without
+        normalisation.
     :param manifest_sha256: with a safe folder: optional pinned SHA-256 of its manifest.
     :param deterministic: default of ``predict``'s ``deterministic`` (the mean action).
+    :raises UntrustedPickleError: an SB3 ``.zip`` without ``trust_pickle=True`` (a
+        :class:`~auvbench.agents.safe_io.SafeFormatError`, hence a ``ValueError``; the message
+        says to pass ``trust_pickle=True`` / ``--trust-pickle``).
+    :raises SafeFormatError: a safe folder that is modified, incomplete or out of bounds.
+    :raises FileNotFoundError: nothing at ``model``.
     """
 
     name = "ppo"
@@ -59,16 +66,16 @@ class PPOPlanner(Planner):
                 raise SafeFormatError(f"{path}: no {MANIFEST_FILE}; not a safe agent folder")
             agent = load_safe(path, manifest_sha256)
             self.policy, self.normalizer, self.meta = agent.policy, agent.normalizer, agent.meta
+        elif not path.exists():
+            raise FileNotFoundError(f"no agent at {path}")
         elif path.suffix == ".zip":
             if not trust_pickle:
-                raise PermissionError(
+                raise UntrustedPickleError(
                     f"{path} is an SB3 zip, which is unpickled on loading and can run code; "
                     "load a safe agent folder instead, or pass trust_pickle=True "
                     "(CLI: --trust-pickle) for a file you made yourself"
                 )
             self.policy, self.normalizer = _load_trusted_zip(path, vecnormalize)
-        elif not path.exists():
-            raise FileNotFoundError(f"no agent at {path}")
         else:
             raise ValueError(f"{path}: expected a safe agent folder or an SB3 .zip")
         self.policy.set_training_mode(False)

@@ -5,13 +5,17 @@ One run = one task x one seed, in one folder ``<out>/<task>__ppo__<seed>/``::
     run.json            resolved config, exact command, git commit, versions, timings, resumes
     tb/                 TensorBoard logs (``tensorboard --logdir <run>/tb``)
     monitor/            per-episode training records (SB3 Monitor CSV, with each episode's seed)
-    checkpoints/        ppo_<N>_steps.zip + ppo_vecnormalize_<N>_steps.pkl (resume points),
-                        + ppo_curriculum_<N>_steps.json with a curriculum (its state)
+    checkpoints/<N>/    the resume points, in a safe format (nothing is unpickled on resume;
+                        :mod:`auvbench.agents.checkpoint`): policy.pt and optimizer.pt
+                        (state_dicts), vecnormalize.npz (statistics), state.json (step
+                        count, update count, ...), curriculum.json with a curriculum,
+                        manifest.json (SHA-256 of each); every checkpoint_freq steps and at
+                        the end, each written under <N>.tmp and renamed when complete
     eval/               evaluations.npz (SB3 EvalCallback) and eval_curve.csv (ours, see below)
                         on the evaluation seeds: the learning curve, for monitoring only
     validation/         the same on the validation seeds: checkpoint choice and early stop
-    model.zip           final SB3 model     } trusted forms, for your own use (pickles)
-    vecnormalize.pkl    final VecNormalize  }
+    model.zip           final SB3 model     } for your own SB3 use: pickles, which nothing
+    vecnormalize.pkl    final VecNormalize  } here reads (PPOPlanner only with trust_pickle)
     best/<N>/           with ``select: best``: each new best validated policy (safe format, with
                         best.json), at its step N; the last one is the run's best
     last/               with ``select: best``: the final policy (safe format)
@@ -34,6 +38,14 @@ Curriculum. With ``config.curriculum`` the training envs start at its ``start`` 
 tighten it as the training success rate allows (:mod:`auvbench.agents.curriculum`); the
 evaluation env always uses the task's own tolerance. The tolerance in force is logged to
 TensorBoard and to each evaluation row (``train_goal_tolerance``), and is restored on resume.
+
+Resume. ``train(..., resume=True)`` continues from the newest complete ``checkpoints/<N>/``,
+checked file by file before anything is built (:func:`~auvbench.agents.checkpoint.read_checkpoint`:
+tensors, JSON and plain arrays only). The model is built as a fresh run builds it
+(:func:`make_model`, seeded with the run seed) and the checkpoint's state loaded into it, which is
+what SB3's ``PPO.load`` did with the pickle checkpoints of earlier versions, random streams
+included; those pickles (``checkpoints/ppo_<N>_steps.zip``) are never read. The resumed session's
+envs start new episodes with fresh training seeds (keyed on ``N``).
 """
 
 from __future__ import annotations
@@ -57,6 +69,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from auvbench.agents.checkpoint import (
+    SavedCheckpoint,
+    checkpoint_callback_class,
+    latest_checkpoint,
+    pickle_checkpoints,
+    read_checkpoint,
+    save_checkpoint,
+)
 from auvbench.agents.config import (
     ConfigError,
     PPOConfig,
@@ -65,14 +85,11 @@ from auvbench.agents.config import (
     load_config,
 )
 from auvbench.agents.curriculum import (
-    STATE_PATTERN,
     GoalTolerance,
     ToleranceCurriculum,
     curriculum_callback_class,
-    load_state,
-    save_state,
 )
-from auvbench.agents.safe_io import ObsNormalizer, save_safe, verify
+from auvbench.agents.safe_io import ObsNormalizer, SafeFormatError, read_json, save_safe, verify
 from auvbench.envs.auv_env import AUVEnv
 from auvbench.envs.tasks import (
     EVAL_SEEDS,
@@ -481,30 +498,6 @@ def _eval_callback_class() -> type:
     return SeededEvalCallback
 
 
-def _checkpoint_callback_class() -> type:
-    from stable_baselines3.common.callbacks import CheckpointCallback
-
-    class CurriculumCheckpointCallback(CheckpointCallback):
-        """``CheckpointCallback`` that first writes the curriculum state of the same step
-        (``ppo_curriculum_<N>_steps.json``), so every complete checkpoint has one.
-
-        :param curriculum: the run's curriculum, or ``None``.
-        :param kwargs: ``CheckpointCallback`` arguments.
-        """
-
-        def __init__(self, curriculum: ToleranceCurriculum | None, **kwargs: Any) -> None:
-            super().__init__(**kwargs)
-            self.curriculum = curriculum
-
-        def _on_step(self) -> bool:
-            if self.curriculum is not None and self.n_calls % self.save_freq == 0:
-                path = Path(self.save_path) / STATE_PATTERN.format(steps=self.num_timesteps)
-                save_state(path, self.curriculum)
-            return super()._on_step()
-
-    return CurriculumCheckpointCallback
-
-
 def read_curve(path: str | Path) -> list[dict[str, Any]]:
     """Rows of an ``eval_curve.csv`` (numbers parsed, a missing value as ``nan``; ``seeds`` as a
     list of ints)."""
@@ -563,9 +556,6 @@ def run_dir_for(out: str | Path, task_name: str, seed: int) -> Path:
     return Path(out) / f"{task_name}__ppo__{seed}"
 
 
-_CKPT = re.compile(r"^ppo_(\d+)_steps\.zip$")
-
-
 def monitor_seconds(monitor_dir: Path, salt: int) -> float:
     """Wall seconds of the training session that started at step ``salt``, from its Monitor
     CSVs (``train_<salt>_*.monitor.csv``): the largest episode end time ``t`` among them."""
@@ -576,18 +566,6 @@ def monitor_seconds(monitor_dir: Path, salt: int) -> float:
             for row in csv.DictReader(f):
                 seconds = max(seconds, float(row["t"]))
     return seconds
-
-
-def latest_checkpoint(run_dir: str | Path) -> tuple[int, Path, Path] | None:
-    """``(steps, model zip, vecnormalize pkl)`` of the newest complete checkpoint, or ``None``."""
-    folder = Path(run_dir) / "checkpoints"
-    found = []
-    for p in folder.glob("ppo_*_steps.zip") if folder.is_dir() else ():
-        m = _CKPT.match(p.name)
-        vec = folder / f"ppo_vecnormalize_{m.group(1)}_steps.pkl" if m else None
-        if m and vec is not None and vec.is_file():
-            found.append((int(m.group(1)), p, vec))
-    return max(found) if found else None
 
 
 #: Score file of a ``best/<N>/`` folder.
@@ -703,6 +681,47 @@ def _write_json(path: Path, data: Any, indent: int = 2) -> None:
     tmp.replace(path)
 
 
+def make_model(
+    venv: Any,
+    cfg: PPOConfig,
+    seed: int,
+    tensorboard_log: str | None = None,
+    verbose: int = 0,
+    checkpoint: SavedCheckpoint | None = None,
+) -> Any:
+    """The PPO model of a run, built as a fresh run builds it (``MultiInputPolicy``, CPU, seeded
+    with ``seed``); with ``checkpoint`` (a resume), its state loaded into the model and into
+    ``venv``. SB3's ``PPO.load`` also builds the model and seeds it (``_setup_model``) before
+    loading the state dicts, so the resumed model and its random streams are those ``PPO.load``
+    gave.
+
+    :param venv: the training ``VecNormalize`` (new: its statistics come from ``checkpoint``).
+    :param cfg: the run's settings.
+    :param seed: the run seed.
+    :param tensorboard_log: TensorBoard folder, or ``None``.
+    :param verbose: SB3 verbosity.
+    :param checkpoint: what :func:`~auvbench.agents.checkpoint.read_checkpoint` returned.
+    :raises SafeFormatError: the checkpoint does not fit the run (naming the file).
+    """
+    from stable_baselines3 import PPO
+
+    policy_kwargs = cfg.policy_kwargs()
+    policy_kwargs["activation_fn"] = activation_class(cfg.activation)
+    model = PPO(
+        "MultiInputPolicy",
+        venv,
+        policy_kwargs=policy_kwargs,
+        seed=seed,
+        device="cpu",
+        tensorboard_log=tensorboard_log,
+        verbose=verbose,
+        **cfg.sb3_kwargs(),
+    )
+    if checkpoint is not None:
+        checkpoint.restore(model, venv)
+    return model
+
+
 def train(
     task: str | Task,
     seed: int = 0,
@@ -730,21 +749,22 @@ def train(
     :param out: parent folder of the run folder ``<out>/<task>__ppo__<seed>``.
     :param vec: ``"dummy"`` (all envs in this process), ``"subproc"`` (a process per env) or
         ``"native"`` (one batched env, see :func:`make_train_venv`).
-    :param resume: continue the run in its folder from its latest checkpoint, with its saved
-        config (``timesteps`` may raise the total).
+    :param resume: continue the run in its folder from its latest checkpoint (the safe
+        ``checkpoints/<N>/`` format; nothing is unpickled), with its saved config (``timesteps``
+        may raise the total).
     :param hyperparams: a hyperparameter YAML file instead of the packaged one.
     :param command: the command line to record (default ``sys.argv``).
     :param progress_bar: SB3's progress bar (default: only when stderr is a terminal).
     :param verbose: SB3 verbosity (0 silent, 1 rollout tables and evaluations).
     :raises ConfigError: invalid settings; ``FileExistsError``: the run folder is taken (use
         ``resume``); ``FileNotFoundError``: nothing to resume; ``ValueError``: a bad seed or
-        nothing left to train.
+        nothing left to train; :class:`~auvbench.agents.safe_io.SafeFormatError` (a
+        ``ValueError``): the checkpoint to resume from is refused (modified, damaged, out of
+        range, of another run, or only SB3 pickles), naming the file and the field.
     """
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import VecNormalize
 
     if not (isinstance(seed, int) and 0 <= seed < TRAIN_SEED_LIMIT):
         raise ValueError(f"seed must be an integer in [0, {TRAIN_SEED_LIMIT}), got {seed!r}")
@@ -755,33 +775,36 @@ def train(
     command = list(sys.argv if command is None else command)
     commit = git_commit()
 
-    checkpoint = None
+    checkpoint: SavedCheckpoint | None = None
     if resume:
         if not run_file.is_file():
             raise FileNotFoundError(f"nothing to resume: {run_file} does not exist")
-        record = json.loads(run_file.read_text())
-        cfg = from_mapping(record["config"], where=f"{run_file}: config")
+        record = read_json(run_file)
+        if not isinstance(record.setdefault("resumes", []), list):
+            raise SafeFormatError(f"{run_file}: resumes: expected a list")
+        cfg = from_mapping(record.get("config"), where=f"{run_file}: config")
         if timesteps is not None:
             cfg = cfg.replace(total_timesteps=timesteps)
-        checkpoint = latest_checkpoint(run_dir)
-        if checkpoint is None:
+        latest = latest_checkpoint(run_dir)
+        if latest is None:
+            old = pickle_checkpoints(run_dir)
+            if old:
+                raise SafeFormatError(
+                    f"cannot resume {run_dir}: its checkpoints ({', '.join(p.name for p in old)}) "
+                    "are SB3 pickles, which are never loaded (unpickling can run code); resuming "
+                    "needs a safe checkpoint (checkpoints/<N>/manifest.json): train the run again"
+                )
             raise FileNotFoundError(
                 f"nothing to resume: no checkpoint in {run_dir / 'checkpoints'}"
             )
-        if checkpoint[0] >= cfg.total_timesteps:
+        if latest.steps >= cfg.total_timesteps:
             raise ValueError(
-                f"{run_dir} already has {checkpoint[0]} steps >= total_timesteps "
+                f"{run_dir} already has {latest.steps} steps >= total_timesteps "
                 f"{cfg.total_timesteps}; pass a larger timesteps to extend it"
             )
-        if cfg.curriculum is not None:
-            state_file = run_dir / "checkpoints" / STATE_PATTERN.format(steps=checkpoint[0])
-            if not state_file.is_file():
-                raise FileNotFoundError(
-                    f"cannot resume: the run has a curriculum but {state_file} is missing"
-                )
-            curriculum_state = load_state(state_file)
+        # Every file is checked (and nothing unpickled) before an env or a model is built.
+        checkpoint = read_checkpoint(latest.folder, seed, cfg.curriculum)
     else:
-        curriculum_state = None
         if run_file.exists():
             raise FileExistsError(f"{run_dir} already holds a run; resume it or choose another out")
         if config is None:
@@ -811,7 +834,9 @@ def train(
                 f"curriculum.end: must equal the task's goal_tolerance "
                 f"{eval_task.goal_tolerance} (the evaluation tolerance), got {cfg.curriculum.end}"
             )
-        curriculum = ToleranceCurriculum(cfg.curriculum, curriculum_state)
+        curriculum = (
+            ToleranceCurriculum(cfg.curriculum) if checkpoint is None else checkpoint.curriculum
+        )
         train_task = eval_task.replace(goal_tolerance=curriculum.tolerance)
 
     torch.set_num_threads(1)
@@ -819,13 +844,10 @@ def train(
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "monitor").mkdir(exist_ok=True)
     (run_dir / "checkpoints").mkdir(exist_ok=True)
-    salt = 0 if checkpoint is None else checkpoint[0]
+    salt = 0 if checkpoint is None else checkpoint.steps
     raw = make_train_venv(train_task, cfg, seed, vec, salt, run_dir / "monitor")
-    if checkpoint is None:
-        venv = _vec_normalize(raw, cfg, training=True)
-    else:
-        venv = VecNormalize.load(str(checkpoint[2]), raw)  # our own checkpoint (trusted pickle)
-        venv.training = True
+    venv = _vec_normalize(raw, cfg, training=True)
+    if checkpoint is not None:
         if not record.get("finished"):
             # The interrupted session never wrote its time: take it from its Monitor CSVs (the
             # time since the envs were made, at each env's last finished episode).
@@ -835,7 +857,7 @@ def train(
             record["interrupted_seconds"] = round(record.get("interrupted_seconds", 0.0) + lost, 2)
         record["resumes"].append(
             {
-                "from_timesteps": checkpoint[0],
+                "from_timesteps": checkpoint.steps,
                 "command": command,
                 "git_commit": commit,
                 "total_timesteps": cfg.total_timesteps,
@@ -843,44 +865,25 @@ def train(
             }
         )
         record["config"] = cfg.to_dict()
-        _truncate_eval_logs(run_dir / "eval", checkpoint[0])
-        _truncate_eval_logs(run_dir / VALIDATION_DIR, checkpoint[0])
-        _truncate_best(run_dir / "best", checkpoint[0])
+        _truncate_eval_logs(run_dir / "eval", checkpoint.steps)
+        _truncate_eval_logs(run_dir / VALIDATION_DIR, checkpoint.steps)
+        _truncate_best(run_dir / "best", checkpoint.steps)
     record["finished"] = False
     _write_json(run_file, record)
     eval_venv = make_eval_venv(eval_task, cfg, vec, EVAL_SEEDS)
     val_venv = make_eval_venv(eval_task, cfg, vec, VALIDATION_SEEDS)
 
     policy_kwargs_json = cfg.policy_kwargs()
-    tb = str(run_dir / "tb")
-    if checkpoint is None:
-        policy_kwargs = dict(policy_kwargs_json)
-        policy_kwargs["activation_fn"] = activation_class(cfg.activation)
-        model = PPO(
-            "MultiInputPolicy",
-            venv,
-            policy_kwargs=policy_kwargs,
-            seed=seed,
-            device="cpu",
-            tensorboard_log=tb,
-            verbose=verbose,
-            **cfg.sb3_kwargs(),
-        )
-    else:
-        model = PPO.load(checkpoint[1], env=venv, device="cpu", tensorboard_log=tb)
-        model.verbose = verbose
-        model._last_obs = None  # the saved last observation belongs to the old envs: reset them
+    model = make_model(venv, cfg, seed, str(run_dir / "tb"), verbose, checkpoint)
     callbacks = []
     if curriculum is not None:
         callbacks.append(curriculum_callback_class()(curriculum, verbose=verbose))
     if cfg.checkpoint_freq > 0:
         callbacks.append(
-            _checkpoint_callback_class()(
-                curriculum,
+            checkpoint_callback_class()(
+                run_dir / "checkpoints",
                 save_freq=max(cfg.checkpoint_freq // cfg.n_envs, 1),
-                save_path=str(run_dir / "checkpoints"),
-                name_prefix="ppo",
-                save_vecnormalize=True,
+                curriculum=curriculum,
             )
         )
     clock = {"start": time.perf_counter(), "before": record.get("seconds", 0.0)}
@@ -959,10 +962,7 @@ def train(
         seconds = time.perf_counter() - start
         final = model.num_timesteps
         # The final state is also a checkpoint, so a later resume can extend a finished run.
-        if curriculum is not None:
-            save_state(run_dir / "checkpoints" / STATE_PATTERN.format(steps=final), curriculum)
-        model.save(run_dir / "checkpoints" / f"ppo_{final}_steps.zip")
-        venv.save(str(run_dir / "checkpoints" / f"ppo_vecnormalize_{final}_steps.pkl"))
+        save_checkpoint(run_dir / "checkpoints", model, venv, curriculum)
         model.save(run_dir / "model.zip")
         venv.save(str(run_dir / "vecnormalize.pkl"))
         last = save_safe(

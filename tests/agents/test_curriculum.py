@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 from pathlib import Path
 
 import pytest
@@ -13,7 +14,8 @@ from hypothesis import strategies as st
 
 from auvbench.agents import Curriculum, PPOConfig, load_config, read_curve, train
 from auvbench.agents.config import ConfigError
-from auvbench.agents.curriculum import STATE_PATTERN, GoalTolerance, ToleranceCurriculum
+from auvbench.agents.curriculum import STATE_FILE, GoalTolerance, ToleranceCurriculum
+from auvbench.agents.safe_io import MANIFEST_FILE, SafeFormatError
 from auvbench.envs import AUVEnv, NoCurrent, Sonar, Task
 from auvbench.envs.tasks import TASKS, make_task
 
@@ -215,9 +217,8 @@ def test_resume_continues_at_the_saved_tolerance(tmp_path: Path) -> None:
     cfg = near_config(checkpoint_freq=256)
     first = train(near_task(), 1, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
     ckpt = first.run_dir / "checkpoints"
-    saved = json.loads((ckpt / STATE_PATTERN.format(steps=256)).read_text())
-    for name in ("ppo_512_steps.zip", "ppo_vecnormalize_512_steps.pkl"):
-        (ckpt / name).unlink()
+    saved = json.loads((ckpt / "256" / STATE_FILE).read_text())
+    shutil.rmtree(ckpt / "512")
     second = train(
         near_task(), 1, timesteps=768, out=tmp_path, resume=True, verbose=0, progress_bar=False
     )
@@ -226,8 +227,15 @@ def test_resume_continues_at_the_saved_tolerance(tmp_path: Path) -> None:
     record = json.loads((second.run_dir / "run.json").read_text())
     assert record["curriculum"]["episodes"] > saved["episodes"]
     assert record["curriculum"]["promotions"][: len(saved["promotions"])] == saved["promotions"]
-    # A checkpoint without its curriculum state cannot be resumed silently at the start.
-    (ckpt / STATE_PATTERN.format(steps=768)).unlink()
+    # A checkpoint without its curriculum state cannot be resumed silently at the start:
+    # neither one whose manifest lists the state (the file was lost) ...
+    (ckpt / "768" / STATE_FILE).unlink()
+    with pytest.raises(SafeFormatError, match="curriculum.json is listed in manifest.json"):
+        train(near_task(), 1, timesteps=1024, out=tmp_path, resume=True, verbose=0)
+    # ... nor one written without it.
+    manifest = json.loads((ckpt / "768" / MANIFEST_FILE).read_text())
+    del manifest["sha256"][STATE_FILE]
+    (ckpt / "768" / MANIFEST_FILE).write_text(json.dumps(manifest))
     with pytest.raises(FileNotFoundError, match="curriculum"):
         train(near_task(), 1, timesteps=1024, out=tmp_path, resume=True, verbose=0)
 

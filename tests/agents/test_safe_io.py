@@ -12,7 +12,14 @@ import numpy as np
 import pytest
 import torch
 
-from auvbench.agents import PPOPlanner, SafeFormatError, load_config, load_safe, train
+from auvbench.agents import (
+    PPOPlanner,
+    SafeFormatError,
+    UntrustedPickleError,
+    load_config,
+    load_safe,
+    train,
+)
 from auvbench.agents.safe_io import (
     MANIFEST_FILE,
     NORM_FILE,
@@ -167,8 +174,9 @@ def test_pickled_code_is_refused_even_with_a_forged_manifest(trained, tmp_path: 
 
 def test_sb3_zip_needs_trust_pickle_and_then_matches(trained) -> None:
     zip_path = trained.run_dir / "model.zip"
-    with pytest.raises(PermissionError, match="trust_pickle"):
+    with pytest.raises(UntrustedPickleError, match=r"trust_pickle=True \(CLI: --trust-pickle\)"):
         PPOPlanner(zip_path)
+    assert issubclass(UntrustedPickleError, ValueError)  # the CLI prints it as one line
     raw = PPOPlanner(zip_path, trust_pickle=True)
     safe = PPOPlanner(trained.agent_dir)
     for obs in _observations(20):

@@ -6,6 +6,7 @@ import argparse
 import csv
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -332,8 +333,7 @@ def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) ->
     assert any((run / "tb").rglob("events.out.tfevents.*"))
     assert latest_checkpoint(run)[0] == 512
     # A crash after the last checkpoint leaves evaluations the resumed run must not duplicate.
-    for name in ("ppo_512_steps.zip", "ppo_vecnormalize_512_steps.pkl"):
-        (run / "checkpoints" / name).unlink()
+    shutil.rmtree(run / "checkpoints" / "512")
     assert latest_checkpoint(run)[0] == 256
     with pytest.raises(FileExistsError):
         train(tiny_task(), 2, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
@@ -451,8 +451,7 @@ def test_committed_agents_are_trained_once_resumed_and_exported(tmp_path: Path) 
     record = json.loads(stamp)
     record["finished"] = False
     (run / "run.json").write_text(json.dumps(record))
-    for name in ("ppo_1024_steps.zip", "ppo_vecnormalize_1024_steps.pkl"):
-        (run / "checkpoints" / name).unlink()
+    shutil.rmtree(run / "checkpoints" / "1024")
     train_committed_agents(models, ["GNRON"], quick=True, runs=runs, seeds=(0,))
     record = json.loads((run / "run.json").read_text())
     assert record["finished"] and [r["from_timesteps"] for r in record["resumes"]] == [512]
@@ -465,8 +464,6 @@ def test_committed_agents_are_trained_once_resumed_and_exported(tmp_path: Path) 
     totals = json.loads((dest / "training.json").read_text())
     assert totals["num_timesteps"] == 1024 and totals["seed"] == 0 and totals["seconds"] > 0
     # Without its run folder a committed agent is kept; retrain=True trains it again.
-    import shutil
-
     shutil.rmtree(runs)
     before = (dest / "manifest.json").read_text()
     train_committed_agents(models, ["GNRON"], quick=True, runs=runs, seeds=(0,))

@@ -1,0 +1,371 @@
+"""Training checkpoints that resume a run without unpickling anything.
+
+SB3's ``CheckpointCallback`` writes an SB3 ``.zip`` (cloudpickled objects) and a
+``VecNormalize`` pickle: resuming from a run folder someone else made would run their code.
+A checkpoint here is a folder ``checkpoints/<N>/`` (``N`` = training steps) in the same spirit
+as the safe agent format (:mod:`auvbench.agents.safe_io`, whose readers and manifest it uses)::
+
+    policy.pt          the policy's state_dict (torch.save; read with torch.load(weights_only=True))
+    optimizer.pt       the Adam optimizer's state_dict (moments, step counts, settings; likewise)
+    vecnormalize.npz   the training VecNormalize statistics, float64 (ObsNormalizer.arrays())
+    state.json         the scalar training state that PPO.load restored: num_timesteps,
+                       n_updates, episode_num, progress_remaining, the run seed, the
+                       normalisation settings, and the last episodes' records (SB3's
+                       ep_info_buffer and ep_success_buffer; they feed the rollout/ logs only)
+    curriculum.json    the curriculum state (runs with a curriculum only)
+    manifest.json      format, version and the SHA-256 of every file above (written last)
+
+A checkpoint is written under a temporary name (``<N>.tmp``) and renamed once complete, so a
+folder named ``<N>`` with a manifest is complete (:func:`latest_checkpoint` takes only those).
+Reading it (:func:`read_checkpoint`) checks the manifest, then every file by type, range and
+finiteness, and refuses anything but tensors, JSON and plain arrays
+(:class:`~auvbench.agents.safe_io.SafeFormatError`, naming the file and the field).
+
+Resuming builds the PPO model exactly as a fresh run does (``PPO(..., seed=seed)``) and loads
+the state into it (:meth:`SavedCheckpoint.restore`). SB3's ``PPO.load`` also constructs the
+model and seeds it in ``_setup_model`` (``set_random_seed(seed)``, then the policy's
+initialisation draws), and then loads the same state dicts, so a resumed run is the run that
+``PPO.load`` of the same state would have given, bit for bit (tested).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from auvbench.agents.config import Curriculum
+from auvbench.agents.curriculum import STATE_FILE, ToleranceCurriculum, save_state
+from auvbench.agents.safe_io import (
+    MANIFEST_FILE,
+    NORM_FILE,
+    POLICY_FILE,
+    ObsNormalizer,
+    SafeFormatError,
+    check_finite,
+    check_manifest,
+    read_arrays,
+    read_json,
+    read_state_dict,
+    read_torch,
+    write_manifest,
+)
+
+#: Format name and version of a checkpoint's ``manifest.json``.
+CHECKPOINT_FORMAT = "auvbench-ppo-checkpoint"
+CHECKPOINT_VERSION = 1
+OPTIMIZER_FILE = "optimizer.pt"
+STATE_JSON = "state.json"
+#: Files a checkpoint may hold (the last only with a curriculum).
+CHECKPOINT_FILES = (POLICY_FILE, OPTIMIZER_FILE, NORM_FILE, STATE_JSON, STATE_FILE)
+REQUIRED_FILES = (POLICY_FILE, OPTIMIZER_FILE, NORM_FILE, STATE_JSON)
+#: Most episode records in ``state.json`` (SB3 keeps ``stats_window_size``, 100 by default).
+MAX_EPISODE_RECORDS = 10_000
+#: Optimizer settings that are not compared with the run's own (the learning rate follows the
+#: schedule and is set before every update).
+_SCHEDULED = ("params", "lr", "initial_lr")
+_STEPS = re.compile(r"[0-9]+")
+#: The file names of SB3's ``CheckpointCallback`` (the format before this one; never read).
+PICKLE_CHECKPOINTS = ("ppo_*_steps.zip", "ppo_vecnormalize_*_steps.pkl")
+
+
+class Checkpoint(NamedTuple):
+    """A complete checkpoint folder of a run."""
+
+    steps: int
+    """Training steps at the checkpoint."""
+    folder: Path
+    """``<run>/checkpoints/<steps>``."""
+
+
+def latest_checkpoint(run_dir: str | Path) -> Checkpoint | None:
+    """The newest complete checkpoint of a run (a ``checkpoints/<N>/`` folder with its
+    manifest; a folder still being written has a temporary name), or ``None``."""
+    folder = Path(run_dir) / "checkpoints"
+    found = [
+        Checkpoint(int(d.name), d)
+        for d in (folder.iterdir() if folder.is_dir() else ())
+        if _STEPS.fullmatch(d.name) and (d / MANIFEST_FILE).is_file()
+    ]
+    return max(found) if found else None
+
+
+def pickle_checkpoints(run_dir: str | Path) -> list[Path]:
+    """SB3 pickle checkpoints in a run folder (the old format, which is never loaded)."""
+    folder = Path(run_dir) / "checkpoints"
+    return sorted(p for pattern in PICKLE_CHECKPOINTS for p in folder.glob(pattern))
+
+
+def _plain(value: Any) -> Any:
+    """A Monitor record's value as JSON data (numpy scalars as Python ones)."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def save_checkpoint(
+    folder: str | Path, model: Any, venv: Any, curriculum: ToleranceCurriculum | None = None
+) -> Path:
+    """Write ``folder/<N>/`` (``N = model.num_timesteps``; see the module docstring) under a
+    temporary name, then rename it (replacing an older one of the same step).
+
+    :param folder: the run's ``checkpoints`` folder.
+    :param model: the SB3 ``PPO`` being trained.
+    :param venv: its training ``VecNormalize``.
+    :param curriculum: the run's curriculum, or ``None``.
+    :return: the checkpoint folder.
+    """
+    import torch
+
+    folder = Path(folder)
+    steps = int(model.num_timesteps)
+    final, tmp = folder / str(steps), folder / f"{steps}.tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    policy = {k: v.detach().cpu().clone() for k, v in model.policy.state_dict().items()}
+    torch.save(policy, tmp / POLICY_FILE)
+    torch.save(model.policy.optimizer.state_dict(), tmp / OPTIMIZER_FILE)
+    normalizer = ObsNormalizer.from_vec_normalize(venv)
+    np.savez(tmp / NORM_FILE, **normalizer.arrays())
+    state = {
+        "num_timesteps": steps,
+        "n_updates": int(model._n_updates),
+        "episode_num": int(model._episode_num),
+        "progress_remaining": float(model._current_progress_remaining),
+        "seed": model.seed,
+        "normalization": normalizer.settings(),
+        "ep_info_buffer": [
+            {k: _plain(v) for k, v in info.items()} for info in (model.ep_info_buffer or ())
+        ],
+        "ep_success_buffer": [bool(s) for s in (model.ep_success_buffer or ())],
+    }
+    (tmp / STATE_JSON).write_text(json.dumps(state, indent=1) + "\n")
+    files = list(REQUIRED_FILES)
+    if curriculum is not None:
+        save_state(tmp / STATE_FILE, curriculum)
+        files.append(STATE_FILE)
+    write_manifest(tmp, files, CHECKPOINT_FORMAT, CHECKPOINT_VERSION)
+    old = folder / f"{steps}.old"
+    if final.exists():
+        shutil.rmtree(old, ignore_errors=True)
+        final.rename(old)
+    tmp.rename(final)
+    shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+@dataclass
+class SavedCheckpoint:
+    """A checkpoint read and checked by :func:`read_checkpoint`, ready to :meth:`restore`."""
+
+    folder: Path
+    """The checkpoint folder."""
+    steps: int
+    """Training steps at the checkpoint."""
+    policy: dict[str, Any]
+    """The policy's state_dict."""
+    optimizer: dict[str, Any]
+    """The optimizer's state_dict."""
+    normalizer: ObsNormalizer
+    """The training ``VecNormalize`` statistics."""
+    state: dict[str, Any]
+    """The contents of ``state.json``."""
+    curriculum: ToleranceCurriculum | None
+    """The curriculum at the checkpoint, or ``None``."""
+
+    def restore(self, model: Any, venv: Any) -> None:
+        """Load the checkpoint into a model and a ``VecNormalize`` built as a fresh run builds
+        them: what ``PPO.load`` (``set_parameters``) and ``VecNormalize.load`` restored.
+
+        :raises SafeFormatError: the state does not fit the run's model (naming the file).
+        """
+        try:
+            model.policy.load_state_dict(self.policy, strict=True)
+        except RuntimeError as exc:
+            raise SafeFormatError(
+                f"{self.folder / POLICY_FILE}: does not fit the run's policy ({exc})"
+            ) from None
+        optimizer = model.policy.optimizer
+        self._check_optimizer_settings(optimizer.state_dict()["param_groups"])
+        try:
+            optimizer.load_state_dict(self.optimizer)
+        except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as exc:
+            raise SafeFormatError(
+                f"{self.folder / OPTIMIZER_FILE}: does not fit the run's optimizer ({exc!r})"
+            ) from None
+        self.normalizer.restore(venv, self.folder / NORM_FILE)
+        state = self.state
+        model.num_timesteps = state["num_timesteps"]
+        model._n_updates = state["n_updates"]
+        model._episode_num = state["episode_num"]
+        model._current_progress_remaining = state["progress_remaining"]
+        window = model._stats_window_size
+        model.ep_info_buffer = deque(state["ep_info_buffer"], maxlen=window)
+        model.ep_success_buffer = deque(state["ep_success_buffer"], maxlen=window)
+        model._last_obs = None  # the envs are new: reset them (as PPO.load does)
+
+    def _check_optimizer_settings(self, groups: list[dict[str, Any]]) -> None:
+        path = self.folder / OPTIMIZER_FILE
+        saved = self.optimizer.get("param_groups")
+        if not isinstance(saved, list) or len(saved) != len(groups):
+            raise SafeFormatError(f"{path}: param_groups do not match the run's optimizer")
+        for i, (theirs, mine) in enumerate(zip(saved, groups, strict=True)):
+            if not isinstance(theirs, dict):
+                raise SafeFormatError(f"{path}: param_groups[{i}]: expected a mapping")
+            for key, value in mine.items():
+                if key not in _SCHEDULED and key in theirs and theirs[key] != value:
+                    raise SafeFormatError(
+                        f"{path}: param_groups[{i}][{key!r}] is {theirs[key]!r}; the run's "
+                        f"optimizer has {value!r}"
+                    )
+
+
+def _count(state: dict[str, Any], key: str, where: Path) -> int:
+    value = state.get(key)
+    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+        raise SafeFormatError(f"{where}: {key}: expected an integer >= 0, got {value!r}")
+    return value
+
+
+def _check_state(state: dict[str, Any], steps: int, seed: int, where: Path) -> None:
+    """The fields of ``state.json``, by type and range."""
+    if _count(state, "num_timesteps", where) != steps:
+        raise SafeFormatError(
+            f"{where}: num_timesteps: {state['num_timesteps']} in the checkpoint of step {steps}"
+        )
+    _count(state, "n_updates", where)
+    _count(state, "episode_num", where)
+    progress = state.get("progress_remaining")
+    if not isinstance(progress, (int, float)) or isinstance(progress, bool):
+        raise SafeFormatError(f"{where}: progress_remaining: expected a number, got {progress!r}")
+    if not math.isfinite(progress):
+        raise SafeFormatError(f"{where}: progress_remaining: must be finite, got {progress!r}")
+    state["progress_remaining"] = float(progress)
+    if state.get("seed") != seed or isinstance(state.get("seed"), bool):
+        raise SafeFormatError(
+            f"{where}: seed: {state.get('seed')!r}, but the run's seed is {seed} (a checkpoint "
+            "of another run)"
+        )
+    infos, successes = state.get("ep_info_buffer"), state.get("ep_success_buffer")
+    scalar = (int, float, bool, str, type(None))
+    if (
+        not isinstance(infos, list)
+        or len(infos) > MAX_EPISODE_RECORDS
+        or not all(
+            isinstance(info, dict) and all(isinstance(v, scalar) for v in info.values())
+            for info in infos
+        )
+    ):
+        raise SafeFormatError(
+            f"{where}: ep_info_buffer: expected at most {MAX_EPISODE_RECORDS} records of "
+            "scalar values"
+        )
+    if (
+        not isinstance(successes, list)
+        or len(successes) > MAX_EPISODE_RECORDS
+        or not all(isinstance(s, bool) for s in successes)
+    ):
+        raise SafeFormatError(
+            f"{where}: ep_success_buffer: expected at most {MAX_EPISODE_RECORDS} booleans"
+        )
+
+
+def read_checkpoint(
+    folder: str | Path, seed: int, curriculum: Curriculum | None = None
+) -> SavedCheckpoint:
+    """Read and check a checkpoint folder; nothing in it is unpickled.
+
+    :param folder: ``<run>/checkpoints/<N>``.
+    :param seed: the run's seed (the checkpoint must be of this run).
+    :param curriculum: the run's curriculum settings, or ``None`` (then the checkpoint must
+        have no curriculum state).
+    :raises SafeFormatError: a missing or modified file (see
+        :func:`~auvbench.agents.safe_io.check_manifest`), a pickled object, a damaged file,
+        a value out of range or non-finite, naming the file and the field.
+    :raises FileNotFoundError: the run has a curriculum, the checkpoint no curriculum state.
+    """
+    folder = Path(folder)
+    if not _STEPS.fullmatch(folder.name):
+        raise SafeFormatError(f"{folder}: a checkpoint folder is named by its step count")
+    steps = int(folder.name)
+    manifest = check_manifest(
+        folder,
+        fmt=CHECKPOINT_FORMAT,
+        version=CHECKPOINT_VERSION,
+        files=CHECKPOINT_FILES,
+        required=REQUIRED_FILES,
+        what="checkpoint folder",
+    )
+    state = read_json(folder / STATE_JSON)
+    _check_state(state, steps, seed, folder / STATE_JSON)
+    policy = read_state_dict(folder / POLICY_FILE)
+    optimizer = read_torch(folder / OPTIMIZER_FILE)
+    if not isinstance(optimizer, dict) or set(optimizer) != {"state", "param_groups"}:
+        raise SafeFormatError(
+            f"{folder / OPTIMIZER_FILE}: not an optimizer state_dict (state, param_groups)"
+        )
+    check_finite(optimizer, folder / OPTIMIZER_FILE)
+    normalizer = ObsNormalizer.from_arrays(
+        state.get("normalization"),
+        read_arrays(folder / NORM_FILE),
+        folder / NORM_FILE,
+        f"{folder / STATE_JSON}: normalization",
+    )
+    tolerance = None
+    state_file = folder / STATE_FILE
+    if curriculum is None:
+        if STATE_FILE in manifest["sha256"]:
+            raise SafeFormatError(f"{state_file}: a curriculum state, but the run has none")
+    elif STATE_FILE not in manifest["sha256"]:
+        raise FileNotFoundError(
+            f"cannot resume: the run has a curriculum but {state_file} is missing"
+        )
+    else:
+        try:
+            tolerance = ToleranceCurriculum(curriculum, read_json(state_file))
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise SafeFormatError(f"{state_file}: invalid curriculum state ({exc!r})") from None
+    return SavedCheckpoint(folder, steps, policy, optimizer, normalizer, state, tolerance)
+
+
+def checkpoint_callback_class() -> type:
+    """The SB3 callback class (built on first use, so importing this module needs no SB3)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class SafeCheckpointCallback(BaseCallback):
+        """Every ``save_freq`` calls (per env, as SB3's ``CheckpointCallback`` counts: every
+        ``save_freq * n_envs`` steps) writes :func:`save_checkpoint` of the model, its
+        ``VecNormalize`` and the curriculum.
+
+        :param folder: the run's ``checkpoints`` folder.
+        :param save_freq: calls between checkpoints.
+        :param curriculum: the run's curriculum, or ``None``.
+        :param verbose: 2: print each checkpoint's folder.
+        """
+
+        def __init__(
+            self,
+            folder: str | Path,
+            save_freq: int,
+            curriculum: ToleranceCurriculum | None = None,
+            verbose: int = 0,
+        ) -> None:
+            super().__init__(verbose)
+            self.folder = Path(folder)
+            self.save_freq = save_freq
+            self.curriculum = curriculum
+
+        def _on_step(self) -> bool:
+            if self.n_calls % self.save_freq == 0:
+                venv = self.model.get_vec_normalize_env()
+                path = save_checkpoint(self.folder, self.model, venv, self.curriculum)
+                if self.verbose >= 2:
+                    print(f"Saving checkpoint to {path}")
+            return True
+
+    return SafeCheckpointCallback
