@@ -168,7 +168,7 @@ def trajectory_figure(cfg: ReproduceConfig, task: str, condition: str = "paper")
     for method, label in FIGURE_METHODS.items():
         d = runs_dir / f"{task}__{method}__0"
         if (d / "paths.npz").is_file():
-            with np.load(d / "paths.npz") as z:
+            with np.load(d / "paths.npz", allow_pickle=False) as z:
                 paths[label] = z["seed_0"]
     if not paths:
         return None

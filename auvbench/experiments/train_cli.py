@@ -7,9 +7,10 @@ Wired into the console script by :func:`add_train_parser`; errors become
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
-from auvbench.experiments.cli import CliError
+from auvbench.experiments.cli import CliError, nonnegative_int, positive_int
 
 
 def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -34,9 +35,12 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         ),
     )
     p.add_argument("--task", required=True, help="task name: GNRON, UTrap, Clutter or Random")
-    p.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="run seed (default 0)")
     p.add_argument(
-        "--timesteps", type=int, default=None, help="total training steps (default: from YAML)"
+        "--timesteps",
+        type=positive_int,
+        default=None,
+        help="total training steps (default: from YAML)",
     )
     p.add_argument("--quick", action="store_true", help="a small budget (smoke runs, tests)")
     p.add_argument("--out", default="runs", help="parent folder of the run folder (default runs)")
@@ -60,13 +64,15 @@ def run_train(args: argparse.Namespace) -> None:
     from auvbench.agents.config import ConfigError
     from auvbench.agents.train import NEAR_RADIUS, train
     from auvbench.envs.tasks import make_task
+    from auvbench.experiments.runs import check_output_dir
 
     try:
         make_task(args.task)
     except KeyError as exc:
         raise CliError(str(exc.args[0])) from None
-    if args.timesteps is not None and args.timesteps <= 0:
-        raise CliError(f"--timesteps must be positive, got {args.timesteps}")
+    if args.hyperparams is not None and not Path(args.hyperparams).is_file():
+        raise CliError(f"--hyperparams {args.hyperparams}: no such file")
+    check_output_dir(args.out, "--out")  # before the envs are built
     try:
         result = train(
             args.task,

@@ -406,12 +406,13 @@ def test_cli_errors_are_cli_errors(tmp_path: Path) -> None:
     parser = _parser()
     for argv in (
         ["train", "--task", "Pong"],
-        ["train", "--task", "GNRON", "--timesteps", "0"],
         ["train", "--task", "GNRON", "--resume", "--out", str(tmp_path)],
     ):
         args = parser.parse_args(argv)
         with pytest.raises(CliError):
             args.func(args)
+    with pytest.raises(SystemExit):  # refused by the argument parser itself (one line)
+        parser.parse_args(["train", "--task", "GNRON", "--timesteps", "0"])
     bad = tmp_path / "hp.yaml"
     bad.write_text("GNRON: {n_stesp: 5}\n")
     args = parser.parse_args(["train", "--task", "GNRON", "--hyperparams", str(bad)])

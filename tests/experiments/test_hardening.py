@@ -95,6 +95,11 @@ def _bad_cases(tmp: Path) -> list[tuple[list[str], str]]:
         (["demo", "--out", str(folder)], f"--out {folder} is a folder"),
         (["plot", str(tmp / "missing")], "no such folder"),
         (["plot", str(folder), "--out", str(a_file)], f"--out {a_file} is a file"),
+        (["train", "--task", "GNRON", "--seed", "-1"], "--seed: must be >= 0"),
+        (["train", "--task", "GNRON", "--timesteps", "0"], "--timesteps: must be >= 1"),
+        (["train", "--task", "GNRON", "--out", str(a_file)], f"--out {a_file} is a file"),
+        (["train", "--task", "GNRON", "--hyperparams", str(tmp / "no.yaml")], "no such file"),
+        (["train", "--task", "Pong"], "Pong"),
         (["bogus"], "invalid choice: 'bogus'"),
     ]
 
