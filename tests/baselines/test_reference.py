@@ -329,3 +329,30 @@ def test_unreachable_within_the_time_limit() -> None:
 def test_heave_is_rejected() -> None:
     with pytest.raises(ValueError, match="heave"):
         reference_time(small_task(heave=0.1))
+
+
+def test_follow_action_on_coincident_waypoints_holds_the_heading() -> None:
+    """A vehicle on its target waypoint whose segment has zero length (coincident waypoints) used
+    to aim along a zero vector (Random-v0 seed 1000002 crashed the reference): it now holds its
+    heading, which in still water is the zero action."""
+    from auvbench.baselines.reference.refine import follow_action
+    from auvbench.envs.tasks import make_task
+
+    task = make_task("GNRON", current=NoCurrent())
+    p = np.array([3.0, 4.0, 5.0])
+    waypoints = np.stack([p - [6.0, 0.0, 0.0], p, p])  # a goal repeated, as padding makes it
+    state = np.array([[*p, 0.2, -0.7]])
+    action, target, feasible = follow_action(
+        state, np.zeros((1, 3)), waypoints, np.array([2]), task
+    )
+    assert target.tolist() == [2]
+    assert np.all(np.isfinite(action)) and feasible.all()
+    np.testing.assert_allclose(action, 0.0, atol=1e-9)
+
+
+def test_reference_runs_on_the_random_scene_that_crashed_it() -> None:
+    from auvbench.baselines.registry import make_planner
+    from auvbench.experiments.evaluate import evaluate
+
+    (row,) = evaluate(make_planner("reference"), "auvbench/Random-v0", [1_000_002])
+    assert row["seed"] == 1_000_002 and row["steps"] > 0

@@ -433,10 +433,16 @@ def follow_action(
     wp = np.broadcast_to(waypoints, (len(pos), *np.shape(waypoints)[-2:]))
     rows = np.arange(len(pos))
     aim = wp[rows, target] - pos
-    # On the waypoint itself (only ever the goal, once the episode is over) aim along the segment.
+    # On the waypoint itself (only ever the goal, once the episode is over) aim along the segment;
+    # where that is zero too (coincident waypoints) hold the vehicle's heading, never zero.
     seg = wp[rows, target] - wp[rows, target - 1]
+    theta, psi = state[:, 3], state[:, 4]
+    heading = np.stack(
+        [np.cos(psi) * np.cos(theta), np.sin(psi) * np.cos(theta), -np.sin(theta)], axis=1
+    )
     aim = np.where(np.linalg.norm(aim, axis=1)[:, None] > 1e-12, aim, seg)
-    d = aim / np.maximum(np.linalg.norm(aim, axis=1), 1e-300)[:, None]
+    aim = np.where(np.linalg.norm(aim, axis=1)[:, None] > 1e-12, aim, heading)
+    d = aim / np.linalg.norm(aim, axis=1)[:, None]
     v, feasible = velocity_synthesis(d, current, task.speed)
     if field is not None and time is not None:
         half = 0.5 * task.dt
