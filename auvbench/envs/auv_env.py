@@ -10,9 +10,18 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from auvbench.envs import physics
-from auvbench.envs.tasks import Scene, Task, make_task
+from auvbench.envs._validate import (
+    FieldTypeError,
+    ResetNeededError,
+    check_action,
+    check_options,
+)
+from auvbench.envs.tasks import Scene, Task, resolve_task
 
 FloatArray = NDArray[np.float64]
+
+#: The keys of ``reset(options=...)``.
+RESET_OPTIONS = ("scene",)
 
 
 class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
@@ -26,7 +35,8 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ## Action space
     ``Box(-1, 1, (2,), float32)``: ``[pitch change, heading change]`` as fractions of the largest
     change per step, ``max_rate * dt`` (pi per step when ``max_rate=None``). Out-of-range actions
-    are clipped (counted in ``info["action_clipped"]``); a non-finite action raises ``ValueError``.
+    are clipped (counted in ``info["action_clipped"]``); a non-finite action or one of another
+    shape than (2,) raises ``ValueError``.
 
     ## Observation space (``Dict``, all float32)
     | key | shape | meaning | range |
@@ -59,13 +69,18 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     Terminated: the swept step passes within ``goal_tolerance`` of G (success; 0.02 m for the
     paper tasks), or touches an obstacle (collision; whichever comes first along the segment).
     Truncated: the time limit (3x the straight-line time + 20 s by default) or leaving the
-    domain box.
+    domain box. Stepping after either without ``reset()`` raises Gymnasium's ``ResetNeeded``
+    (:class:`~auvbench.envs._validate.ResetNeededError`), as its order-enforcing wrapper does
+    for a step before the first reset.
 
     ## Arguments
     ``gymnasium.make("auvbench/GNRON-v0", render_mode=None, **overrides)``: ``overrides`` replace
     fields of the task dataclass (:class:`auvbench.envs.tasks.Task`; an unknown key raises
     ``TypeError``), e.g. ``randomize=False`` for the paper-exact form, ``max_rate=None`` for the
-    paper's point-mass setting.
+    paper's point-mass setting. A value of the wrong type (``speed="1.5"``) raises ``TypeError``,
+    one outside its bounds (``speed=1e300``, docs/paper-notes.md "Input bounds") ``ValueError``,
+    both naming the field. ``reset(options={"scene": Scene})`` replays a scene; another key
+    raises ``ValueError``.
 
     ## Version history
     * v0: initial release.
@@ -80,10 +95,7 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         :param render_mode: ``None`` or ``"rgb_array"``.
         :param overrides: task fields to replace.
         """
-        if isinstance(task, str):
-            task = make_task(task, **overrides)
-        elif overrides:
-            task = task.replace(**overrides)
+        task = resolve_task(task, overrides)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.task = task
@@ -92,15 +104,28 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.observation_space = physics.observation_space(task)
         self.scene: Scene | None = None
         self._core: physics.Batch | None = None
+        self._ended: str | None = None  # "terminated" or "truncated" once the episode ended
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        """Start an episode; ``options={"scene": Scene}`` replays a given scene."""
+        """Start an episode.
+
+        :param seed: seed of the env's generator (``None`` keeps it running).
+        :param options: ``{"scene": Scene}`` replays a given scene (``None``: draw one).
+        :raises ValueError: an unknown option, a scene outside the domain box.
+        :raises FieldTypeError: ``options["scene"]`` is not a :class:`Scene`.
+        """
+        options = check_options(options, RESET_OPTIONS)
+        scene = options.get("scene")
+        if scene is not None:
+            scene = self.task.check_scene(scene, "options['scene']")
         super().reset(seed=seed)
-        scene = (options or {}).get("scene") or self.task.sample(self.np_random)
+        if scene is None:
+            scene = self.task.sample(self.np_random)
         self.scene = scene
         self._core = physics.Batch.start(self.task, [scene], [self.np_random])
+        self._ended = None
         self._path = [self._core.state[0, :3].copy()]
         obs = self._core.observation(0)
         return obs, self._core.info(0)
@@ -108,25 +133,42 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def step(
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        """Advance one ``dt``."""
+        """Advance one ``dt``.
+
+        :param action: shape (2,), finite (out-of-range values are clipped).
+        :raises ResetNeededError: before the first :meth:`reset` or after the episode ended
+            (Gymnasium's ``ResetNeeded``).
+        :raises ValueError: another shape than (2,), or a non-finite action.
+        :raises FieldTypeError: not an array of real numbers.
+        """
         if self._core is None:
-            raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64).reshape(1, 2)
+            raise ResetNeededError("step() called before reset(); call reset() first")
+        if self._ended is not None:
+            raise ResetNeededError(
+                f"step() called after the episode ended ({self._ended}); call reset() first"
+            )
+        a = check_action("action", action, (2,)).reshape(1, 2)
         result = self._core.step(a)
         self._path.append(self._core.state[0, :3].copy())
+        terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
+        if terminated or truncated:
+            self._ended = "terminated" if terminated else "truncated"
         return (
             self._core.observation(0),
             float(result.reward[0]),
-            bool(result.terminated[0]),
-            bool(result.truncated[0]),
+            terminated,
+            truncated,
             self._core.info(0),
         )
 
     def set_task(self, task: Task) -> None:
         """Use ``task`` from the next reset on (e.g. a goal-tolerance curriculum).
 
+        :raises FieldTypeError: not a :class:`Task`.
         :raises ValueError: the new task changes the observation space.
         """
+        if not isinstance(task, Task):
+            raise FieldTypeError(f"set_task: task must be a Task, got {type(task).__name__}")
         if physics.observation_space(task) != self.observation_space:
             raise ValueError("set_task: the new task changes the observation space")
         self.task = task

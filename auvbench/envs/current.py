@@ -16,9 +16,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from auvbench.envs._backend import dual
-from auvbench.envs._validate import check_finite, check_positive
+from auvbench.envs._validate import Interval, check_fields, check_positive
 
 FloatArray = NDArray[np.float64]
+
+#: Speed of a current field, m/s: a uniform current's speed, a jet's peak speed U (the paper:
+#: 1 m/s; the strongest tidal races run at about 5 m/s).
+CURRENT_SPEED_BOUNDS = Interval(0.0, 10.0, "m/s", "current.CURRENT_SPEED_BOUNDS")
 
 
 @runtime_checkable
@@ -58,7 +62,9 @@ class UniformCurrent:
     """Current velocity, m/s, earth frame."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "vector", check_finite("UniformCurrent.vector", self.vector, 3))
+        check_fields(self)
+        object.__setattr__(self, "vector", tuple(float(v) for v in self.vector))
+        CURRENT_SPEED_BOUNDS.check("UniformCurrent.vector (speed)", np.linalg.norm(self.vector))
 
     def velocity(
         self, positions: FloatArray, t: ArrayLike, phase: ArrayLike | None = None
@@ -208,14 +214,9 @@ class MeanderingJet:
     """Peak jet speed U, m/s (paper: 1)."""
 
     def __post_init__(self) -> None:
-        for name in ("c", "k", "b0", "delta", "omega", "phase", "x0", "y0"):
-            check_finite(f"MeanderingJet.{name}", getattr(self, name))
-        if self.gamma is not None:
-            check_finite("MeanderingJet.gamma", self.gamma)
+        check_fields(self)  # every field a finite real number (gamma: or None)
         check_positive("MeanderingJet.length_scale", self.length_scale)
-        check_finite("MeanderingJet.peak_speed", self.peak_speed)
-        if self.peak_speed < 0:
-            raise ValueError(f"MeanderingJet.peak_speed must be >= 0, got {self.peak_speed}")
+        CURRENT_SPEED_BOUNDS.check("MeanderingJet.peak_speed", self.peak_speed)
 
     @property
     def gamma_value(self) -> float:

@@ -13,10 +13,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auvbench.envs._backend import dual
-from auvbench.envs._validate import check_finite, check_positive
+from auvbench.envs._validate import Interval, check_fields
 from auvbench.envs.current import CurrentField
 
 FloatArray = NDArray[np.float64]
+
+#: Surge speed through the water, m/s: from creeping to a fast torpedo (the paper: 1.5 m/s).
+#: Slower speeds are bounded in effect by the episode length (``tasks.MAX_EPISODE_STEPS``).
+SPEED_BOUNDS = Interval(0.0, 50.0, "m/s", "kinematics.SPEED_BOUNDS", open_low=True)
+#: Heave speed through the water, m/s (the paper: 0).
+HEAVE_BOUNDS = Interval(-50.0, 50.0, "m/s", "kinematics.HEAVE_BOUNDS")
+#: Pitch and heading rate limit, rad/s (default 1; ``None`` is the point-mass setting).
+MAX_RATE_BOUNDS = Interval(0.0, 10.0, "rad/s", "kinematics.MAX_RATE_BOUNDS", open_low=True)
+#: Pitch limit, rad: below pi/2, where the heading rate psi' = r / cos(theta) of eq. (1) blows up.
+MAX_PITCH_BOUNDS = Interval(
+    0.0, math.pi / 2, "rad", "kinematics.MAX_PITCH_BOUNDS", open_low=True, open_high=True
+)
 
 
 @dataclass(frozen=True)
@@ -34,13 +46,12 @@ class Vehicle:
     """Pitch limit |theta| <= max_pitch, rad."""
 
     def __post_init__(self) -> None:
-        check_positive("Vehicle.speed", self.speed)
-        check_finite("Vehicle.heave", self.heave)
+        check_fields(self)
+        SPEED_BOUNDS.check("Vehicle.speed", self.speed)
+        HEAVE_BOUNDS.check("Vehicle.heave", self.heave)
         if self.max_rate is not None:
-            check_positive("Vehicle.max_rate", self.max_rate)
-        check_positive("Vehicle.max_pitch", self.max_pitch)
-        if self.max_pitch >= math.pi / 2:
-            raise ValueError(f"Vehicle.max_pitch must be < pi/2, got {self.max_pitch}")
+            MAX_RATE_BOUNDS.check("Vehicle.max_rate", self.max_rate)
+        MAX_PITCH_BOUNDS.check("Vehicle.max_pitch", self.max_pitch)
 
     def max_change(self, dt: float) -> float:
         """Largest change of pitch or heading in one step of ``dt`` seconds, rad."""

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from auvbench.envs._backend import numba_available, numba_enabled
+from auvbench.envs._validate import check_fields
 
 if numba_available():
     from auvbench.envs import _numba_kernels as _nk
@@ -195,6 +196,7 @@ class Sphere(_ObstacleQueries):
     influence: float = 3.0
 
     def __post_init__(self) -> None:
+        check_fields(self)
         object.__setattr__(self, "center", _vec3("Sphere", "center", self.center))
         object.__setattr__(self, "radius", _scalar("Sphere", "radius", self.radius, strict=True))
         object.__setattr__(
@@ -246,6 +248,7 @@ class Cuboid(_ObstacleQueries):
     influence: float = 3.0
 
     def __post_init__(self) -> None:
+        check_fields(self)
         object.__setattr__(self, "center", _vec3("Cuboid", "center", self.center))
         half = _vec3("Cuboid", "half_extents", self.half_extents)
         if min(half) <= 0.0:
@@ -357,6 +360,7 @@ class UShape(_ObstacleQueries):
     up: Vec3 = (0.0, 0.0, -1.0)
 
     def __post_init__(self) -> None:
+        check_fields(self)
         object.__setattr__(self, "center", _vec3("UShape", "center", self.center))
         opening = np.asarray(_vec3("UShape", "opening", self.opening))
         norm = float(np.linalg.norm(opening))

@@ -22,6 +22,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from auvbench.envs._backend import dual
+from auvbench.envs._validate import check_action
 from auvbench.envs.current import CurrentField, MeanderingJet
 from auvbench.envs.kinematics import _segment_point, body_to_earth, integrate
 from auvbench.envs.obstacles import PackedObstacles, raycast, signed_distance, stack_packed
@@ -413,12 +414,13 @@ class Batch:
 
         :param skip: slots whose step is thrown away (a vector env resets them right after):
             they are stepped with the others but draw no sonar noise from their generators.
-        :raises ValueError: a non-finite action.
+        :raises FieldTypeError: an action that is not an array of real numbers.
+        :raises ValueError: an action of another shape than (N, 2), or a non-finite one.
         """
-        action = np.asarray(action, dtype=np.float64).reshape(self.n, 2)
-        action, over, finite = _clip_action(action)
+        given = check_action("action", action, (self.n, 2))
+        action, over, finite = _clip_action(given)
         if not finite:
-            raise ValueError(f"action must be finite, got {action.tolist()}")
+            raise ValueError(_non_finite_message(given))
         self.clipped += over
         task, dt = self.task, self.task.dt
         p0 = self.state[:, :3].copy()
@@ -496,6 +498,14 @@ class Batch:
             # Sonar.hit_points(position, body_to_earth(theta, psi), sonar_ranges)
             "sonar_ranges": self.true_ranges[i].copy(),
         }
+
+
+def _non_finite_message(action: FloatArray) -> str:
+    """The error for the non-finite rows of ``action`` (N, 2), with the values as given."""
+    bad = np.flatnonzero(~np.isfinite(action).all(axis=1))
+    if action.shape[0] == 1:
+        return f"action must be finite, got {action[0].tolist()}"
+    return f"actions must be finite; slots {bad.tolist()} got {action[bad].tolist()}"
 
 
 def split_observation(rows: FloatArray, sonar_shape: tuple[int, int]) -> dict[str, np.ndarray]:

@@ -121,7 +121,11 @@ class AUVSB3VecEnv(VecEnv):
         self._actions = actions
 
     def step_wait(self) -> VecEnvStepReturn:
-        """Step every env; ended episodes are reset in the same call."""
+        """Step every env; ended episodes are reset in the same call.
+
+        :raises ValueError: actions of another shape than ``(num_envs, 2)`` (never reshaped, as
+            in :meth:`AUVVectorEnv.step`) or non-finite ones.
+        """
         if self._actions is None:
             raise RuntimeError("call step_async() before step_wait()")
         venv = self.vector_env

@@ -11,13 +11,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auvbench.envs._backend import dual, numba_available, numba_enabled
-from auvbench.envs._validate import check_positive
+from auvbench.envs._validate import Interval, check_fields, check_positive
 from auvbench.envs.obstacles import PackedObstacles, raycast
 
 if numba_available():
     from auvbench.envs import _numba_kernels as _nk
 
 FloatArray = NDArray[np.float64]
+
+#: Most beams of one sonar (``n_azimuth * n_elevation``; default 240): the scan of every step
+#: and the observation grow with it.
+MAX_BEAMS = 10_000
+#: Sonar range, m (default 10; forward-looking sonars reach some hundreds of metres).
+MAX_RANGE_BOUNDS = Interval(0.0, 1000.0, "m", "sonar.MAX_RANGE_BOUNDS", open_low=True)
 
 
 @dataclass(frozen=True)
@@ -45,15 +51,21 @@ class Sonar:
     """Probability that a beam returns no echo (reads ``max_range``), per beam and step."""
 
     def __post_init__(self) -> None:
+        check_fields(self)
         for name in ("n_azimuth", "n_elevation"):
             value = getattr(self, name)
-            if not isinstance(value, (int, np.integer)) or value < 1:
+            if value < 1:
                 raise ValueError(f"Sonar.{name} must be a positive integer, got {value!r}")
+        if self.n_azimuth * self.n_elevation > MAX_BEAMS:
+            raise ValueError(
+                f"Sonar.n_azimuth * Sonar.n_elevation: at most MAX_BEAMS = {MAX_BEAMS} beams, "
+                f"got {self.n_azimuth} x {self.n_elevation}"
+            )
         check_positive("Sonar.fov_azimuth", self.fov_azimuth)
         check_positive("Sonar.fov_elevation", self.fov_elevation)
         if self.fov_azimuth >= 2 * math.pi or self.fov_elevation >= math.pi:
             raise ValueError("Sonar.fov_azimuth must be < 2 pi and Sonar.fov_elevation < pi")
-        check_positive("Sonar.max_range", self.max_range)
+        MAX_RANGE_BOUNDS.check("Sonar.max_range", self.max_range)
         check_positive("Sonar.noise_std", self.noise_std, allow_zero=True)
         if not 0.0 <= float(self.dropout) < 1.0:
             raise ValueError(f"Sonar.dropout must be in [0, 1), got {self.dropout!r}")

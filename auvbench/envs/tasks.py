@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from auvbench.envs._validate import check_finite, check_positive
+from auvbench.envs._validate import FieldTypeError, Interval, check_fields, check_positive
 from auvbench.envs.current import CurrentField, MeanderingJet
 from auvbench.envs.kinematics import Vehicle
 from auvbench.envs.obstacles import (
@@ -44,6 +44,28 @@ VALIDATION_SEEDS: tuple[int, ...] = tuple(range(2_000_000, 2_000_100))
 #: Seeds of the PPO training runs (one agent per seed and task).
 TRAIN_SEEDS: tuple[int, ...] = (0, 1, 2)
 
+# Bounds of the task fields (see also kinematics.SPEED_BOUNDS, current.CURRENT_SPEED_BOUNDS,
+# sonar.MAX_BEAMS and _validate.MAX_MAGNITUDE; docs/paper-notes.md, "Input bounds").
+
+#: Integration step, s (default 0.1).
+DT_BOUNDS = Interval(0.0, 10.0, "s", "tasks.DT_BOUNDS", open_low=True)
+#: Goal tolerance, m (the paper: 0.02; a curriculum starts wider). Below a micrometre the swept
+#: goal test would judge round-off, not planning.
+GOAL_TOLERANCE_BOUNDS = Interval(1e-6, 100.0, "m", "tasks.GOAL_TOLERANCE_BOUNDS")
+#: Half-width of the initial heading jitter, rad (half of it for pitch): half a turn at most.
+ATTITUDE_JITTER_BOUNDS = Interval(0.0, math.pi, "rad", "tasks.ATTITUDE_JITTER_BOUNDS")
+#: Most steps of ``dt`` that the time limit of an episode may span, the default limit included,
+#: so that every episode ends (1e4 s at the default dt = 0.1 s; the paper tasks need ~1500).
+MAX_EPISODE_STEPS = 100_000
+#: Largest exclusive upper end of ``RandomTask.n_spheres`` and ``n_cuboids``.
+MAX_RANDOM_OBSTACLES = 100
+#: Start-goal pairs that ``RandomTask.sample`` draws to meet ``min_distance``.
+START_GOAL_DRAWS = 1000
+#: Smallest share of start-goal pairs in ``RandomTask``'s area that must lie ``min_distance``
+#: apart (estimated on construction): a scene then misses it in all ``START_GOAL_DRAWS`` draws
+#: with probability below 0.98 ** 1000 ~ 2e-9.
+MIN_DISTANCE_ACCEPTANCE = 0.02
+
 
 @dataclass(frozen=True)
 class RewardWeights:
@@ -69,8 +91,7 @@ class RewardWeights:
     """Per second of travel."""
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            check_finite(f"RewardWeights.{f.name}", getattr(self, f.name))
+        check_fields(self)  # every weight a finite real number
         check_positive("RewardWeights.clearance_distance", self.clearance_distance)
         check_positive("RewardWeights.progress_log_eps", self.progress_log_eps)
 
@@ -93,10 +114,9 @@ class Scene:
     """Current field of this episode."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start", check_finite("Scene.start", self.start, 3))
-        object.__setattr__(self, "goal", check_finite("Scene.goal", self.goal, 3))
-        check_finite("Scene.theta0", self.theta0)
-        check_finite("Scene.psi0", self.psi0)
+        check_fields(self)
+        object.__setattr__(self, "start", _floats(self.start))
+        object.__setattr__(self, "goal", _floats(self.goal))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
         check_outside("Scene", self.obstacles, start=self.start, goal=self.goal)
 
@@ -109,6 +129,11 @@ class Scene:
     def straight_line(self) -> float:
         """Straight-line distance from start to goal, m."""
         return float(np.linalg.norm(np.subtract(self.goal, self.start)))
+
+
+def _floats(values: Any) -> tuple[float, ...]:
+    """A type-checked sequence of real numbers as a tuple of floats."""
+    return tuple(float(v) for v in values)
 
 
 def check_outside(owner: str, obstacles: tuple[Obstacle, ...], **points: Any) -> None:
@@ -137,7 +162,9 @@ class Task:
     """A scenario: geometry, current, vehicle, sensor, reward and episode limits.
 
     Override any field with ``gymnasium.make(id, field=value)``; an unknown field raises
-    ``TypeError``. ``randomize=False`` is the paper-exact form.
+    ``TypeError``. ``randomize=False`` is the paper-exact form. Every field is checked on
+    construction against its annotation (a wrong type raises ``TypeError``) and its bounds
+    (``ValueError``), each error naming the field (docs/paper-notes.md, "Input bounds").
     """
 
     name: str = "GNRON"
@@ -151,19 +178,22 @@ class Task:
     current: CurrentField = field(default_factory=MeanderingJet)
     """Current field (the paper's meandering jet by default)."""
     speed: float = 1.5
-    """Constant surge speed through the water, m/s."""
+    """Constant surge speed through the water, m/s, in (0, 50] (``kinematics.SPEED_BOUNDS``)."""
     heave: float = 0.0
-    """Constant heave speed through the water, m/s."""
+    """Constant heave speed through the water, m/s, in [-50, 50]."""
     max_rate: float | None = 1.0
-    """Pitch and heading rate limit, rad/s; ``None``: the paper's point-mass setting."""
+    """Pitch and heading rate limit, rad/s, in (0, 10]; ``None``: the paper's point-mass
+    setting."""
     max_pitch: float = math.radians(60.0)
-    """Pitch limit, rad."""
+    """Pitch limit, rad, in (0, pi/2)."""
     dt: float = 0.1
-    """Integration step, s."""
+    """Integration step, s, in (0, 10] (:data:`DT_BOUNDS`)."""
     goal_tolerance: float = 0.02
-    """Success when a step's swept segment passes within this distance of G, m (paper: 0.02)."""
+    """Success when a step's swept segment passes within this distance of G, m (paper: 0.02),
+    in [1e-6, 100] (:data:`GOAL_TOLERANCE_BOUNDS`)."""
     time_limit: float | None = None
-    """Episode time limit, s; ``None``: 3x the straight-line time plus ``time_margin``."""
+    """Episode time limit, s; ``None``: 3x the straight-line time plus ``time_margin``. Either
+    spans at most :data:`MAX_EPISODE_STEPS` steps of ``dt``."""
     time_margin: float = 20.0
     """Added to the default time limit, s."""
     domain_low: tuple[float, float, float] = (-10.0, -10.0, -10.0)
@@ -177,44 +207,100 @@ class Task:
     randomize: bool = True
     """Draw start jitter, current phase and obstacle jitter at each reset (False: paper-exact)."""
     start_jitter: float = 0.5
-    """Half-width of the uniform start jitter per axis, m."""
+    """Half-width of the uniform start jitter per axis, m; below the distance from ``start`` to
+    the domain box's nearest face, so the jittered start stays inside."""
     attitude_jitter: float = 0.3
-    """Half-width of the uniform initial heading jitter, rad (half of it for pitch)."""
+    """Half-width of the uniform initial heading jitter, rad (half of it for pitch), in
+    [0, pi]."""
     obstacle_jitter: float = 0.2
     """Half-width of the uniform obstacle-centre jitter per axis, m."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start", check_finite(f"{self.name}.start", self.start, 3))
-        object.__setattr__(self, "goal", check_finite(f"{self.name}.goal", self.goal, 3))
+        check_fields(self, self.name if isinstance(self.name, str) else type(self).__name__)
+        n = self.name
+        for name in ("start", "goal", "domain_low", "domain_high"):
+            object.__setattr__(self, name, _floats(getattr(self, name)))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
-        for i, ob in enumerate(self.obstacles):
-            if not isinstance(ob, (Sphere, Cuboid, UShape)):
-                raise ValueError(f"{self.name}.obstacles[{i}] is not an obstacle: {ob!r}")
-        self.vehicle  # noqa: B018  (validates speed, heave, max_rate, max_pitch)
-        check_positive(f"{self.name}.dt", self.dt)
-        check_positive(f"{self.name}.goal_tolerance", self.goal_tolerance)
+        self.vehicle  # noqa: B018  (bounds of speed, heave, max_rate, max_pitch)
+        DT_BOUNDS.check(f"{n}.dt", self.dt)
+        GOAL_TOLERANCE_BOUNDS.check(f"{n}.goal_tolerance", self.goal_tolerance)
         if self.time_limit is not None:
-            check_positive(f"{self.name}.time_limit", self.time_limit)
-        check_positive(f"{self.name}.time_margin", self.time_margin, allow_zero=True)
-        lo = check_finite(f"{self.name}.domain_low", self.domain_low, 3)
-        hi = check_finite(f"{self.name}.domain_high", self.domain_high, 3)
+            check_positive(f"{n}.time_limit", self.time_limit)
+        check_positive(f"{n}.time_margin", self.time_margin, allow_zero=True)
+        lo, hi = self.domain_low, self.domain_high
         if not all(a < b for a, b in zip(lo, hi, strict=True)):
-            raise ValueError(f"{self.name}.domain_low must be below domain_high, got {lo}, {hi}")
-        object.__setattr__(self, "domain_low", lo)
-        object.__setattr__(self, "domain_high", hi)
-        for name in ("start", "goal"):
-            p = np.asarray(getattr(self, name))
-            if np.any(p <= lo) or np.any(p >= hi):
-                raise ValueError(f"{self.name}.{name} {tuple(p)} is outside the domain box")
-        for name in ("start_jitter", "attitude_jitter", "obstacle_jitter"):
-            check_positive(f"{self.name}.{name}", getattr(self, name), allow_zero=True)
-        if not isinstance(self.sonar, Sonar):
-            raise ValueError(f"{self.name}.sonar must be a Sonar, got {self.sonar!r}")
-        if not isinstance(self.reward, RewardWeights):
-            raise ValueError(f"{self.name}.reward must be RewardWeights, got {self.reward!r}")
-        if not hasattr(self.current, "velocity"):
-            raise ValueError(f"{self.name}.current must be a current field, got {self.current!r}")
-        check_outside(self.name, self.obstacles, start=self.start, goal=self.goal)
+            raise ValueError(f"{n}.domain_low must be below domain_high, got {lo}, {hi}")
+        self._check_in_domain(n, start=self.start, goal=self.goal)
+        for name in ("start_jitter", "obstacle_jitter"):
+            check_positive(f"{n}.{name}", getattr(self, name), allow_zero=True)
+        ATTITUDE_JITTER_BOUNDS.check(f"{n}.attitude_jitter", self.attitude_jitter)
+        if self.randomize:
+            # the jittered start lies within start_jitter of start on each axis
+            room = min(min(np.subtract(self.start, lo)), min(np.subtract(hi, self.start)))
+            if self.start_jitter >= room:
+                raise ValueError(
+                    f"{n}.start_jitter: must be below {room:g} m, the distance from start "
+                    f"{self.start} to the nearest face of the domain box (a jittered start "
+                    f"would leave it), got {self.start_jitter!r}"
+                )
+        check_outside(n, self.obstacles, start=self.start, goal=self.goal)
+        self._check_episode_length(self.longest_straight_line(), "")
+
+    def _check_in_domain(self, owner: str, **points: tuple[float, ...]) -> None:
+        """Raise ``ValueError`` naming the point (``owner.name``) unless every point lies
+        strictly inside the domain box."""
+        lo, hi = np.asarray(self.domain_low), np.asarray(self.domain_high)
+        for name, p in points.items():
+            if np.any(np.asarray(p) <= lo) or np.any(np.asarray(p) >= hi):
+                raise ValueError(
+                    f"{owner}.{name} {tuple(p)} is outside the domain box "
+                    f"({self.domain_low} to {self.domain_high})"
+                )
+
+    def longest_straight_line(self) -> float:
+        """The longest start-goal distance of any scene :meth:`sample` can draw, m."""
+        line = float(np.linalg.norm(np.subtract(self.goal, self.start)))
+        return line + math.sqrt(3.0) * self.start_jitter if self.randomize else line
+
+    def _check_episode_length(self, straight_line: float, what: str) -> None:
+        """Raise ``ValueError`` naming the fields unless an episode with this start-goal
+        distance (m) ends within :data:`MAX_EPISODE_STEPS` steps; ``what`` prefixes the
+        message (e.g. ``"options['scene']: "``)."""
+        limit = self._time_limit(straight_line)
+        steps = limit / self.dt
+        if steps <= MAX_EPISODE_STEPS:
+            return
+        n = self.name
+        if self.time_limit is not None:
+            raise ValueError(
+                f"{what}{n}.time_limit: {limit:.4g} s is {steps:.3g} steps of dt = {self.dt} s, "
+                f"above MAX_EPISODE_STEPS = {MAX_EPISODE_STEPS}"
+            )
+        raise ValueError(
+            f"{what}{n}.speed, {n}.dt, {n}.time_margin: the default time limit, 3 x "
+            f"{straight_line:.4g} m / speed {self.speed!r} m/s + time_margin {self.time_margin!r}"
+            f" s = {limit:.4g} s, is {steps:.3g} steps of dt = {self.dt!r} s, above "
+            f"MAX_EPISODE_STEPS = {MAX_EPISODE_STEPS} (raise speed or dt, or set time_limit)"
+        )
+
+    def check_scene(self, scene: Any, name: str = "scene") -> Scene:
+        """Raise naming ``name`` unless ``scene`` is a :class:`Scene` this task can run: start and
+        goal inside the domain box, an episode within :data:`MAX_EPISODE_STEPS` steps (the
+        scenes that :meth:`sample` draws always are).
+
+        :param scene: e.g. ``options["scene"]`` of a reset.
+        :param name: what to call it in messages.
+        :raises FieldTypeError: not a :class:`Scene`.
+        :raises ValueError: a start or goal outside the domain box, or too long an episode.
+        :return: the scene.
+        """
+        if not isinstance(scene, Scene):
+            raise FieldTypeError(
+                f"{name}: must be a Scene, got {type(scene).__name__} {scene!r:.60}"
+            )
+        self._check_in_domain(name, start=scene.start, goal=scene.goal)
+        self._check_episode_length(scene.straight_line, f"{name}: ")
+        return scene
 
     @property
     def vehicle(self) -> Vehicle:
@@ -228,9 +314,13 @@ class Task:
 
     def episode_time_limit(self, scene: Scene) -> float:
         """Time limit of an episode on ``scene``, s."""
+        return self._time_limit(scene.straight_line)
+
+    def _time_limit(self, straight_line: float) -> float:
+        """Time limit of an episode whose start and goal are ``straight_line`` m apart, s."""
         if self.time_limit is not None:
             return float(self.time_limit)
-        return 3.0 * scene.straight_line / self.speed + self.time_margin
+        return 3.0 * straight_line / self.speed + self.time_margin
 
     def replace(self, **overrides: Any) -> Task:
         """A copy with ``overrides``; an unknown field raises ``TypeError`` naming it."""
@@ -288,15 +378,17 @@ class RandomTask(Task):
     domain_low: tuple[float, float, float] = (-10.0, -10.0, -10.0)
     domain_high: tuple[float, float, float] = (40.0, 40.0, 30.0)
     area_low: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    """Lower corner of the box where start, goal and obstacles are placed, m."""
+    """Lower corner of the box where start, goal and obstacles are placed, m (strictly inside
+    the domain box)."""
     area_high: tuple[float, float, float] = (30.0, 30.0, 20.0)
     """Upper corner of that box, m."""
     min_distance: float = 15.0
-    """Smallest start-goal distance, m."""
+    """Smallest start-goal distance, m; met by at least :data:`MIN_DISTANCE_ACCEPTANCE` of the
+    start-goal pairs in the area."""
     n_spheres: tuple[int, int] = (3, 9)
-    """Range [low, high) of the number of spheres."""
+    """Range [low, high) of the number of spheres (high <= :data:`MAX_RANDOM_OBSTACLES`)."""
     n_cuboids: tuple[int, int] = (0, 4)
-    """Range [low, high) of the number of cuboids."""
+    """Range [low, high) of the number of cuboids (high <= :data:`MAX_RANDOM_OBSTACLES`)."""
     cup_probability: float = 0.3
     """Probability of a U-cup across the start-goal line."""
     lateral_spread: float = 3.0
@@ -308,29 +400,76 @@ class RandomTask(Task):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        lo = check_finite(f"{self.name}.area_low", self.area_low, 3)
-        hi = check_finite(f"{self.name}.area_high", self.area_high, 3)
-        if not all(a < b for a, b in zip(lo, hi, strict=True)):
-            raise ValueError(f"{self.name}.area_low must be below area_high")
+        n = self.name
+        for name in ("area_low", "area_high"):
+            object.__setattr__(self, name, _floats(getattr(self, name)))
+        lo, hi = np.asarray(self.area_low), np.asarray(self.area_high)
+        if not np.all(lo < hi):
+            raise ValueError(f"{n}.area_low must be below area_high")
+        if np.any(lo <= self.domain_low):
+            raise ValueError(
+                f"{n}.area_low {self.area_low} must lie inside the domain box, above "
+                f"domain_low {self.domain_low} (start and goal are drawn in the area)"
+            )
+        if np.any(hi >= self.domain_high):
+            raise ValueError(
+                f"{n}.area_high {self.area_high} must lie inside the domain box, below "
+                f"domain_high {self.domain_high} (start and goal are drawn in the area)"
+            )
         for name in ("n_spheres", "n_cuboids"):
             a, b = getattr(self, name)
-            if not 0 <= a < b:
-                raise ValueError(f"{self.name}.{name} must be a range 0 <= low < high")
-        check_positive(f"{self.name}.min_distance", self.min_distance)
-        check_positive(f"{self.name}.lateral_spread", self.lateral_spread, allow_zero=True)
-        check_positive(f"{self.name}.clearance", self.clearance, allow_zero=True)
+            if not 0 <= a < b <= MAX_RANDOM_OBSTACLES:
+                raise ValueError(
+                    f"{n}.{name} must be a range 0 <= low < high <= MAX_RANDOM_OBSTACLES = "
+                    f"{MAX_RANDOM_OBSTACLES}, got {(a, b)}"
+                )
+        check_positive(f"{n}.min_distance", self.min_distance)
+        self._check_min_distance()
+        check_positive(f"{n}.lateral_spread", self.lateral_spread, allow_zero=True)
+        check_positive(f"{n}.clearance", self.clearance, allow_zero=True)
         if not 0.0 <= self.cup_probability <= 1.0:
-            raise ValueError(f"{self.name}.cup_probability must be in [0, 1]")
+            raise ValueError(f"{n}.cup_probability must be in [0, 1]")
+        if self.scene_seed < 0:
+            raise ValueError(f"{n}.scene_seed must be >= 0, got {self.scene_seed!r}")
+
+    def longest_straight_line(self) -> float:
+        """The longest start-goal distance of a scene: the diagonal of the area, m."""
+        return float(np.linalg.norm(np.subtract(self.area_high, self.area_low)))
+
+    def _check_min_distance(self) -> None:
+        """Raise ``ValueError`` naming ``min_distance`` unless a share of at least
+        :data:`MIN_DISTANCE_ACCEPTANCE` of the start-goal pairs in the area lie that far apart
+        (estimated from 4096 pairs of a fixed generator, not the env's)."""
+        n, md = self.name, self.min_distance
+        diagonal = self.longest_straight_line()
+        if md >= diagonal:
+            raise ValueError(
+                f"{n}.min_distance: {md!r} m cannot be met, the diagonal of the area "
+                f"(area_low to area_high) is {diagonal:.4g} m"
+            )
+        pairs = np.random.default_rng(0).uniform(self.area_low, self.area_high, (2, 4096, 3))
+        share = float(np.mean(np.linalg.norm(pairs[1] - pairs[0], axis=1) >= md))
+        if share < MIN_DISTANCE_ACCEPTANCE:
+            raise ValueError(
+                f"{n}.min_distance: only {share:.1%} of the start-goal pairs in the area lie "
+                f"{md!r} m apart, below MIN_DISTANCE_ACCEPTANCE = {MIN_DISTANCE_ACCEPTANCE:.0%} "
+                f"(the diagonal of the area is {diagonal:.4g} m)"
+            )
 
     def sample(self, rng: np.random.Generator) -> Scene:
         """A procedurally generated scene drawn from ``rng`` (or from ``scene_seed``)."""
         if not self.randomize:
             rng = np.random.default_rng(self.scene_seed)
         lo, hi = np.asarray(self.area_low), np.asarray(self.area_high)
-        for _ in range(1000):
+        for _ in range(START_GOAL_DRAWS):
             start, goal = rng.uniform(lo, hi), rng.uniform(lo, hi)
             if np.linalg.norm(goal - start) >= self.min_distance:
                 break
+        else:  # (construction makes this all but impossible: MIN_DISTANCE_ACCEPTANCE)
+            raise RuntimeError(
+                f"{self.name}: no start-goal pair {self.min_distance} m apart in "
+                f"{START_GOAL_DRAWS} draws"
+            )
         line = goal - start
         axis = line / np.linalg.norm(line)
         obstacles: list[Obstacle] = []
@@ -421,10 +560,29 @@ def make_task(name: str, **overrides: Any) -> Task:
     """Build the registered task ``name`` (``"GNRON"`` or ``"auvbench/GNRON-v0"``) with overrides.
 
     :raises KeyError: unknown task name.
-    :raises TypeError: unknown override field.
+    :raises TypeError: unknown override field (or a field of the wrong type).
+    :raises ValueError: a field outside its bounds.
     """
+    if not isinstance(name, str):
+        raise FieldTypeError(f"task name: must be a str, got {type(name).__name__} {name!r:.60}")
     short = name.removeprefix("auvbench/").removesuffix("-v0")
     if short not in TASKS:
         raise KeyError(f"unknown task {name!r}; known: {sorted(TASKS)}")
     task = TASKS[short]()
+    return task.replace(**overrides) if overrides else task
+
+
+def resolve_task(task: Task | str, overrides: dict[str, Any]) -> Task:
+    """The task an env runs: ``task`` (a :class:`Task` or a registered name) with ``overrides``.
+
+    :raises FieldTypeError: ``task`` is neither a :class:`Task` nor a str.
+    :raises TypeError: an unknown override field (or one of the wrong type).
+    :raises ValueError: an override outside its bounds.
+    """
+    if isinstance(task, str):
+        return make_task(task, **overrides)
+    if not isinstance(task, Task):
+        raise FieldTypeError(
+            f"task: must be a Task or a task name, got {type(task).__name__} {task!r:.60}"
+        )
     return task.replace(**overrides) if overrides else task

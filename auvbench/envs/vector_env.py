@@ -20,7 +20,17 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from auvbench.envs import physics
-from auvbench.envs.tasks import Scene, Task, make_task
+from auvbench.envs._validate import (
+    FieldTypeError,
+    ResetNeededError,
+    check_action,
+    check_options,
+    check_type,
+)
+from auvbench.envs.tasks import Scene, Task, resolve_task
+
+#: The keys of ``reset(options=...)``.
+RESET_OPTIONS = ("reset_mask", "scene")
 
 
 class AUVVectorEnv(VectorEnv):
@@ -31,7 +41,8 @@ class AUVVectorEnv(VectorEnv):
     ## Spaces
     ``single_observation_space``/``single_action_space`` are those of the single env;
     ``observation_space`` is their batch (a ``Dict`` of arrays with a leading ``num_envs`` axis),
-    ``action_space`` is ``Box(-1, 1, (num_envs, 2), float32)``.
+    ``action_space`` is ``Box(-1, 1, (num_envs, 2), float32)``, and :meth:`step` takes exactly
+    that shape (a transposed or flat batch raises ``ValueError``, never reshaped).
 
     ## Seeding
     As :class:`gymnasium.vector.SyncVectorEnv`: ``reset(seed=s)`` seeds slot i with ``s + i``
@@ -91,12 +102,15 @@ class AUVVectorEnv(VectorEnv):
         render_mode: str | None = None,
         **overrides: Any,
     ) -> None:
-        if isinstance(task, str):
-            task = make_task(task, **overrides)
-        elif overrides:
-            task = task.replace(**overrides)
-        if not isinstance(num_envs, int | np.integer) or num_envs < 1:
+        task = resolve_task(task, overrides)
+        check_type("num_envs", num_envs, int)
+        if num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        check_type("sonar_points", sonar_points, bool)
+        if episode_seeds is not None and not callable(episode_seeds):
+            raise FieldTypeError(
+                f"episode_seeds: must be callable or None, got {type(episode_seeds).__name__}"
+            )
         if render_mode is not None:
             raise ValueError(
                 f"AUVVectorEnv does not render; render_mode must be None, got {render_mode!r}"
@@ -135,6 +149,8 @@ class AUVVectorEnv(VectorEnv):
         :param options: ``{"reset_mask": (N,) bool}`` resets only those slots (the others keep
             running); ``{"scene": Scene}`` starts every reset slot on that scene.
         :return: the batched observation and info.
+        :raises ValueError: an unknown option, a bad mask, a scene outside the domain box.
+        :raises FieldTypeError: ``options["scene"]`` is not a :class:`Scene`.
         """
         n = self.num_envs
         if seed is None:
@@ -145,8 +161,11 @@ class AUVVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"seed must be an int or {n} seeds, got {len(seeds)}")
-        options = dict(options or {})
-        mask = options.pop("reset_mask", None)
+        options = check_options(options, RESET_OPTIONS)
+        scene = options.get("scene")
+        if scene is not None:
+            scene = self.task.check_scene(scene, "options['scene']")
+        mask = options.get("reset_mask")
         if mask is None:
             slots = np.arange(n)
         else:
@@ -159,7 +178,7 @@ class AUVVectorEnv(VectorEnv):
         for i in slots:
             if seeds[i] is not None:
                 self._rngs[i], self._slot_seeds[i] = seeding.np_random(seeds[i])
-        self._reset_slots(slots, options.get("scene"))
+        self._reset_slots(slots, scene)
         self._started = True
         self._autoreset[slots] = False
         self._ended[slots] = False
@@ -194,16 +213,16 @@ class AUVVectorEnv(VectorEnv):
             (k, D), their last info values, see :meth:`_values`)``.
         """
         if not self._started:
-            raise RuntimeError("call reset() before step()")
-        n = self.num_envs
-        actions = np.asarray(actions, dtype=np.float64).reshape(n, 2)
+            raise ResetNeededError("step() called before reset(); call reset() first")
         mode = self.autoreset_mode
-        pending = np.flatnonzero(self._autoreset) if mode == AutoresetMode.NEXT_STEP else ()
         if mode == AutoresetMode.DISABLED and self._ended.any():
-            raise RuntimeError(
-                f"slots {np.flatnonzero(self._ended).tolist()} ended; reset them with "
-                "reset(options={'reset_mask': ...}) before stepping (autoreset_mode DISABLED)"
+            raise ResetNeededError(
+                f"step() called after the episodes of slots {np.flatnonzero(self._ended).tolist()}"
+                " ended; reset them with reset(options={'reset_mask': ...}) first "
+                "(autoreset_mode DISABLED)"
             )
+        actions = check_action("actions", actions, (self.num_envs, 2))
+        pending = np.flatnonzero(self._autoreset) if mode == AutoresetMode.NEXT_STEP else ()
         skip = None
         if len(pending):
             skip = self._autoreset.copy()
@@ -232,6 +251,7 @@ class AUVVectorEnv(VectorEnv):
         """Judge success with ``tolerance`` (m) from now on, in every slot (a goal-tolerance
         curriculum). Unlike ``AUVEnv.set_task``, which waits for the next reset, the slots share
         one task, so running episodes switch at once too."""
+        check_type("tolerance", tolerance, float)
         task = self.task.replace(goal_tolerance=float(tolerance))
         self.task = self.batch.task = task
 

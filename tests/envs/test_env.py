@@ -71,12 +71,18 @@ def test_seeds_differ_only_in_the_randomised_form(env_id: str) -> None:
     e2, i2 = exact.reset(seed=2)
     assert all(np.array_equal(e1[k], e2[k]) for k in e1)
     zero = np.zeros(2, np.float32)
-    for _ in range(50):
-        s1, s2 = exact.step(zero), None
-    exact.reset(seed=2)
-    for _ in range(50):
-        s2 = exact.step(zero)
+
+    def last_step(seed: int) -> tuple:  # up to 50 steps, to the episode's end (no step after it)
+        exact.reset(seed=seed)
+        for _ in range(50):
+            step = exact.step(zero)
+            if step[2] or step[3]:
+                break
+        return step
+
+    s1, s2 = last_step(1), last_step(2)
     assert np.array_equal(s1[4]["position"], s2[4]["position"])
+    assert s1[4]["steps"] == s2[4]["steps"]
 
 
 def test_overrides_and_unknown_keys() -> None:
