@@ -1,27 +1,26 @@
-"""Planner compute per step (microseconds in ``predict``) and success rate, per task and planner.
+"""Planner compute per vehicle-step (microseconds in ``predict``) and success rate.
 
-    .venv/bin/python benchmarks/planner_speed.py                      # speed, 5 episodes each
+    .venv/bin/python benchmarks/planner_speed.py                      # speed, 8 episodes each
     .venv/bin/python benchmarks/planner_speed.py --episodes 100       # + the 100-episode rates
     .venv/bin/python benchmarks/planner_speed.py --obstacles sonar --point-mass
+    .venv/bin/python benchmarks/planner_speed.py --num-envs 1 64 --episodes 64
 
-Runs the randomised tasks on the first ``--episodes`` evaluation seeds (``EVAL_SEEDS``) and
-times every ``predict`` call; the env's own step is not counted. The first reset of a process
-compiles the numba kernels (or loads them from numba's cache) and is not counted either. Target:
-under 50 us per step (the paper's case for potential fields is real-time cheapness). Without
-numba (or with ``NUMBA_DISABLE_JIT=1``) the same kernels run as plain Python, much slower.
+Runs the randomised tasks on the first ``--episodes`` evaluation seeds (``EVAL_SEEDS``) through
+:func:`auvbench.envs.rollout.rollout` with ``N`` vehicles at once, for each ``N`` of
+``--num-envs``, and reports the time in ``predict`` per vehicle-step (a batched call's time
+divided by its vehicles); the env's own step is not counted. The first episode of a process
+compiles the numba kernels (or loads them from numba's cache); a warm-up episode runs first.
+Targets: under 50 us per step for one vehicle, under 5 us per vehicle-step at N = 64.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
-
-import gymnasium as gym
-import numpy as np
 
 import auvbench  # noqa: F401
 from auvbench.baselines.potentials import HAVE_NUMBA
 from auvbench.baselines.registry import make_planner
+from auvbench.envs.rollout import rollout
 from auvbench.envs.tasks import EVAL_SEEDS
 
 TASKS = ("GNRON", "UTrap", "Clutter")
@@ -29,38 +28,26 @@ PLANNERS = ("apf", "mpf-vs")
 
 
 def measure(
-    planner_name: str, task: str, episodes: int, obstacles: str, point_mass: bool
+    planner_name: str, task: str, episodes: int, obstacles: str, point_mass: bool, num_envs: int
 ) -> dict[str, float]:
-    """Success rate, collisions and planner microseconds per step over ``episodes`` episodes."""
-    env = gym.make(f"auvbench/{task}-v0", **({"max_rate": None} if point_mass else {}))
+    """Success rate, collisions and planner microseconds per vehicle-step."""
+    env_kw = {"max_rate": None} if point_mass else {}
     planner = make_planner(planner_name, obstacles=obstacles)
-    times: list[float] = []
-    wins = crashes = 0
-    for seed in EVAL_SEEDS[:episodes]:
-        obs, info = env.reset(seed=seed)
-        planner.reset(env.unwrapped.task, seed=seed, scene=env.unwrapped.scene)
-        while True:
-            t0 = time.perf_counter()
-            action, _ = planner.predict(obs, info=info)
-            times.append(time.perf_counter() - t0)
-            obs, _, terminated, truncated, info = env.step(action)
-            if terminated or truncated:
-                break
-        wins += bool(info["success"])
-        crashes += bool(info["collision"])
-    us = 1e6 * np.asarray(times)
+    rollout(planner, task, EVAL_SEEDS[:1], **env_kw)  # warm-up (numba compile or cache load)
+    eps = rollout(planner, task, EVAL_SEEDS[:episodes], num_envs=num_envs, **env_kw)
+    steps = sum(e.steps for e in eps)
     return {
-        "success": wins / episodes,
-        "collisions": crashes,
-        "mean_us": float(us.mean()),
-        "median_us": float(np.median(us)),
-        "steps": len(us),
+        "success": sum(bool(e.info["success"]) for e in eps) / episodes,
+        "collisions": sum(bool(e.info["collision"]) for e in eps),
+        "us": 1e6 * sum(e.compute_s for e in eps) / steps,
+        "steps": steps,
     }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=5, help="episodes per task and planner")
+    parser.add_argument("--episodes", type=int, default=8, help="episodes per task and planner")
+    parser.add_argument("--num-envs", type=int, nargs="+", default=[1, 64], help="vehicles N")
     parser.add_argument("--obstacles", default="map", choices=("map", "sonar"))
     parser.add_argument("--point-mass", action="store_true", help="max_rate=None")
     parser.add_argument("--planners", nargs="+", default=list(PLANNERS), help="planner names")
@@ -71,16 +58,17 @@ def main() -> None:
         f"{args.obstacles} mode, {setting}, numba={HAVE_NUMBA}, "
         f"{args.episodes} randomised episodes (EVAL_SEEDS) each"
     )
-    print(f"{'task':8s} {'planner':16s} {'success':>8s} {'coll.':>6s} {'mean us':>8s} "
-          f"{'median us':>10s} {'steps':>7s}")  # fmt: skip
+    print(f"{'task':8s} {'planner':16s} {'N':>4s} {'success':>8s} {'coll.':>6s} "
+          f"{'us/vehicle-step':>16s} {'steps':>7s}")  # fmt: skip
     for task in args.tasks:
         for name in args.planners:
-            r = measure(name, task, args.episodes, args.obstacles, args.point_mass)
-            print(
-                f"{task:8s} {name:16s} {r['success']:8.0%} {r['collisions']:6d} "
-                f"{r['mean_us']:8.1f} {r['median_us']:10.1f} {r['steps']:7d}",
-                flush=True,
-            )
+            for n in args.num_envs:
+                r = measure(name, task, args.episodes, args.obstacles, args.point_mass, n)
+                print(
+                    f"{task:8s} {name:16s} {n:4d} {r['success']:8.0%} {r['collisions']:6d} "
+                    f"{r['us']:16.1f} {r['steps']:7d}",
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":

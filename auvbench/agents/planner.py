@@ -20,6 +20,11 @@ from auvbench.baselines.base import Planner
 from auvbench.envs import physics
 from auvbench.envs.tasks import Scene, Task
 
+#: Deterministic actions are computed on blocks of this many rows (the last padded): a float32
+#: matmul's rounding depends on the number of rows, so without it a vehicle's action would depend
+#: on how many vehicles are evaluated with it; with it, N vehicles act exactly as N single envs.
+BLOCK_ROWS = 64
+
 
 class PPOPlanner(Planner):
     """A PPO policy that reads only the observation (normalised as in training) and acts.
@@ -49,6 +54,7 @@ class PPOPlanner(Planner):
     """
 
     name = "ppo"
+    uses_truth = False
 
     def __init__(
         self,
@@ -108,6 +114,14 @@ class PPOPlanner(Planner):
         :raises ValueError: the task's observation space differs from the training one.
         """
         super().reset(task, seed=seed, scene=scene)
+        self.check_task(task)
+
+    def check_task(self, task: Task) -> None:
+        """Refuse a task whose observations differ from the training ones (:func:`rollout
+        <auvbench.envs.rollout.rollout>` calls this once before the episodes).
+
+        :raises ValueError: the task's observation space differs from the training one.
+        """
         space = physics.observation_space(task)
         if not spaces_equal(space, self.policy.observation_space):
             raise ValueError(
@@ -119,25 +133,51 @@ class PPOPlanner(Planner):
         """The observation as the policy saw it in training."""
         return observation if self.normalizer is None else self.normalizer.normalize(observation)
 
+    def act(self, observation: dict[str, np.ndarray], truth: Any = None) -> np.ndarray:
+        """The action of one vehicle (the truth is not read)."""
+        return self.predict(observation)[0]
+
     def predict(
         self,
         observation: dict[str, np.ndarray],
         state: Any = None,
         episode_start: np.ndarray | None = None,
         deterministic: bool | None = None,
-        info: dict[str, Any] | None = None,
+        truth: Any = None,
     ) -> tuple[np.ndarray, Any]:
-        """The policy's action for a raw (un-normalised) observation.
+        """The policy's actions for raw (un-normalised) observations, in one batched call.
 
-        :param observation: the env's Dict observation (single or batched).
+        :param observation: the env's Dict observation (batched, or one vehicle's).
+        :param state: the recurrent state (passed through to SB3's ``predict``).
+        :param episode_start: (N,) slots whose episode starts (passed through).
         :param deterministic: the mean action (default: the constructor's setting); stochastic
             actions draw from torch's global generator.
-        :param info: ignored (a learned planner reads only the observation).
-        :return: ``(action float32, None)``.
+        :param truth: ignored (a learned planner reads only the observation).
+        :return: ``(actions float32, state)``.
         """
         det = self.deterministic if deterministic is None else deterministic
-        action, _ = self.policy.predict(self.normalize(observation), deterministic=det)
-        return np.asarray(action, dtype=np.float32), None
+        obs = self.normalize(observation)
+        single = np.ndim(obs["sonar"]) == len(self.policy.observation_space["sonar"].shape)
+        if single:
+            obs = {k: np.asarray(v)[None] for k, v in obs.items()}
+        n = len(obs["sonar"])
+        if not det:  # stochastic draws share torch's generator: no per-vehicle equality to keep
+            action, state = self.policy.predict(obs, state, episode_start, deterministic=False)
+            actions = np.asarray(action, dtype=np.float32)
+            return (actions[0] if single else actions), state
+        blocks = []
+        for lo in range(0, n, BLOCK_ROWS):
+            block = {k: _pad_rows(v[lo : lo + BLOCK_ROWS]) for k, v in obs.items()}
+            action, state = self.policy.predict(block, state, episode_start, deterministic=det)
+            blocks.append(np.asarray(action)[: min(BLOCK_ROWS, n - lo)])
+        actions = np.concatenate(blocks).astype(np.float32)
+        return (actions[0] if single else actions), state
+
+
+def _pad_rows(rows: np.ndarray) -> np.ndarray:
+    """``rows`` padded to :data:`BLOCK_ROWS` with copies of its first row."""
+    missing = BLOCK_ROWS - len(rows)
+    return rows if missing == 0 else np.concatenate([rows, np.repeat(rows[:1], missing, 0)])
 
 
 def _load_trusted_zip(path: Path, vecnormalize: str | Path | bool | None) -> tuple[Any, Any]:

@@ -56,6 +56,7 @@ from auvbench.baselines.steering import steering_action
 from auvbench.baselines.velocity_synthesis import synthesize
 from auvbench.envs.kinematics import body_to_earth
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
+from auvbench.envs.rollout import VehicleTruth
 from auvbench.envs.tasks import Scene, Task
 
 FloatArray = NDArray[np.float64]
@@ -523,12 +524,11 @@ class PotentialFieldPlanner(Planner):
     :param params: :class:`FieldParams` fields overriding the paper's per-task values
         (:data:`PAPER_PARAMS`); an unknown name raises ``TypeError``.
 
-    After each :meth:`predict`, :attr:`last` holds what the planner did: ``vs_feasible`` (this
+    After each :meth:`act`, :attr:`last` holds what the planner did: ``vs_feasible`` (this
     step's velocity synthesis), ``vs_infeasible_steps`` (count so far), ``attenuation`` (the held
     B), ``stagnation`` (H judged on the predicted path; inf without rotation), ``rotation`` (the
     angle B theta, rad), ``target`` (the point steered to) and ``holding`` (the approach guard).
-    The same dict is stored as ``info["planner"]``, and ``info["vs_infeasible"]`` is set, in the
-    ``info`` dict passed to ``predict``.
+    :meth:`record` reports the episode's ``vs_infeasible_steps``.
     """
 
     name = "potential-field"
@@ -607,34 +607,30 @@ class PotentialFieldPlanner(Planner):
         self.last = {}
         _warm_up(self._map)
 
-    def _obstacle_arrays(self, info: dict[str, Any]) -> FieldObstacles:
+    def _obstacle_arrays(self, truth: VehicleTruth) -> FieldObstacles:
         if self.obstacles == "map":
             return self._map
-        state = info["state"]
+        state = truth.state
         rotation = body_to_earth(state[3:4], state[4:5])[0]
-        points = self.task.sonar.hit_points(state[:3], rotation, info["sonar_ranges"])
+        points = self.task.sonar.hit_points(state[:3], rotation, truth.sonar_ranges)
         return FieldObstacles.from_points(points, self._sonar_d_o)
 
-    def predict(
-        self,
-        observation: dict[str, np.ndarray],
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-        info: dict[str, Any] | None = None,
-    ) -> tuple[np.ndarray, Any]:
-        """The action for the present step; scripted planners read ``info`` (the env's last
-        ``info``: ``state``, ``current``, ``sonar_ranges``).
+    def record(self) -> dict[str, Any]:
+        """``{"vs_infeasible_steps": steps of this episode where velocity synthesis was
+        infeasible}``."""
+        return {"vs_infeasible_steps": self._infeasible}
 
-        :raises ValueError: ``info`` missing, or :meth:`reset` not called.
+    def act(self, observation: dict[str, np.ndarray], truth: VehicleTruth) -> np.ndarray:
+        """The action for the present step, from the true state (``truth.state``,
+        ``truth.current``, and ``truth.sonar_ranges`` in sonar mode).
+
+        :raises ValueError: :meth:`reset` was not called.
         """
-        if info is None or "state" not in info:
-            raise ValueError(f"{self.name} needs the env's info (state, current, sonar_ranges)")
         if self.params is None:
-            raise ValueError("call reset(task, seed, scene) before predict()")
+            raise ValueError("call reset(task, seed, scene) before act()")
         p = self.params
-        x = np.asarray(info["state"], dtype=float)
-        obs = self._obstacle_arrays(info)
+        x = np.asarray(truth.state, dtype=float)
+        obs = self._obstacle_arrays(truth)
         kern = (
             self._goal, obs.spheres, obs.box_centers, obs.box_rotations, obs.box_halves,
             obs.groups, _MPF if self.model == "mpf" else _APF, p.l1, p.l2, p.a,
@@ -669,7 +665,7 @@ class PotentialFieldPlanner(Planner):
             dx, dy, dz = dx / norm, dy / norm, dz / norm
         feasible = True
         if self.velocity_synthesis:
-            c = info["current"]
+            c = truth.current
             dx, dy, dz, feasible = synthesize(
                 dx, dy, dz, float(c[0]), float(c[1]), float(c[2]), self._speed
             )
@@ -685,9 +681,7 @@ class PotentialFieldPlanner(Planner):
             "target": (tx, ty, tz),
             "holding": hold,
         }
-        info["planner"] = self.last
-        info["vs_infeasible"] = not feasible
-        return action[0].astype(np.float32), None
+        return action[0].astype(np.float32)
 
 
 _WARM = False

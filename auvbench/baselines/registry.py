@@ -9,6 +9,7 @@ name                   planner
 ``mpf-no-m``           MPF-VS without the distance factor M(X) (rotation unreachable)
 ``mpf-no-rotation``    MPF-VS without the rotation F(X) (U-trap)
 ``mpf-no-vs``          MPF without velocity synthesis (drift)
+``goal-seeker``        straight for the goal with velocity synthesis, obstacle-blind (a probe)
 ``reference``          the time-optimal reference (``auvbench.baselines.reference``)
 ``ppo``                a trained PPO agent (``auvbench.agents``; needs ``model=``)
 =====================  ===========================================================
@@ -64,6 +65,7 @@ PLANNERS: dict[str, Callable[..., Planner]] = {
     "mpf-no-m": _fixed(MPF, distance_factor=False),
     "mpf-no-rotation": _fixed(MPF, rotation=False),
     "mpf-no-vs": _fixed(MPF, velocity_synthesis=False),
+    "goal-seeker": _lazy("auvbench.baselines.goal_seeker:GoalSeeker"),
     "reference": _lazy("auvbench.baselines.reference:ReferencePlanner"),
     "ppo": _lazy("auvbench.agents.planner:PPOPlanner"),
 }

@@ -16,6 +16,7 @@ from auvbench.envs._validate import (
     check_action,
     check_options,
 )
+from auvbench.envs.rollout import Truth
 from auvbench.envs.tasks import Scene, Task, resolve_task
 
 FloatArray = NDArray[np.float64]
@@ -105,6 +106,7 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.scene: Scene | None = None
         self._core: physics.Batch | None = None
         self._ended: str | None = None  # "terminated" or "truncated" once the episode ended
+        self._episode_seed = -1
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -124,11 +126,22 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if scene is None:
             scene = self.task.sample(self.np_random)
         self.scene = scene
+        self._episode_seed = -1 if seed is None else int(seed)
         self._core = physics.Batch.start(self.task, [scene], [self.np_random])
         self._ended = None
         self._path = [self._core.state[0, :3].copy()]
         obs = self._core.observation(0)
         return obs, self._core.info(0)
+
+    def truth(self) -> Truth:
+        """The privileged state of the vehicle now, for scripted planners (a
+        :class:`~auvbench.envs.rollout.Truth` of one row).
+
+        :raises ResetNeededError: before the first :meth:`reset`.
+        """
+        if self._core is None:
+            raise ResetNeededError("truth() called before reset(); call reset() first")
+        return self._core.truth(np.array([self._episode_seed]))
 
     def step(
         self, action: np.ndarray

@@ -26,6 +26,7 @@ from auvbench.envs._validate import check_action
 from auvbench.envs.current import CurrentField, MeanderingJet
 from auvbench.envs.kinematics import _segment_point, body_to_earth, integrate
 from auvbench.envs.obstacles import PackedObstacles, raycast, signed_distance, stack_packed
+from auvbench.envs.rollout import Truth
 from auvbench.envs.tasks import Scene, Task
 
 FloatArray = NDArray[np.float64]
@@ -471,6 +472,19 @@ class Batch:
         """
         rows = self.observation_rows()
         return split_observation(rows if i is None else rows[i], self.task.sonar.shape)
+
+    def truth(self, seeds: NDArray[np.int64]) -> Truth:
+        """The privileged state of every slot now (copies; ``seeds``: each episode's reset
+        seed, -1 if unknown)."""
+        return Truth(
+            task=self.task,
+            state=self.state.copy(),
+            current=self.current_here.copy(),
+            time=self.time.copy(),
+            sonar_ranges=self.true_ranges.copy(),
+            scenes=tuple(self.scenes),
+            seeds=np.asarray(seeds, dtype=np.int64).copy(),
+        )
 
     def info(self, i: int) -> dict[str, Any]:
         """The ``info`` dict of slot ``i`` (keys: SPEC section 9, plus the true state)."""

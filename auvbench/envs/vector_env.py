@@ -27,6 +27,7 @@ from auvbench.envs._validate import (
     check_options,
     check_type,
 )
+from auvbench.envs.rollout import Truth
 from auvbench.envs.tasks import Scene, Task, resolve_task
 
 #: The keys of ``reset(options=...)``.
@@ -179,6 +180,9 @@ class AUVVectorEnv(VectorEnv):
             if seeds[i] is not None:
                 self._rngs[i], self._slot_seeds[i] = seeding.np_random(seeds[i])
         self._reset_slots(slots, scene)
+        if self.episode_seeds is None:
+            for i in slots:
+                self._episode_seed[i] = -1 if seeds[i] is None else int(seeds[i])
         self._started = True
         self._autoreset[slots] = False
         self._ended[slots] = False
@@ -247,6 +251,17 @@ class AUVVectorEnv(VectorEnv):
             self._ended = done.copy()
         return reward, terminated, truncated, final
 
+    def truth(self) -> Truth:
+        """The privileged state of every slot now, for scripted planners
+        (:class:`~auvbench.envs.rollout.Truth`; ``seeds`` are the episodes' reset seeds, -1 for
+        an automatic reset without one).
+
+        :raises ResetNeededError: before the first :meth:`reset`.
+        """
+        if not self._started:
+            raise ResetNeededError("truth() called before reset(); call reset() first")
+        return self.batch.truth(self._episode_seed)
+
     def set_goal_tolerance(self, tolerance: float) -> None:
         """Judge success with ``tolerance`` (m) from now on, in every slot (a goal-tolerance
         curriculum). Unlike ``AUVEnv.set_task``, which waits for the next reset, the slots share
@@ -275,7 +290,9 @@ class AUVVectorEnv(VectorEnv):
             if s is not None:
                 self._rngs[i], self._slot_seeds[i] = seeding.np_random(int(s))
                 self._episode_seed[i] = int(s)
-            elif self._rngs[i] is None:
+            elif self.episode_seeds is None:
+                self._episode_seed[i] = -1  # reset() sets the seeds it was given afterwards
+            if self._rngs[i] is None:
                 self._rngs[i], self._slot_seeds[i] = seeding.np_random()
             rng = self._rngs[i]
             scenes.append(scene if scene is not None else self.task.sample(rng))

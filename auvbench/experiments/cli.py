@@ -73,33 +73,22 @@ def _cmd_demo(args: argparse.Namespace) -> None:
     """Build a task, run a short straight-line rollout and save a 3D picture."""
     import gymnasium as gym
 
-    from auvbench.baselines.steering import steering_action
+    from auvbench.baselines.goal_seeker import GoalSeeker
     from auvbench.envs.render import plot_paths
+    from auvbench.envs.rollout import rollout
     from auvbench.experiments.runs import check_output_file
 
     task_name = check_task(args.task)
     out = check_output_file(args.out, "--out")
     env = gym.make(f"auvbench/{task_name}-v0", randomize=False)
-    core = env.unwrapped
-    obs, info = env.reset(seed=args.seed)
-    task = core.task
-    steps, ret = 0, 0.0
-    while steps < args.steps:
-        steps += 1
-        # Head straight for the goal (no avoidance): a picture of the world, not a planner.
-        direction = np.asarray(core.scene.goal) - info["position"]
-        action = steering_action(
-            info["state"], direction, task.vehicle.max_change(task.dt), task.max_pitch
-        )[0]
-        obs, reward, terminated, truncated, info = env.step(action.astype(np.float32))
-        ret += reward
-        if terminated or truncated:
-            break
+    # Head straight for the goal (no avoidance): a picture of the world, not a planner.
+    (ep,) = rollout(GoalSeeker(velocity_synthesis=False), env, [args.seed], max_steps=args.steps)
+    task, info = env.unwrapped.task, ep.info
     plot_paths(
-        task, core.scene, {"AUV": core.path}, out, title=f"{task.id}: straight-line steering"
+        task, ep.scene, {"AUV": ep.positions}, out, title=f"{task.id}: straight-line steering"
     )
     print(
-        f"{task.id}: {steps} steps, t={info['time']:.1f} s, return={ret:.2f}, "
+        f"{task.id}: {ep.steps} steps, t={info['time']:.1f} s, return={ep.ret:.2f}, "
         f"success={info['success']}, collision={info['collision']}, "
         f"distance to goal={info['distance_to_goal']:.2f} m -> {out}"
     )

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Iterable
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from auvbench.baselines.base import Planner
+from auvbench.envs.rollout import Episode, Policy, rollout
 from auvbench.envs.tasks import make_task
 
 #: Distance at which the vehicle-scale success is counted, m.
@@ -53,20 +52,18 @@ def _turn_angles(directions: np.ndarray) -> np.ndarray:
 
 
 def episode_metrics(
-    trace: dict[str, Any], straight_line: float, speed: float, reference_time: float | None = None
+    episode: Episode, straight_line: float, speed: float, reference_time: float | None = None
 ) -> dict[str, float]:
-    """Metrics of one finished episode from its trace.
+    """Metrics of one finished episode of :func:`~auvbench.envs.rollout.rollout`.
 
-    :param trace: ``positions`` (T+1, 3), ``attitudes`` (T+1, 2) [theta, psi], ``times``
-        (T+1,), ``distances`` (T+1,) swept closest approach up to each step, the final ``info``,
-        ``truncated``, ``compute_s`` (planner seconds), ``infeasible`` (count).
+    :param episode: the episode (its trajectory, last ``info``, compute time and record).
     :param straight_line: start-goal distance, m.
     :param speed: vehicle speed through the water, m/s.
     :param reference_time: the reference planner's time for this scene, s (None: unknown).
     :return: a dict with the keys of :data:`METRICS` (without ``seed``).
     """
-    info = trace["info"]
-    att, times = trace["attitudes"], trace["times"]
+    info = episode.info
+    att, times = episode.attitudes, episode.times
     steps = len(times) - 1
     th, ps = att[:, 0], att[:, 1]
     heading = np.stack([np.cos(ps) * np.cos(th), np.sin(ps) * np.cos(th), -np.sin(th)], axis=1)
@@ -77,13 +74,13 @@ def episode_metrics(
     sign_changes = int(np.sum(signs[1:] != signs[:-1])) if len(signs) > 1 else 0
     dts = np.diff(times)
     rates = turns / np.where(dts > 0, dts, 1.0)
-    near = np.flatnonzero(trace["distances"] <= NEAR_DISTANCE)
+    near = np.flatnonzero(episode.closest <= NEAR_DISTANCE)
     success = bool(info["success"])
     travel = float(info["time"])
     return {
         "success": success,
         "collision": bool(info["collision"]),
-        "timeout": bool(trace["truncated"]) and not bool(info.get("out_of_domain", False)),
+        "timeout": episode.truncated and not bool(info.get("out_of_domain", False)),
         "out_of_domain": bool(info.get("out_of_domain", False)),
         "success_near": bool(len(near)),
         "time_to_near": float(times[near[0]]) if len(near) else math.nan,
@@ -101,44 +98,9 @@ def episode_metrics(
         "heading_effort": float(turns.sum()),
         "energy_proxy": travel * speed,
         "steps": steps,
-        "compute_us_per_step": 1e6 * trace["compute_s"] / max(steps, 1),
-        "vs_infeasible_steps": int(trace["infeasible"]),
+        "compute_us_per_step": 1e6 * episode.compute_s / max(steps, 1),
+        "vs_infeasible_steps": int(episode.record.get("vs_infeasible_steps", 0)),
     }
-
-
-def run_episode(planner: Planner, env: gym.Env, seed: int) -> dict[str, Any]:
-    """Run one episode of ``planner`` on ``env`` reset with ``seed``; returns its trace."""
-    obs, info = env.reset(seed=seed)
-    core = env.unwrapped
-    planner.reset(core.task, seed=seed, scene=core.scene)
-    positions, attitudes, times = [info["position"]], [info["state"][3:]], [info["time"]]
-    distances = [info["closest_approach"]]
-    compute, infeasible = 0.0, 0
-    truncated = False
-    while True:
-        t0 = time.perf_counter()
-        action, _ = planner.predict(obs, deterministic=True, info=info)
-        compute += time.perf_counter() - t0
-        # scripted planners report velocity-synthesis infeasibility in the info they were given
-        infeasible += int(bool(info.get("vs_infeasible", False)))
-        obs, _, terminated, truncated, info = env.step(action)
-        positions.append(info["position"])
-        attitudes.append(info["state"][3:])
-        times.append(info["time"])
-        distances.append(info["closest_approach"])
-        if terminated or truncated:
-            break
-    trace = {
-        "positions": np.asarray(positions),
-        "attitudes": np.asarray(attitudes),
-        "times": np.asarray(times),
-        "distances": np.asarray(distances),
-        "info": info,
-        "truncated": truncated,
-        "compute_s": compute,
-        "infeasible": infeasible,
-    }
-    return trace
 
 
 def episode_seeds(seeds: Iterable[int]) -> list[int]:
@@ -165,23 +127,32 @@ def episode_seeds(seeds: Iterable[int]) -> list[int]:
 
 
 def evaluate(
-    planner: Planner | str,
+    planner: Planner | Policy | str,
     task_id: str,
     seeds: Iterable[int],
     reference_times: dict[int, float] | None = None,
     paths: dict[int, np.ndarray] | None = None,
     records: dict[int, dict[str, Any]] | None = None,
+    num_envs: int = 16,
     **env_overrides: Any,
 ) -> list[dict[str, Any]]:
     """Evaluate ``planner`` on ``task_id`` over episodes reset with ``seeds``.
 
-    :param planner: a :class:`Planner` or a registered planner name.
+    The episodes run through :func:`~auvbench.envs.rollout.rollout` on a vector env of
+    ``num_envs`` slots; a slot equals the single env on the same seed, so the rows do not depend
+    on ``num_envs`` (but the measured ``compute_us_per_step``: a batched call's time is shared by
+    its vehicles).
+
+    :param planner: a :class:`Planner`, any object with SB3's ``predict`` (an SB3 model), or a
+        registered planner name.
     :param task_id: ``"auvbench/GNRON-v0"`` or ``"GNRON"``.
     :param seeds: reset seeds (use ``EVAL_SEEDS`` for tables).
     :param reference_times: reference time per seed, s, for the ``time_ratio`` column.
     :param paths: if given, filled with each episode's positions (T+1, 3) by seed.
-    :param records: if given, filled with each episode's ``planner.episode_record()`` by seed,
-        for planners that have one (the reference planner's lattice and refined times).
+    :param records: if given, filled with each episode's record by seed, for planners whose
+        record holds more than ``vs_infeasible_steps`` (the reference planner's lattice and
+        refined times).
+    :param num_envs: vehicles run at once.
     :param env_overrides: task fields to override (e.g. ``randomize=False``, ``max_rate=None``).
     :return: one dict per episode with the keys of :data:`METRICS`.
     """
@@ -191,18 +162,16 @@ def evaluate(
 
         planner = make_planner(planner)
     task = make_task(task_id, **env_overrides)
-    env = gym.make(task.id, **env_overrides)
+    episodes = rollout(planner, task, seeds, num_envs=num_envs)
     rows = []
-    for seed in seeds:
-        trace = run_episode(planner, env, seed)
+    for ep in episodes:
         if paths is not None:
-            paths[int(seed)] = trace["positions"]
-        if records is not None and hasattr(planner, "episode_record"):
-            records[int(seed)] = planner.episode_record()
-        scene = env.unwrapped.scene
-        ref = (reference_times or {}).get(int(seed))
-        row = {"seed": int(seed)}
-        row.update(episode_metrics(trace, scene.straight_line, task.speed, ref))
+            paths[ep.seed] = ep.positions
+        extra = {k: v for k, v in ep.record.items() if k != "vs_infeasible_steps"}
+        if records is not None and extra:
+            records[ep.seed] = extra
+        ref = (reference_times or {}).get(ep.seed)
+        row = {"seed": ep.seed}
+        row.update(episode_metrics(ep, ep.scene.straight_line, task.speed, ref))
         rows.append(row)
-    env.close()
     return rows

@@ -11,11 +11,8 @@ Figs. 6-11. By default the scene is the task's paper-exact form (``--randomize``
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from auvbench.experiments.cli import CliError, check_planner, check_task, nonnegative_int
 
@@ -63,6 +60,7 @@ def run_plan(args: argparse.Namespace) -> dict[str, Any]:
 
     import auvbench  # noqa: F401  (registers the ids)
     from auvbench.baselines.registry import make_planner
+    from auvbench.envs.rollout import rollout
     from auvbench.experiments.runs import check_output_file
 
     task_name = check_task(args.task)
@@ -92,17 +90,8 @@ def run_plan(args: argparse.Namespace) -> dict[str, Any]:
         env_kw["max_rate"] = None
     env = gym.make(f"auvbench/{task_name}-v0", **env_kw)
     core = env.unwrapped
-    obs, info = env.reset(seed=args.seed)
-    planner.reset(core.task, seed=args.seed, scene=core.scene)
-    compute, steps = 0.0, 0
-    while True:
-        t0 = time.perf_counter()
-        action, _ = planner.predict(obs, deterministic=True, info=info)
-        compute += time.perf_counter() - t0
-        obs, _, terminated, truncated, info = env.step(action)
-        steps += 1
-        if terminated or truncated:
-            break
+    (ep,) = rollout(planner, env, [args.seed])
+    info, steps, compute = ep.info, ep.steps, ep.compute_s
     outcome = "success" if info["success"] else "collision" if info["collision"] else "timeout"
     if info["out_of_domain"]:
         outcome = "out of domain"
@@ -132,7 +121,7 @@ def run_plan(args: argparse.Namespace) -> dict[str, Any]:
         out = Path(args.plot)
         label = LABELS.get(planner_name, planner_name)
         fig = plot_paths(
-            core.task, core.scene, {label: np.asarray(core.path)}, out,
+            core.task, ep.scene, {label: ep.positions}, out,
             title=f"{core.task.id}: {planner_name}, {outcome}",
         )  # fmt: skip
         plt.close(fig)

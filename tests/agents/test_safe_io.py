@@ -20,6 +20,7 @@ from auvbench.agents import (
     load_safe,
     train,
 )
+from auvbench.agents.planner import _pad_rows
 from auvbench.agents.safe_io import (
     MANIFEST_FILE,
     NORM_FILE,
@@ -89,7 +90,10 @@ def test_safe_load_gives_identical_actions(trained) -> None:
     planner.reset(small_task(), seed=0)
     model, vec = trained.model, trained.vec_normalize
     for obs in _observations():
-        expected, _ = model.predict(vec.normalize_obs(obs), deterministic=True)
+        # the planner computes deterministic actions on blocks of BLOCK_ROWS rows (so N vehicles
+        # act as N single envs); the same computation through the SB3 model:
+        block = {k: _pad_rows(v[None]) for k, v in vec.normalize_obs(obs).items()}
+        expected = model.predict(block, deterministic=True)[0][0]
         action, state = planner.predict(obs)
         assert state is None and action.shape == (2,) and action.dtype == np.float32
         assert np.array_equal(action, expected.astype(np.float32))

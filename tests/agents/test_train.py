@@ -34,6 +34,7 @@ from auvbench.envs import (
     Sonar,
     Task,
 )
+from auvbench.envs.rollout import rollout
 from auvbench.experiments.cli import CliError
 from auvbench.experiments.train_cli import add_train_parser
 
@@ -61,18 +62,9 @@ def tiny_task() -> Task:
 
 
 def success_rate(planner, task: Task, seeds) -> float:
-    """Deterministic evaluation on ``seeds`` with the planner protocol of ``baselines.base``."""
-    env, wins = AUVEnv(task), 0
-    for seed in seeds:
-        obs, info = env.reset(seed=seed)
-        planner.reset(task, seed=seed, scene=env.scene)
-        while True:
-            action, _ = planner.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            if terminated or truncated:
-                break
-        wins += info["success"]
-    return wins / len(seeds)
+    """Deterministic evaluation on ``seeds`` through the one rollout, on N vehicles at once."""
+    episodes = rollout(planner, task, seeds, deterministic=True)
+    return sum(ep.info["success"] for ep in episodes) / len(seeds)
 
 
 #: PPO settings that learn the tiny task in a few thousand steps (the oracle's).

@@ -9,6 +9,7 @@ import pytest
 
 import auvbench  # noqa: F401
 from auvbench.baselines.registry import make_planner
+from auvbench.envs.rollout import rollout
 
 SETTINGS = {"point mass": {"max_rate": None}, "vehicle": {}}
 
@@ -16,16 +17,9 @@ SETTINGS = {"point mass": {"max_rate": None}, "vehicle": {}}
 def episode(task: str, planner: str, **env_kw) -> tuple[dict, np.ndarray, gym.Env]:
     """One paper-exact episode; the final info, the path and the env."""
     env = gym.make(f"auvbench/{task}-v0", randomize=False, **env_kw)
-    core = env.unwrapped
-    p = make_planner(planner)
-    obs, info = env.reset(seed=0)
-    p.reset(core.task, seed=0, scene=core.scene)
-    while True:
-        obs, _, terminated, truncated, info = env.step(p.predict(obs, info=info)[0])
-        if terminated or truncated:
-            break
-    info["terminated"], info["truncated"] = terminated, truncated
-    return info, core.path, env
+    (ep,) = rollout(make_planner(planner), env, [0])
+    info = dict(ep.info, terminated=ep.terminated, truncated=ep.truncated)
+    return info, ep.positions, env
 
 
 def timed_out(info: dict, env: gym.Env) -> bool:

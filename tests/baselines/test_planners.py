@@ -13,23 +13,19 @@ import pytest
 import auvbench  # noqa: F401
 from auvbench.baselines import APF, MPF, PAPER_PARAMS, FieldParams, Planner
 from auvbench.baselines.registry import PLANNERS, make_planner
+from auvbench.envs.rollout import VehicleTruth, rollout
 from auvbench.envs.tasks import EVAL_SEEDS, make_task
 
 SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs")
 
 
 def run(planner: Planner, env_id: str, seed: int, **env_kw) -> tuple[dict, np.ndarray]:
-    env = gym.make(env_id, **env_kw)
-    obs, info = env.reset(seed=seed)
-    planner.reset(env.unwrapped.task, seed=seed, scene=env.unwrapped.scene)
-    while True:
-        obs, _, terminated, truncated, info = env.step(planner.predict(obs, info=info)[0])
-        if terminated or truncated:
-            return info, env.unwrapped.path
+    (ep,) = rollout(planner, gym.make(env_id, **env_kw), [seed])
+    return ep.info, ep.positions
 
 
 def test_registry_names_and_flags() -> None:
-    assert set(SCRIPTED) | {"reference", "ppo"} == set(PLANNERS)
+    assert set(SCRIPTED) | {"goal-seeker", "reference", "ppo"} == set(PLANNERS)
     flags = {
         "apf": ("apf", False, False, True),
         "apf-vs": ("apf", False, False, True),
@@ -112,7 +108,7 @@ def test_sonar_mode_runs_on_every_task(task: str) -> None:
     planner = make_planner("mpf-vs", obstacles="sonar")
     info, _ = run(planner, f"auvbench/{task}-v0", EVAL_SEEDS[0])
     assert info["success"] or info["collision"] or info["time"] > 0
-    assert np.isfinite(planner.last["attenuation"])
+    assert np.isfinite(planner.slot_planner(0).last["attenuation"])
     if task != "Random":
         assert info["success"] and not info["collision"]
 
@@ -122,14 +118,16 @@ def test_sonar_mode_sees_only_the_present_scan() -> None:
     obs, info = env.reset(seed=0)
     state = info["state"].copy()
     state[:3] = (7.5, 7.5, 5.6)  # 2 m in front of the cup's mouth, facing it
-    for mode, points, trap_seen in (
-        ("map", np.zeros((0, 3)), True),  # map mode ignores the scan
-        ("sonar", np.zeros((0, 3)), False),  # an empty scan: nothing there
-        ("sonar", env.unwrapped.scene.obstacles[0].closest_point(state[None, :3]), False),
+    task, scene = env.unwrapped.task, env.unwrapped.scene
+    empty = np.full(task.sonar.shape, task.sonar.max_range)  # every beam at max range: no hit
+    for mode, trap_seen in (
+        ("map", True),  # map mode ignores the scan
+        ("sonar", False),  # an empty scan: nothing there
     ):
         p = make_planner("mpf-vs", obstacles=mode)
-        p.reset(env.unwrapped.task, seed=0, scene=env.unwrapped.scene)
-        p.predict(obs, info=dict(info, state=state, sonar_points=points))
+        p.reset(task, seed=0, scene=scene)
+        truth = VehicleTruth(task, state, info["current"], 0.0, empty, scene, 0)
+        p.act(obs, truth)
         assert (p.last["attenuation"] > 0.5) is trap_seen, mode
 
 
@@ -148,9 +146,9 @@ def test_mpf_vs_success_rate_on_randomised_episodes(task: str, max_rate: float |
 
 def test_apf_and_mpf_are_planners() -> None:
     assert isinstance(APF(), Planner) and isinstance(MPF(), Planner)
-    with pytest.raises(ValueError, match="info"):
+    with pytest.raises(ValueError, match="truth=env.unwrapped.truth"):
         p = MPF()
         p.reset(make_task("GNRON"), seed=0)
-        p.predict({}, info=None)
+        p.predict({})
     with pytest.raises(ValueError, match="reset"):
-        MPF().predict({}, info={"state": np.zeros(5)})
+        MPF().act({}, None)  # type: ignore[arg-type]

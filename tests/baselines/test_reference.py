@@ -29,6 +29,7 @@ from auvbench.baselines.reference.planner import STILL_WATER_BIAS
 from auvbench.baselines.velocity_synthesis import velocity_synthesis
 from auvbench.envs import AUVEnv, MeanderingJet, NoCurrent, Sphere, Task, UniformCurrent
 from auvbench.envs.obstacles import pack
+from auvbench.envs.rollout import rollout
 
 Vec3 = tuple[float, float, float]
 
@@ -267,15 +268,8 @@ def test_descent_steeper_than_the_pitch_limit() -> None:
 
 
 def replay(task: Task, result: ReferenceResult) -> dict[str, Any]:
-    env = AUVEnv(task)
-    planner = ReferencePlanner(result=result)
-    obs, info = env.reset(seed=0)
-    planner.reset(env.task, seed=0, scene=env.scene)
-    while True:
-        action, _ = planner.predict(obs, info=info)
-        obs, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            return info
+    (ep,) = rollout(ReferencePlanner(result=result), AUVEnv(task), [0])
+    return ep.info
 
 
 @pytest.mark.parametrize("which", ["uniform", "sphere"])

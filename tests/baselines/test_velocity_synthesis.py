@@ -13,6 +13,7 @@ import auvbench  # noqa: F401
 from auvbench.baselines.registry import make_planner
 from auvbench.baselines.velocity_synthesis import synthesize, velocity_synthesis
 from auvbench.envs import UniformCurrent
+from auvbench.envs.rollout import rollout
 
 unit = st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda v: 0.1 < np.linalg.norm(v))
 
@@ -81,15 +82,18 @@ def test_planner_reports_an_infeasible_current_and_does_not_crash() -> None:
     planner.reset(env.unwrapped.task, seed=0, scene=env.unwrapped.scene)
     reports = []
     for _ in range(30):
-        action, _ = planner.predict(obs, info=info)
+        action = planner.act(obs, env.unwrapped.truth().slot(0))
         assert np.all(np.isfinite(action)) and action.shape == (2,)
-        reports.append(info["planner"]["vs_feasible"])
-        assert info["vs_infeasible"] is (not info["planner"]["vs_feasible"])
+        reports.append(planner.last["vs_feasible"])
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             break
     assert not any(reports)
     assert planner.last["vs_infeasible_steps"] == len(reports)
+    assert planner.record() == {"vs_infeasible_steps": len(reports)}
+    # the rollout stores the same count with the episode
+    (ep,) = rollout(make_planner("mpf-vs"), env, [0], max_steps=30)
+    assert ep.record["vs_infeasible_steps"] == ep.steps == len(reports)
 
 
 @pytest.mark.parametrize("name", ["mpf-vs", "apf-vs"])
@@ -104,16 +108,9 @@ def test_synthesis_holds_the_straight_line_in_a_uniform_cross_current(name: str)
         current=UniformCurrent((0.3, -0.8, 0.0)),
     )
     for planner, drifts in ((make_planner(name), False), (make_planner("mpf-no-vs"), True)):
-        obs, info = env.reset(seed=0)
-        planner.reset(env.unwrapped.task, seed=0, scene=env.unwrapped.scene)
-        pts = [info["position"]]
-        while True:
-            obs, _, terminated, truncated, info = env.step(planner.predict(obs, info=info)[0])
-            pts.append(info["position"])
-            if terminated or truncated:
-                break
-        line = np.asarray(env.unwrapped.scene.goal) / np.linalg.norm(env.unwrapped.scene.goal)
-        pts = np.asarray(pts)
+        (ep,) = rollout(planner, env, [0])
+        info, pts = ep.info, ep.positions
+        line = np.asarray(ep.scene.goal) / np.linalg.norm(ep.scene.goal)
         cross = np.linalg.norm(pts - np.outer(pts @ line, line), axis=1).max()
         assert info["success"]
         if drifts:

@@ -14,14 +14,10 @@ import numpy as np
 from auvbench.baselines.base import Planner
 from auvbench.baselines.reference import lattice as lat_mod
 from auvbench.baselines.reference.common import FloatArray
-from auvbench.baselines.reference.refine import (
-    bow,
-    follow_action,
-    optimise,
-    shortcut,
-    simulate,
-)
+from auvbench.baselines.reference.lattice import LatticeRecord
+from auvbench.baselines.reference.refine import follow_action, refine_path, simulate
 from auvbench.envs.obstacles import signed_distance
+from auvbench.envs.rollout import VehicleTruth
 from auvbench.envs.tasks import Scene, Task
 
 #: Version of the result format and of the algorithm (a cache keyed on it stays valid).
@@ -29,24 +25,9 @@ REFERENCE_VERSION = 1
 #: Worst-case relative excess of a stencil's path length over the straight line in still water
 #: (:func:`auvbench.baselines.reference.lattice.stencil_bias` over 4000 directions).
 STILL_WATER_BIAS = {26: 0.1281, 98: 0.0494}
-
-
-@dataclass
-class LatticeRecord:
-    """One lattice variant of a reference run."""
-
-    cell: float
-    """Cell size, m."""
-    stencil: int
-    """Edge directions (26 or 98)."""
-    time: float
-    """Earliest arrival on the lattice, s (``inf``: unreachable)."""
-    expanded: int
-    """Node expansions."""
-    nodes: int
-    """Lattice nodes."""
-    seconds: float
-    """Wall-clock time of this variant (clearances, heuristic, search), s."""
+#: Default lattice cell sizes, m, and stencils of :func:`reference_time`.
+DEFAULT_CELLS = (1.0, 0.5)
+DEFAULT_STENCILS = (26, 98)
 
 
 @dataclass
@@ -148,17 +129,17 @@ def reference_time(
     task: Task,
     scene: Scene | None = None,
     *,
-    cells: Sequence[float] = (0.5, 0.25),
-    stencils: Sequence[int] = (26, 98),
+    cells: Sequence[float] = DEFAULT_CELLS,
+    stencils: Sequence[int] = DEFAULT_STENCILS,
     margin: float = 0.1,
     spacing: float = 1.5,
 ) -> ReferenceResult:
     """The time-optimal reference of one scene: lattice search, then refinement (SPEC 6).
 
-    A pure function of its arguments. Each (cell, stencil) lattice is searched (coarse cells
-    first, so a coarse time bounds the finer search's heuristic); the best path of the finest
-    cell is shortcut and optimised; the optimised path is flown through the env's physics core
-    by the point-mass vehicle (``max_rate=None``) and its time is the reference.
+    A pure function of its arguments. Every (cell, stencil) lattice is searched
+    (:func:`~auvbench.baselines.reference.lattice.search_lattices`); the best path of the
+    finest cell is shortcut and optimised; the candidates are flown through the env's physics
+    core by the point-mass vehicle (``max_rate=None``) and the fastest success is the reference.
 
     :param task: the task (vehicle speed and pitch limit, dt, goal tolerance, domain box).
     :param scene: the scene (default: the paper-exact scene, ``randomize=False``).
@@ -180,146 +161,117 @@ def reference_time(
         "margin": float(margin),
         "spacing": float(spacing),
     }
-    seconds: dict[str, float] = {}
     t_all = time.perf_counter()
-    speed, max_pitch = task.speed, task.max_pitch
-    horizon = task.episode_time_limit(scene)
     low, high = np.asarray(task.domain_low), np.asarray(task.domain_high)
     ends = signed_distance(scene.packed, np.asarray([scene.start, scene.goal]))
     margin = float(min(margin, 0.5 * ends.min()))
-
-    t0 = time.perf_counter()
-    coarse = lat_mod.coarse_grids(scene, low, high, horizon)
-    seconds["coarse"] = time.perf_counter() - t0
-    records: list[LatticeRecord] = []
-    best_paths: dict[float, tuple[float, FloatArray]] = {}
-    previous: dict[int, float] = {}
-    t_lat = time.perf_counter()
-    for cell in sorted(cells, reverse=True):
-        t0 = time.perf_counter()
-        lattice = lat_mod.Lattice(scene, low, high, cell, margin, coarse)
-        setup = time.perf_counter() - t0
-        for size in sorted(stencils, reverse=True):
-            t0 = time.perf_counter()
-            offsets = lat_mod.stencil(size)
-            reach = cell * float(np.linalg.norm(offsets, axis=1).max())
-            cap = min(horizon, 1.01 * previous.get(size, math.inf))
-            h = lat_mod.heuristic(lattice, offsets, speed, cap, reach)
-            t_goal, idx, _, expanded = lat_mod.search(lattice, size, speed, max_pitch, horizon, h)
-            previous[size] = t_goal
-            records.append(
-                LatticeRecord(
-                    cell, size, t_goal, expanded, lattice.size, time.perf_counter() - t0 + setup
-                )
-            )
-            setup = 0.0
-            if math.isfinite(t_goal) and t_goal < best_paths.get(cell, (math.inf,))[0]:
-                pos = lattice.positions(np.maximum(idx, 0))
-                pos[idx < 0] = scene.goal
-                best_paths[cell] = (t_goal, pos)
-    seconds["lattice"] = time.perf_counter() - t_lat
-    fifo = speed > coarse.max_speed
-
-    finest = min(cells)
-    if finest not in best_paths:
-        failed = _failed(task, scene, speed, margin, records, coarse.max_speed, fifo, seconds)
+    run = lat_mod.search_lattices(
+        scene, low, high, cells, stencils, task.speed, task.max_pitch, margin,
+        task.episode_time_limit(scene),
+    )  # fmt: skip
+    seconds = {"lattice": time.perf_counter() - t_all}
+    finest = min(float(c) for c in cells)
+    if finest not in run.paths:
+        failed = _failed(task, scene, margin, run)
+        failed.seconds = {**seconds, "total": time.perf_counter() - t_all}
         failed.config = config
         return failed
-    path = best_paths[finest][1]
+    refined = refine_path(
+        scene, run.paths[finest], task.speed, task.max_pitch, margin, low, high, spacing
+    )
+    seconds.update(refined.seconds)
     t0 = time.perf_counter()
-    wps, wtimes = shortcut(scene, path, speed, max_pitch, margin)
-    starts = [wps]
-    # Where the pitch limit blocks shortcuts (a steep descent can only zigzag on the lattice),
-    # also optimise from the shortcut path that ignores it; the optimiser enforces the limit.
-    relaxed, _ = shortcut(scene, path, speed, None, margin)
-    if len(relaxed) < len(wps):
-        starts += [bow(relaxed, max_pitch, spacing, side) for side in (1.0, -1.0)]
-    seconds["shortcut"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    candidates, zermelo = [wps], [float(wtimes[-1])]
-    for start in starts:
-        x, t_x, _ = optimise(scene, start, speed, max_pitch, margin, low, high, spacing)
-        if math.isfinite(t_x):
-            candidates.append(x)
-            zermelo.append(t_x)
-    seconds["optimise"] = time.perf_counter() - t0
+    flight = _fly(task, scene, refined.candidates)
+    seconds["replay"] = time.perf_counter() - t0
+    seconds["total"] = time.perf_counter() - t_all
+    lower, remaining = _stated_error(run.records, flight.time)
+    return ReferenceResult(
+        task=task.name,
+        start=scene.start,
+        goal=scene.goal,
+        speed=task.speed,
+        margin=margin,
+        time=flight.time,
+        success=flight.success,
+        min_clearance=flight.min_clearance,
+        path_time=refined.zermelo[flight.pick],
+        shortcut_time=refined.shortcut_time,
+        lattice=run.records,
+        waypoints=[tuple(map(float, w)) for w in refined.candidates[flight.pick]],
+        max_current_speed=run.max_current_speed,
+        fifo=bool(task.speed > run.max_current_speed),
+        lower_estimate=lower,
+        remaining_error=remaining,
+        rate_limited=flight.rate_limited,
+        seconds=seconds,
+        config=config,
+    )
 
-    # Every candidate is flown through the env's physics core; the fastest success is the
-    # reference (the optimised path unless its replay is slower or fails).
-    t0 = time.perf_counter()
+
+@dataclass
+class _Flight:
+    """The candidate chosen by the replays (:func:`_fly`)."""
+
+    pick: int
+    time: float
+    success: bool
+    min_clearance: float
+    rate_limited: dict[str, float | bool] | None
+
+
+def _fly(task: Task, scene: Scene, candidates: list[FloatArray]) -> _Flight:
+    """Fly every candidate through the env's physics core; the fastest success is the
+    reference (the optimised path unless its replay is slower or fails)."""
     replay = simulate(task.replace(max_rate=None), scene, candidates)
     ok = replay.success & ~replay.collision
     pick = int(np.argmin(np.where(ok, replay.time, np.inf)))
-    final = candidates[pick]
     rate = None
     if task.max_rate is not None:
-        r = simulate(task, scene, [final])
+        r = simulate(task, scene, [candidates[pick]])
         rate = {
             "time": float(r.time[0]),
             "success": bool(r.success[0]),
             "collision": bool(r.collision[0]),
             "min_clearance": float(r.min_clearance[0]),
         }
-    seconds["replay"] = time.perf_counter() - t0
-    seconds["total"] = time.perf_counter() - t_all
-
-    ref_time = float(replay.time[pick]) if ok[pick] else math.inf
-    # The finest cell's largest stencil, discounted by that stencil's still-water worst case.
-    top = max((r for r in records if r.cell == finest), key=lambda r: r.stencil)
-    lower = top.time / (1.0 + STILL_WATER_BIAS[top.stencil])
-    remaining = max(0.0, 1.0 - lower / ref_time) if math.isfinite(ref_time) else 1.0
-    return ReferenceResult(
-        task=task.name,
-        start=scene.start,
-        goal=scene.goal,
-        speed=speed,
-        margin=margin,
-        time=ref_time,
-        success=bool(ok[pick]),
-        min_clearance=float(replay.min_clearance[pick]),
-        path_time=zermelo[pick],
-        shortcut_time=float(wtimes[-1]),
-        lattice=records,
-        waypoints=[tuple(map(float, w)) for w in final],
-        max_current_speed=coarse.max_speed,
-        fifo=bool(fifo),
-        lower_estimate=float(lower),
-        remaining_error=float(remaining),
-        rate_limited=rate,
-        seconds=seconds,
-        config=config,
+    return _Flight(
+        pick,
+        float(replay.time[pick]) if ok[pick] else math.inf,
+        bool(ok[pick]),
+        float(replay.min_clearance[pick]),
+        rate,
     )
 
 
-def _failed(
-    task: Task,
-    scene: Scene,
-    speed: float,
-    margin: float,
-    records: list[LatticeRecord],
-    max_speed: float,
-    fifo: bool,
-    seconds: dict[str, float],
-) -> ReferenceResult:
+def _stated_error(records: list[LatticeRecord], ref_time: float) -> tuple[float, float]:
+    """``(lower_estimate, remaining_error)``: the finest cell's largest stencil, discounted by
+    that stencil's still-water worst case, and ``max(0, 1 - lower / time)``."""
+    finest = min(r.cell for r in records)
+    top = max((r for r in records if r.cell == finest), key=lambda r: r.stencil)
+    lower = top.time / (1.0 + STILL_WATER_BIAS[top.stencil])
+    remaining = max(0.0, 1.0 - lower / ref_time) if math.isfinite(ref_time) else 1.0
+    return float(lower), float(remaining)
+
+
+def _failed(task: Task, scene: Scene, margin: float, run: lat_mod.LatticeRun) -> ReferenceResult:
     """The result when no lattice path reaches the goal within the horizon."""
     return ReferenceResult(
         task=task.name,
         start=scene.start,
         goal=scene.goal,
-        speed=speed,
+        speed=task.speed,
         margin=margin,
         time=math.inf,
         success=False,
         min_clearance=math.inf,
         path_time=math.inf,
         shortcut_time=math.inf,
-        lattice=records,
+        lattice=run.records,
         waypoints=[],
-        max_current_speed=max_speed,
-        fifo=fifo,
+        max_current_speed=run.max_current_speed,
+        fifo=bool(task.speed > run.max_current_speed),
         lower_estimate=0.0,
         remaining_error=1.0,
-        seconds=seconds,
     )
 
 
@@ -336,8 +288,7 @@ class ReferencePlanner(Planner):
     :param result: a precomputed :class:`ReferenceResult` to replay (its start and goal must
         match the scene's), e.g. loaded from the runs folder.
     :param config: keyword arguments of :func:`reference_time` used when no result is given
-        (default: the 98-direction lattices only; the 0.25 m one is what the reference refines,
-        the 0.5 m one bounds its heuristic, so the path is the full reference's).
+        (default: its defaults, so the planner's records are the full reference's).
     """
 
     name = "reference"
@@ -347,7 +298,7 @@ class ReferencePlanner(Planner):
         if unknown:
             raise TypeError(f"unknown ReferencePlanner argument(s) {unknown}")
         self.result = result
-        self.config = {"cells": (0.5, 0.25), "stencils": (98,), **config}
+        self.config = dict(config)
         self._cache: dict[tuple[Task, Scene], ReferenceResult] = {}
         self.waypoints: FloatArray | None = None
         self._target = np.ones(1, dtype=np.int64)
@@ -377,26 +328,19 @@ class ReferencePlanner(Planner):
         self.waypoints = np.asarray(result.waypoints, dtype=float)
         self._target = np.ones(1, dtype=np.int64)
 
-    def episode_record(self) -> dict[str, Any]:
+    def record(self) -> dict[str, Any]:
         """The reference of the episode's scene, as JSON data (cached in the run folder)."""
         return self.reference.to_dict()
 
-    def predict(
-        self,
-        observation: dict[str, np.ndarray],
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-        info: dict[str, Any] | None = None,
-    ) -> tuple[np.ndarray, Any]:
-        """Steer towards the next waypoint (reads ``info`` keys state, current and time)."""
-        if info is None or self.waypoints is None:
-            raise ValueError("ReferencePlanner.predict needs the env's info and a reset")
-        st = np.asarray(info["state"], dtype=float)[None]
-        cur = np.asarray(info["current"], dtype=float)[None]
-        now = np.array([float(info["time"])])
+    def act(self, observation: dict[str, np.ndarray], truth: VehicleTruth) -> np.ndarray:
+        """Steer towards the next waypoint (reads the true state, current and time)."""
+        if self.waypoints is None:
+            raise ValueError("ReferencePlanner.act needs a reset first")
+        st = np.asarray(truth.state, dtype=float)[None]
+        cur = np.asarray(truth.current, dtype=float)[None]
+        now = np.array([truth.time])
         action, self._target, _ = follow_action(
             st, cur, self.waypoints, self._target, self.task, self.scene.current, now
         )
         self._target = np.minimum(self._target, len(self.waypoints) - 1)
-        return action[0], None
+        return action[0]

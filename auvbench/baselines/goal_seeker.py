@@ -1,0 +1,60 @@
+"""The obstacle-blind goal-seeker: straight for the goal, ignoring every obstacle.
+
+A probe, not a method: a scene that it solves does not test perception. With velocity synthesis
+(eq. 6-7, the default) its ground track is the straight start-goal line wherever the current
+allows; without it the vehicle heads at the goal and drifts (what ``auvbench demo`` draws).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from auvbench.baselines.base import Planner
+from auvbench.baselines.steering import steering_action
+from auvbench.baselines.velocity_synthesis import synthesize
+from auvbench.envs.rollout import VehicleTruth
+from auvbench.envs.tasks import Scene, Task
+
+
+class GoalSeeker(Planner):
+    """Steer straight at the goal (``make_planner("goal-seeker")``).
+
+    :param velocity_synthesis: turn the direction to the goal into a water heading with eq.
+        (6)-(7), so the ground track points at the goal; without it, head at the goal.
+    """
+
+    name = "goal-seeker"
+
+    def __init__(self, velocity_synthesis: bool = True) -> None:
+        self.velocity_synthesis = bool(velocity_synthesis)
+        self._infeasible = 0
+
+    def reset(self, task: Task, seed: int | None = None, scene: Scene | None = None) -> None:
+        """Read the goal of ``scene`` (or of the task's paper-exact form)."""
+        super().reset(task, seed, scene)
+        self._goal = np.asarray(task.goal if scene is None else scene.goal, dtype=float)
+        self._infeasible = 0
+
+    def record(self) -> dict[str, int]:
+        """``{"vs_infeasible_steps": ...}`` of the episode."""
+        return {"vs_infeasible_steps": self._infeasible}
+
+    def act(self, observation: dict[str, np.ndarray], truth: VehicleTruth) -> np.ndarray:
+        """Turn towards the goal as fast as the rate limits allow."""
+        x = truth.state
+        d = self._goal - x[:3]
+        norm = float(np.linalg.norm(d))
+        if norm == 0.0:  # on the goal: hold the heading
+            ct = np.cos(x[3])
+            d, norm = np.array([np.cos(x[4]) * ct, np.sin(x[4]) * ct, -np.sin(x[3])]), 1.0
+        d = d / norm
+        if self.velocity_synthesis:
+            c = truth.current
+            dx, dy, dz, feasible = synthesize(
+                d[0], d[1], d[2], float(c[0]), float(c[1]), float(c[2]), float(self.task.speed)
+            )
+            self._infeasible += not feasible
+            d = np.array([dx, dy, dz])
+        task = self.task
+        action = steering_action(x, d, task.vehicle.max_change(task.dt), task.max_pitch)
+        return action[0].astype(np.float32)
