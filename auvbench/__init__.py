@@ -14,8 +14,8 @@ register_envs()
 
 
 def make_planner(name: str, **params: Any) -> Any:
-    """Build a registered planner (see :mod:`auvbench.baselines.registry`)."""
-    from auvbench.baselines.registry import make_planner as _make
+    """Build a registered planner (see :mod:`auvbench.experiments.registry`)."""
+    from auvbench.experiments.registry import make_planner as _make
 
     return _make(name, **params)
 

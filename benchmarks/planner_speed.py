@@ -19,9 +19,9 @@ import argparse
 
 import auvbench  # noqa: F401
 from auvbench.baselines.potentials import HAVE_NUMBA
-from auvbench.baselines.registry import make_planner
 from auvbench.envs.rollout import rollout
 from auvbench.envs.tasks import EVAL_SEEDS
+from auvbench.experiments.registry import make_planner
 
 TASKS = ("GNRON", "UTrap", "Clutter")
 PLANNERS = ("apf", "mpf-vs")

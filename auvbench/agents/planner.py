@@ -1,4 +1,4 @@
-"""A trained PPO agent as a :class:`~auvbench.baselines.base.Planner`, like the scripted ones."""
+"""A trained PPO agent as a policy of the one rollout (SB3's ``predict``), like the planners."""
 
 from __future__ import annotations
 
@@ -16,7 +16,6 @@ from auvbench.agents.safe_io import (
     load_safe,
     spaces_equal,
 )
-from auvbench.baselines.base import Planner
 from auvbench.envs import physics
 from auvbench.envs.tasks import Scene, Task
 
@@ -26,7 +25,7 @@ from auvbench.envs.tasks import Scene, Task
 BLOCK_ROWS = 64
 
 
-class PPOPlanner(Planner):
+class PPOPlanner:
     """A PPO policy that reads only the observation (normalised as in training) and acts.
 
     Load from a safe agent folder (:mod:`auvbench.agents.safe_io`; nothing is unpickled)::
@@ -113,7 +112,7 @@ class PPOPlanner(Planner):
 
         :raises ValueError: the task's observation space differs from the training one.
         """
-        super().reset(task, seed=seed, scene=scene)
+        self.task, self.scene = task, scene
         self.check_task(task)
 
     def check_task(self, task: Task) -> None:

@@ -1,8 +1,9 @@
-"""auvbench.baselines: scripted planners (APF, MPF-VS, ablations, reference).
+"""auvbench.baselines: scripted planners (APF, MPF-VS, ablations, goal-seeker, reference).
 
-Build planners by name with :func:`make_planner` (names in :data:`PLANNERS`); every planner
-implements :class:`Planner`. The paper's formulas live in :mod:`.potentials` (eq. 2-5, 8-16)
-and :mod:`.velocity_synthesis` (eq. 6-7).
+Build planners by name with :func:`auvbench.make_planner` (the registry is
+:mod:`auvbench.experiments.registry`); every scripted planner implements :class:`Planner`. The
+paper's formulas live in :mod:`.potentials` (eq. 2-5, 8-16) and :mod:`.velocity_synthesis`
+(eq. 6-7).
 """
 
 from auvbench.baselines.base import Planner
@@ -13,7 +14,6 @@ from auvbench.baselines.potential_field import (
     FieldParams,
     PotentialFieldPlanner,
 )
-from auvbench.baselines.registry import PLANNERS, make_planner
 from auvbench.baselines.steering import steering_action
 from auvbench.baselines.velocity_synthesis import velocity_synthesis
 
@@ -21,11 +21,9 @@ __all__ = [
     "APF",
     "MPF",
     "PAPER_PARAMS",
-    "PLANNERS",
     "FieldParams",
     "Planner",
     "PotentialFieldPlanner",
-    "make_planner",
     "steering_action",
     "velocity_synthesis",
 ]

@@ -11,6 +11,7 @@ import numpy as np
 from auvbench.baselines.base import Planner
 from auvbench.envs.rollout import Episode, Policy, rollout
 from auvbench.envs.tasks import make_task
+from auvbench.experiments.registry import make_planner
 
 #: Distance at which the vehicle-scale success is counted, m.
 NEAR_DISTANCE = 0.5
@@ -158,8 +159,6 @@ def evaluate(
     """
     seeds = episode_seeds(seeds)
     if isinstance(planner, str):
-        from auvbench.baselines.registry import make_planner
-
         planner = make_planner(planner)
     task = make_task(task_id, **env_overrides)
     episodes = rollout(planner, task, seeds, num_envs=num_envs)

@@ -137,8 +137,8 @@ def _run_locked(spec: dict[str, Any], runs_dir: str, out: Path) -> str:
     import torch
 
     torch.set_num_threads(1)
-    from auvbench.baselines.registry import make_planner
     from auvbench.experiments.evaluate import evaluate
+    from auvbench.experiments.registry import make_planner
 
     start = time.perf_counter()
     planner = make_planner(spec["planner"], **spec["params"])

@@ -36,7 +36,7 @@ from auvbench.envs import (
 )
 from auvbench.envs.rollout import rollout
 from auvbench.experiments.cli import CliError
-from auvbench.experiments.train_cli import add_train_parser
+from auvbench.experiments.cli.train import add_parser as add_train_parser
 
 
 def tiny_task() -> Task:

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import auvbench  # noqa: F401
-from auvbench.baselines.registry import make_planner
 from auvbench.envs.rollout import rollout
+from auvbench.experiments.registry import make_planner
 
 SETTINGS = {"point mass": {"max_rate": None}, "vehicle": {}}
 

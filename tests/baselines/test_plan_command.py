@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from auvbench.experiments.cli import CliError
-from auvbench.experiments.plan import add_plan_parser
+from auvbench.experiments.cli.plan import add_parser as add_plan_parser
 
 
 def parse(*argv: str) -> argparse.Namespace:

@@ -12,9 +12,9 @@ import pytest
 
 import auvbench  # noqa: F401
 from auvbench.baselines import APF, MPF, PAPER_PARAMS, FieldParams, Planner
-from auvbench.baselines.registry import PLANNERS, make_planner
 from auvbench.envs.rollout import VehicleTruth, rollout
 from auvbench.envs.tasks import EVAL_SEEDS, make_task
+from auvbench.experiments.registry import PLANNERS, make_planner
 
 SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs")
 
@@ -53,7 +53,7 @@ def test_registry_names_and_flags() -> None:
 
 def test_lazy_entries_import_only_when_built() -> None:
     code = (
-        "import sys, auvbench.baselines.registry as r; "
+        "import sys, auvbench.experiments.registry as r; "
         "print(sorted(m for m in ('auvbench.baselines.reference', 'auvbench.agents.planner') "
         "if m in sys.modules))"
     )

@@ -345,8 +345,8 @@ def test_follow_action_on_coincident_waypoints_holds_the_heading() -> None:
 
 
 def test_reference_runs_on_the_random_scene_that_crashed_it() -> None:
-    from auvbench.baselines.registry import make_planner
     from auvbench.experiments.evaluate import evaluate
+    from auvbench.experiments.registry import make_planner
 
     (row,) = evaluate(make_planner("reference"), "auvbench/Random-v0", [1_000_002])
     assert row["seed"] == 1_000_002 and row["steps"] > 0

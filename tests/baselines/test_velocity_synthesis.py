@@ -10,10 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import auvbench  # noqa: F401
-from auvbench.baselines.registry import make_planner
 from auvbench.baselines.velocity_synthesis import synthesize, velocity_synthesis
 from auvbench.envs import UniformCurrent
 from auvbench.envs.rollout import rollout
+from auvbench.experiments.registry import make_planner
 
 unit = st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda v: 0.1 < np.linalg.norm(v))
 

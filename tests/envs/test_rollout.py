@@ -11,11 +11,11 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import auvbench  # noqa: F401
-from auvbench.baselines.registry import make_planner
 from auvbench.envs import AUVVectorEnv
 from auvbench.envs._validate import FieldTypeError
 from auvbench.envs.rollout import Episode, Policy, Truth, rollout
 from auvbench.envs.tasks import EVAL_SEEDS
+from auvbench.experiments.registry import make_planner
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 SEEDS = list(EVAL_SEEDS[:7])

@@ -1,7 +1,7 @@
 """``auvbench train``: one PPO training run (task x seed) into ``<out>/<task>__ppo__<seed>/``.
 
 Wired into the console script by :func:`add_train_parser`; errors become
-:class:`~auvbench.experiments.cli.CliError` (one line, exit status 2).
+:class:`~auvbench.experiments.cli.common.CliError` (one line, exit status 2).
 """
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from auvbench.experiments.cli import CliError, nonnegative_int, positive_int
+from auvbench.experiments.cli.common import CliError, nonnegative_int, positive_int
 
 
-def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``train`` subcommand to an ``argparse`` subparsers object.
 
     :param subparsers: what ``ArgumentParser.add_subparsers()`` returned.
@@ -55,11 +55,11 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--resume", action="store_true", help="continue the run from its latest checkpoint"
     )
     p.add_argument("--hyperparams", default=None, help="a hyperparameter YAML file to use instead")
-    p.set_defaults(func=run_train)
+    p.set_defaults(func=run)
     return p
 
 
-def run_train(args: argparse.Namespace) -> None:
+def run(args: argparse.Namespace) -> None:
     """Handler of ``auvbench train`` (prints the run folder and the final throughput)."""
     from auvbench.agents.config import ConfigError
     from auvbench.agents.train import NEAR_RADIUS, train

@@ -1,4 +1,4 @@
-"""The one registry of planners by name: ``make_planner(name, **params) -> Planner``.
+"""The one registry of planners, scripted and learned: ``make_planner(name, **params)``.
 
 =====================  ===========================================================
 name                   planner
@@ -17,30 +17,33 @@ name                   planner
 The scripted planners take ``obstacles="map" | "sonar"`` and any
 :class:`~auvbench.baselines.potential_field.FieldParams` field as keyword parameters (the
 paper's per-task values are the defaults); an unknown name raises ``TypeError``. ``reference``
-and ``ppo`` are imported only when built, so the registry costs nothing to import.
+and ``ppo`` are imported only when built, so the registry costs little to import. The registry
+lives in ``experiments``, the layer above both ``baselines`` and ``agents``.
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from typing import Any
 
 from auvbench.baselines.base import Planner
+from auvbench.baselines.goal_seeker import GoalSeeker
 from auvbench.baselines.potential_field import APF, MPF
 
 
-def _lazy(target: str) -> Callable[..., Planner]:
-    """A factory that imports ``"module:Class"`` when first called."""
-    module, attr = target.split(":")
+def _reference(**params: Any) -> Planner:
+    """The time-optimal reference (its lattice code is imported on first use)."""
+    from auvbench.baselines.reference import ReferencePlanner
 
-    def build(**params: Any) -> Planner:
-        cls = getattr(importlib.import_module(module), attr)
-        return cls(**params)  # type: ignore[no-any-return]
+    return ReferencePlanner(**params)
 
-    build.__qualname__ = build.__name__ = f"lazy({target})"
-    build.__doc__ = f"Build ``{target}`` (imported on first use)."
-    return build
+
+def _ppo(**params: Any) -> Any:
+    """A PPO agent (torch and stable-baselines3 are imported on first use, not with the
+    registry)."""
+    from auvbench.agents.planner import PPOPlanner
+
+    return PPOPlanner(**params)
 
 
 def _fixed(cls: type[Planner], **flags: Any) -> Callable[..., Planner]:
@@ -58,20 +61,20 @@ def _fixed(cls: type[Planner], **flags: Any) -> Callable[..., Planner]:
 
 
 #: Planner factories by registry name (SPEC section 9).
-PLANNERS: dict[str, Callable[..., Planner]] = {
+PLANNERS: dict[str, Callable[..., Any]] = {
     "apf": _fixed(APF, velocity_synthesis=False),
     "apf-vs": _fixed(APF, velocity_synthesis=True),
     "mpf-vs": _fixed(MPF),
     "mpf-no-m": _fixed(MPF, distance_factor=False),
     "mpf-no-rotation": _fixed(MPF, rotation=False),
     "mpf-no-vs": _fixed(MPF, velocity_synthesis=False),
-    "goal-seeker": _lazy("auvbench.baselines.goal_seeker:GoalSeeker"),
-    "reference": _lazy("auvbench.baselines.reference:ReferencePlanner"),
-    "ppo": _lazy("auvbench.agents.planner:PPOPlanner"),
+    "goal-seeker": GoalSeeker,
+    "reference": _reference,
+    "ppo": _ppo,
 }
 
 
-def make_planner(name: str, **params: Any) -> Planner:
+def make_planner(name: str, **params: Any) -> Any:
     """Build the registered planner ``name`` with ``params``.
 
     :param name: a key of :data:`PLANNERS`.

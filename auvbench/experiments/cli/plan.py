@@ -14,13 +14,13 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from auvbench.experiments.cli import CliError, check_planner, check_task, nonnegative_int
+from auvbench.experiments.cli.common import CliError, check_planner, check_task, nonnegative_int
 
 #: Labels of the paths in the picture (the keys of ``auvbench.envs.render.PATH_COLOURS``).
 LABELS = {"apf": "APF", "mpf-vs": "MPF-VS", "ppo": "PPO"}
 
 
-def add_plan_parser(subparsers: Any) -> argparse.ArgumentParser:
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``plan`` subcommand to an ``argparse`` subparsers object.
 
     :param subparsers: what ``ArgumentParser.add_subparsers()`` returned.
@@ -46,11 +46,11 @@ def add_plan_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--trust-pickle", action="store_true", help="allow loading a raw SB3 zip (runs its code)"
     )
     plan.add_argument("--plot", default=None, help="PNG to write (default: no picture)")
-    plan.set_defaults(func=run_plan)
+    plan.set_defaults(func=run)
     return plan
 
 
-def run_plan(args: argparse.Namespace) -> dict[str, Any]:
+def run(args: argparse.Namespace) -> dict[str, Any]:
     """Run the episode that ``args`` describe; print the summary line and save the picture.
 
     :raises CliError: an unknown task, planner or perception mode, or a missing ``--model``.
@@ -59,8 +59,8 @@ def run_plan(args: argparse.Namespace) -> dict[str, Any]:
     import gymnasium as gym
 
     import auvbench  # noqa: F401  (registers the ids)
-    from auvbench.baselines.registry import make_planner
     from auvbench.envs.rollout import rollout
+    from auvbench.experiments.registry import make_planner
     from auvbench.experiments.runs import check_output_file
 
     task_name = check_task(args.task)

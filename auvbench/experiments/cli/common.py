@@ -1,0 +1,89 @@
+"""What every ``auvbench`` command shares: the one-line error, the parser class, argument types
+and the task / planner checks."""
+
+from __future__ import annotations
+
+import argparse
+from typing import NoReturn
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line (``auvbench <command>: error: ...``, with
+    a pointer to ``--help``) instead of the usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def nonnegative_int(text: str) -> int:
+    """``argparse`` type: an integer >= 0 (seeds)."""
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """``argparse`` type: an integer >= 1 (counts)."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+nonnegative_int.__name__ = "non-negative integer"  # how argparse names the type in errors
+positive_int.__name__ = "positive integer"
+
+
+def check_task(name: str) -> str:
+    """The short task name, or a :class:`CliError` listing the known ones."""
+    from auvbench.envs.tasks import TASKS
+
+    short = name.removeprefix("auvbench/").removesuffix("-v0")
+    if short not in TASKS:
+        raise CliError(f"unknown task {name!r}; known: {', '.join(sorted(TASKS))}")
+    return short
+
+
+def check_planner(name: str) -> str:
+    """The planner name, or a :class:`CliError` listing the registered ones."""
+    from auvbench.experiments.registry import PLANNERS
+
+    if name not in PLANNERS:
+        raise CliError(f"unknown planner {name!r}; known: {', '.join(sorted(PLANNERS))}")
+    return name
+
+
+class Formatter(argparse.RawDescriptionHelpFormatter):
+    """``--help`` shows each option's default (where it has one worth saying) and keeps the
+    description's line breaks."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if action.default in (None, False, argparse.SUPPRESS) or "default" in text:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+def error_line(exc: BaseException) -> str:
+    """The one line an error is reported as: the message of a user error (our own error types,
+    which name the input), else the exception type and its message."""
+    from auvbench.agents.config import ConfigError
+    from auvbench.agents.safe_io import SafeFormatError
+    from auvbench.experiments.jobs import RunConflictError
+    from auvbench.experiments.runs import OutputPathError, RunDataError
+
+    own = (CliError, RunDataError, OutputPathError, RunConflictError, SafeFormatError, ConfigError)
+    if isinstance(exc, own):
+        msg = str(exc)
+    elif isinstance(exc, KeyError) and exc.args:
+        msg = f"KeyError: {exc.args[0]}"
+    elif isinstance(exc, OSError) and exc.strerror:
+        msg = f"{exc.filename}: {exc.strerror}" if exc.filename else exc.strerror
+    else:
+        msg = f"{type(exc).__name__}: {exc}"
+    return " ".join(msg.split())  # one line, whatever the message holds

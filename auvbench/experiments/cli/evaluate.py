@@ -1,0 +1,72 @@
+"""``auvbench evaluate``: evaluate one planner on one task and write a run folder."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from auvbench.experiments.cli.common import (
+    CliError,
+    check_planner,
+    check_task,
+    nonnegative_int,
+    positive_int,
+)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``evaluate`` to the subcommands."""
+    ev = sub.add_parser("evaluate", help="evaluate a planner on a task, write a run folder")
+    ev.add_argument("--task", required=True, help="task name")
+    ev.add_argument("--planner", required=True, help="planner name (apf, mpf-vs, ppo, ...)")
+    ev.add_argument("--model", help="PPO agent folder (safe format) or SB3 zip")
+    ev.add_argument("--trust-pickle", action="store_true", help="allow loading a raw SB3 zip")
+    ev.add_argument(
+        "--episodes", type=positive_int, default=100, help="evaluation episodes (seeds)"
+    )
+    ev.add_argument("--seed", type=nonnegative_int, default=0, help="run seed (PPO training seed)")
+    ev.add_argument(
+        "--label", default=None, help="planner part of the run folder's name (default: planner)"
+    )
+    ev.add_argument("--paper-exact", action="store_true", help="the paper-exact scene, 1 episode")
+    ev.add_argument("--point-mass", action="store_true", help="the paper's point-mass vehicle")
+    ev.add_argument("--runs", default="runs/evaluate", help="runs folder")
+    ev.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> None:
+    """Evaluate one planner on one task and write a run folder."""
+    from auvbench.envs.tasks import EVAL_SEEDS
+    from auvbench.experiments.jobs import job_spec, run_jobs
+    from auvbench.experiments.runs import check_output_dir, read_episodes
+    from auvbench.experiments.stats import wilson_interval
+
+    task = check_task(args.task)
+    check_output_dir(args.runs, "--runs")
+    planner = check_planner(args.planner)
+    params = {}
+    if planner == "ppo":
+        if not args.model:
+            raise CliError("--model is required for --planner ppo")
+        if not Path(args.model).exists():
+            raise CliError(f"model not found: {args.model}")
+        params["model"] = args.model
+        if args.trust_pickle:
+            params["trust_pickle"] = True
+    env: dict = {}
+    if args.paper_exact:
+        env["randomize"] = False
+    if args.point_mass:
+        env["max_rate"] = None
+    if args.episodes < 1 or args.episodes > len(EVAL_SEEDS):
+        raise CliError(f"--episodes must be in 1..{len(EVAL_SEEDS)}, got {args.episodes}")
+    seeds = [0] if args.paper_exact else list(EVAL_SEEDS[: args.episodes])
+    spec = job_spec(task, planner, seeds, seed=args.seed, params=params, env=env, label=args.label)
+    (folder,) = run_jobs([spec], args.runs, progress=False)
+    rows = read_episodes(Path(folder) / "episodes.csv")
+    k, n = sum(r["success"] for r in rows), len(rows)
+    lo, hi = wilson_interval(k, n)
+    print(
+        f"{task} {planner}: success {k}/{n} = {k / n:.0%} [95% CI {lo:.0%}, {hi:.0%}], "
+        f"collisions {sum(r['collision'] for r in rows)} -> {folder}"
+    )

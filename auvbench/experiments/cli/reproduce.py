@@ -1,0 +1,75 @@
+"""``auvbench reproduce``: rebuild ``results/`` (tables, figures, README block) from run folders."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from auvbench.experiments.cli.common import CliError, check_planner, check_task, positive_int
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``reproduce`` to the subcommands."""
+    rep = sub.add_parser("reproduce", help="rebuild results/ (tables, figures)")
+    rep.add_argument("--quick", action="store_true", help="small budget (minutes)")
+    rep.add_argument("--train", action="store_true", help="retrain the PPO agents first")
+    rep.add_argument(
+        "--episodes", type=positive_int, default=None, help="evaluation episodes per cell"
+    )
+    rep.add_argument("--tasks", nargs="+", help="tasks (default: the three paper tasks)")
+    rep.add_argument("--planners", nargs="+", help="methods (default: all)")
+    rep.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
+    rep.add_argument("--backend", choices=("local", "ray"), default="local", help="job backend")
+    rep.add_argument("--ray-address", default=None, help="Ray cluster address")
+    rep.add_argument("--runs", default=None, help="runs folder (default runs/, runs/quick/)")
+    rep.add_argument(
+        "--out", default=None, help="results folder (default results/, results/quick/)"
+    )
+    rep.add_argument("--models", default="models", help="committed PPO agents")
+    rep.add_argument("--readme", default=None, help="README whose results block to regenerate")
+    rep.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> None:
+    """Rebuild results/ from the run folders (running the missing jobs)."""
+    from auvbench.envs.tasks import EVAL_SEEDS
+    from auvbench.experiments.reproduce import (
+        GENERALIST,
+        METHODS,
+        PAPER_TASKS,
+        ReproduceConfig,
+        reproduce,
+    )
+    from auvbench.experiments.runs import check_output_dir
+
+    tasks = [check_task(t) for t in (args.tasks or PAPER_TASKS)]
+    planners = [p if p == GENERALIST else check_planner(p) for p in (args.planners or METHODS)]
+    if args.episodes is not None and not 1 <= args.episodes <= len(EVAL_SEEDS):
+        raise CliError(f"--episodes must be in 1..{len(EVAL_SEEDS)}, got {args.episodes}")
+    # --quick writes beside the committed full-budget results, never over them
+    out = check_output_dir(args.out or ("results/quick" if args.quick else "results"), "--out")
+    runs = check_output_dir(args.runs or ("runs/quick" if args.quick else "runs"), "--runs")
+    if args.readme and not Path(args.readme).is_file():
+        raise CliError(f"--readme {args.readme}: no such file")
+    if args.train:
+        from auvbench.agents.train import train_committed_agents
+
+        train_committed_agents(Path(args.models), tasks, quick=args.quick, retrain=True)
+    cfg = ReproduceConfig(
+        out=out,
+        runs=runs,
+        models=Path(args.models),
+        quick=args.quick,
+        episodes=args.episodes,
+        tasks=tasks,
+        planners=planners,
+        jobs=args.jobs,
+        backend=args.backend,
+        ray_address=args.ray_address,
+        readme=Path(args.readme) if args.readme else None,
+    )
+    summary = reproduce(cfg)
+    print(
+        f"reproduce: {sum(len(v) for v in summary['conditions'].values())} runs, "
+        f"{len(summary['figures'])} figures, {summary['seconds']:.0f} s -> {cfg.out}"
+    )
