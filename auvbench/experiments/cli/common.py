@@ -4,7 +4,8 @@ and the task / planner checks."""
 from __future__ import annotations
 
 import argparse
-from typing import NoReturn
+from pathlib import Path
+from typing import Any, NoReturn
 
 
 class CliError(Exception):
@@ -56,6 +57,21 @@ def check_planner(name: str) -> str:
     if name not in PLANNERS:
         raise CliError(f"unknown planner {name!r}; known: {', '.join(sorted(PLANNERS))}")
     return name
+
+
+def agent_params(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``ppo`` planner's parameters from ``--model`` and ``--trust-pickle``.
+
+    :raises CliError: no ``--model``, or nothing at its path.
+    """
+    if not args.model:
+        raise CliError("--model is required for --planner ppo")
+    if not Path(args.model).exists():
+        raise CliError(f"model not found: --model {args.model}: no such file or folder")
+    params: dict[str, Any] = {"model": args.model}
+    if args.trust_pickle:
+        params["trust_pickle"] = True
+    return params
 
 
 class Formatter(argparse.RawDescriptionHelpFormatter):

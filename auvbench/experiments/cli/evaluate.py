@@ -7,6 +7,7 @@ from pathlib import Path
 
 from auvbench.experiments.cli.common import (
     CliError,
+    agent_params,
     check_planner,
     check_task,
     nonnegative_int,
@@ -44,15 +45,7 @@ def run(args: argparse.Namespace) -> None:
     task = check_task(args.task)
     check_output_dir(args.runs, "--runs")
     planner = check_planner(args.planner)
-    params = {}
-    if planner == "ppo":
-        if not args.model:
-            raise CliError("--model is required for --planner ppo")
-        if not Path(args.model).exists():
-            raise CliError(f"model not found: {args.model}")
-        params["model"] = args.model
-        if args.trust_pickle:
-            params["trust_pickle"] = True
+    params = agent_params(args) if planner == "ppo" else {}
     env: dict = {}
     if args.paper_exact:
         env["randomize"] = False

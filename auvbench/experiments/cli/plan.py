@@ -14,7 +14,13 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from auvbench.experiments.cli.common import CliError, check_planner, check_task, nonnegative_int
+from auvbench.experiments.cli.common import (
+    CliError,
+    agent_params,
+    check_planner,
+    check_task,
+    nonnegative_int,
+)
 
 #: Labels of the paths in the picture (the keys of ``auvbench.envs.render.PATH_COLOURS``).
 LABELS = {"apf": "APF", "mpf-vs": "MPF-VS", "ppo": "PPO"}
@@ -71,13 +77,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         raise CliError(f"--obstacles must be map or sonar, got {args.obstacles!r}")
     params: dict[str, Any] = {}
     if planner_name == "ppo":
-        if not args.model:
-            raise CliError("--model is required for --planner ppo")
-        if not Path(args.model).exists():
-            raise CliError(f"--model {args.model}: no such file or folder")
-        params["model"] = args.model
-        if args.trust_pickle:
-            params["trust_pickle"] = True
+        params = agent_params(args)
     elif planner_name != "reference":
         params["obstacles"] = args.obstacles
     elif args.obstacles != "map":
