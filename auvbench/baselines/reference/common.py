@@ -2,6 +2,9 @@
 
 Everything here is batched over rows (N, ...) and calls the world model's own kernels: the
 current's ``velocity`` and the obstacles' exact :func:`~auvbench.envs.obstacles.signed_distance`.
+Travel times through the project's current fields run in the compiled kernels of
+:mod:`auvbench.baselines.reference.kernels`; :func:`segment_march` keeps the generic numpy
+form for any other field (and as the oracle the kernels are tested against).
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from auvbench.baselines.reference.kernels import field_code, march_rows, synthesis_speed
 from auvbench.envs.current import CurrentField
 from auvbench.envs.obstacles import PackedObstacles, signed_distance
 
@@ -66,13 +70,11 @@ def ground_speed(
     :param max_pitch: pitch limit, rad (``None``: unchecked).
     :return: ``(g, feasible)``; ``g = 0`` where infeasible.
     """
-    perp2 = current2 - along * along
-    root2 = speed * speed - perp2
-    ground = along + np.sqrt(np.maximum(root2, 0.0))
-    feasible = (root2 > 0.0) & (ground > 0.0)
+    ground, feasible = synthesis_speed(
+        np.asarray(along, dtype=float), np.asarray(current2, dtype=float), speed
+    )
     if max_pitch is not None:
-        limit = speed * math.sin(max_pitch) * (1.0 + 1e-12)
-        feasible &= np.abs(ground * direction_z - current_z) <= limit
+        feasible &= np.abs(ground * direction_z - current_z) <= pitch_limit(speed, max_pitch)
     return np.where(feasible, ground, 0.0), feasible
 
 
@@ -120,7 +122,32 @@ def segment_march(
         ``|v_z| - V sin(max_pitch)`` over the evaluation points, m/s (> 0: the pitch limit is
         broken; ``-inf`` when ``max_pitch`` is None).
     """
-    p0 = np.asarray(p0, dtype=float)
+    p0 = np.ascontiguousarray(p0, dtype=float)
+    p1 = np.ascontiguousarray(p1, dtype=float)
+    code = field_code(field)
+    if code is not None:
+        limit = math.inf if max_pitch is None else pitch_limit(speed, max_pitch)
+        steps = np.full(len(p0), int(n_sub), dtype=np.int64)
+        t = np.ascontiguousarray(t0, dtype=float)
+        return march_rows(p0, p1, t, steps, speed, limit, code.kind, code.uniform, code.jet)
+    return _march_generic(field, p0, p1, t0, speed, max_pitch, n_sub)
+
+
+def pitch_limit(speed: float, max_pitch: float) -> float:
+    """Largest vertical water speed ``V sin(max_pitch)``, m/s, with a round-off allowance."""
+    return speed * math.sin(max_pitch) * (1.0 + 1e-12)
+
+
+def _march_generic(
+    field: CurrentField,
+    p0: FloatArray,
+    p1: FloatArray,
+    t0: FloatArray,
+    speed: float,
+    max_pitch: float | None,
+    n_sub: int,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`segment_march` in numpy for any field with a batched ``velocity``."""
     seg = np.asarray(p1, dtype=float) - p0
     length = np.linalg.norm(seg, axis=1)
     d = seg / np.where(length > 0, length, 1.0)[:, None]
@@ -129,7 +156,7 @@ def segment_march(
     ok = np.isfinite(t_start)  # a path already infeasible upstream stays infeasible
     t = np.where(ok, t_start, 0.0)
     excess = np.full(len(p0), -np.inf)
-    limit = -np.inf if max_pitch is None else speed * math.sin(max_pitch) * (1.0 + 1e-12)
+    limit = -np.inf if max_pitch is None else pitch_limit(speed, max_pitch)
 
     def ground(points: FloatArray, times: FloatArray) -> tuple[FloatArray, BoolArray]:
         c = field.velocity(points, times)
@@ -221,6 +248,9 @@ def current_speed_bound(
 ) -> tuple[FloatArray, float]:
     """Largest current speed over ``[0, horizon]`` sampled on a coarse grid of the box.
 
+    A field the kernels know (:func:`~auvbench.baselines.reference.kernels.field_code`) is the
+    same at every depth, so one layer of the grid is sampled and repeated in z.
+
     :param field: current field.
     :param low: (3,) lower corner of the box, m.
     :param high: (3,) upper corner, m.
@@ -233,9 +263,14 @@ def current_speed_bound(
     low = np.asarray(low, dtype=float)
     shape = tuple(int(math.ceil((h - lo) / spacing)) + 1 for lo, h in zip(low, high, strict=True))
     axes = [low[a] + spacing * np.arange(shape[a]) for a in range(3)]
+    code = field_code(field)
+    if code is not None:
+        axes[2] = axes[2][:1]
     pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    velocity = field.velocity if code is None else code.velocity
     best = np.zeros(len(pts))
     for t in np.arange(0.0, horizon + time_step, time_step):
-        v = field.velocity(pts, np.full(len(pts), t))
-        np.maximum(best, np.linalg.norm(v, axis=1), out=best)
-    return best.reshape(shape), float(best.max())
+        v = velocity(pts, np.full(len(pts), t))
+        np.maximum(best, np.sqrt(np.einsum("ij,ij->i", v, v)), out=best)
+    grid = np.broadcast_to(best.reshape(shape[0], shape[1], -1), shape).copy()
+    return grid, float(best.max())

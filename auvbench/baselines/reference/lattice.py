@@ -30,6 +30,8 @@ current it is exact. Without numba, ``h`` is distance / (V + max current speed):
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -39,6 +41,7 @@ from scipy.ndimage import maximum_filter
 from scipy.optimize import linprog
 
 from auvbench.baselines.reference.common import (
+    BoolArray,
     FloatArray,
     current_speed_bound,
     directional_ground_speed,
@@ -314,90 +317,70 @@ def coarse_grids(scene: Scene, low: FloatArray, high: FloatArray, horizon: float
 if HAVE_NUMBA:
 
     @numba.njit(cache=True)
-    def _heap_push(keys, vals, size, key, val):  # pragma: no cover - compiled
-        if size == keys.shape[0]:
-            keys2 = np.empty(2 * size)
-            vals2 = np.empty(2 * size, dtype=np.int64)
-            keys2[:size] = keys
-            vals2[:size] = vals
-            keys, vals = keys2, vals2
-        i = size
-        while i > 0:
-            p = (i - 1) >> 1
-            if keys[p] <= key:
-                break
-            keys[i] = keys[p]
-            vals[i] = vals[p]
-            i = p
-        keys[i] = key
-        vals[i] = val
-        return keys, vals, size + 1
-
-    @numba.njit(cache=True)
-    def _heap_pop(keys, vals, size):  # pragma: no cover - compiled
-        key, val = keys[0], vals[0]
-        size -= 1
-        lk, lv = keys[size], vals[size]
-        i = 0
-        while True:
-            c = 2 * i + 1
-            if c >= size:
-                break
-            if c + 1 < size and keys[c + 1] < keys[c]:
-                c += 1
-            if keys[c] >= lk:
-                break
-            keys[i] = keys[c]
-            vals[i] = vals[c]
-            i = c
-        if size > 0:
-            keys[i] = lk
-            vals[i] = lv
-        return key, val, size
+    def _bucket_push(nodes, links, size, head, bucket, node):  # pragma: no cover - compiled
+        # One entry of the linked list of a bucket; the pool doubles when full.
+        if size == nodes.shape[0]:
+            nodes2 = np.empty(2 * size, dtype=np.int64)
+            links2 = np.empty(2 * size, dtype=np.int64)
+            nodes2[:size] = nodes
+            links2[:size] = links
+            nodes, links = nodes2, links2
+        nodes[size] = node
+        links[size] = head[bucket]
+        head[bucket] = size
+        return nodes, links, size + 1
 
     @numba.njit(cache=True)
     def _static_backward(
-        status: np.ndarray,
-        bound: np.ndarray,
+        h: np.ndarray,
+        inv: np.ndarray,
         phi: np.ndarray,
         flat_off: np.ndarray,
         lengths: np.ndarray,
-        speed: float,
+        width: float,
         seeds: np.ndarray,
         seed_values: np.ndarray,
         cap: float,
-    ) -> np.ndarray:  # pragma: no cover - compiled
-        # status: 0 free, 1 settled, 2 blocked or padding (the padding keeps every stencil
-        # neighbour of a free node inside the array, so there are no bounds checks).
-        n = status.shape[0]
-        h = np.full(n, np.inf)
-        keys = np.empty(1 << 16)
-        vals = np.empty(1 << 16, dtype=np.int64)
+    ) -> None:  # pragma: no cover - compiled
+        # Dial's algorithm: bucket b holds the labels in [b width, (b + 1) width); with width
+        # below every edge cost no node can improve another of its own bucket, so each bucket
+        # is final when its turn comes and is processed in any order (no heap).
+        # One array carries the whole state, so that an edge costs one memory access: h is
+        # +inf (unreached), >= 0 (tentative), -1 - value (settled), -inf (blocked or padding;
+        # the padding keeps every stencil neighbour of a free node inside the array). A label
+        # can only improve if it is >= 0, which settled and blocked nodes never are.
+        n_buckets = int(cap / width) + 2
+        head = np.full(n_buckets, -1, dtype=np.int64)
+        nodes = np.empty(1 << 16, dtype=np.int64)
+        links = np.empty(1 << 16, dtype=np.int64)
         size = 0
         for s in range(seeds.shape[0]):
-            if seed_values[s] < h[seeds[s]]:
+            if seed_values[s] < h[seeds[s]] and seed_values[s] <= cap:
                 h[seeds[s]] = seed_values[s]
-                keys, vals, size = _heap_push(keys, vals, size, seed_values[s], seeds[s])
-        while size > 0:
-            key, u, size = _heap_pop(keys, vals, size)
-            if status[u] != 0:
-                continue
-            if key > cap:
-                break
-            status[u] = 1
-            if key + phi[u] > cap:
-                continue  # settled but irrelevant: no node it leads to can matter
-            bu = bound[u]
-            for e in range(flat_off.shape[0]):
-                v = u + flat_off[e]
-                if status[v] != 0:
-                    continue
-                bv = bound[v]
-                nk = key + lengths[e] / (speed + (bv if bv > bu else bu))
-                if nk < h[v]:
-                    h[v] = nk
-                    keys, vals, size = _heap_push(keys, vals, size, nk, v)
-        return h
+                b = int(seed_values[s] / width)
+                nodes, links, size = _bucket_push(nodes, links, size, head, b, seeds[s])
+        for b in range(n_buckets):
+            entry = head[b]
+            while entry >= 0:
+                u = nodes[entry]
+                entry = links[entry]
+                key = h[u]
+                if not key >= 0.0:
+                    continue  # settled through an earlier entry
+                h[u] = -1.0 - key
+                if key + phi[u] > cap:
+                    continue  # settled but irrelevant: no node it leads to can matter
+                # u's bound covers every point within the longest edge of it, so it bounds
+                # the current along each of its edges.
+                iu = inv[u]
+                for e in range(flat_off.shape[0]):
+                    v = u + flat_off[e]
+                    nk = key + lengths[e] * iu
+                    if nk < h[v]:
+                        h[v] = nk
+                        if nk <= cap:
+                            bv = max(int(nk / width), b + 1)
+                            nodes, links, size = _bucket_push(nodes, links, size, head, bv, v)
 
 
 def heuristic(
@@ -405,8 +388,9 @@ def heuristic(
 ) -> FloatArray:
     """Consistent lower bound of the time to go from every node (see the module docstring).
 
-    Static Dijkstra backwards from the goal over the lattice, each edge costed at its length /
-    (V + the sampled current bound near it), blocked nodes left out, pitch ignored: every cost is
+    Static Dijkstra backwards from the goal over the lattice (Dial's bucket queue), each edge
+    costed at its length / (V + the sampled current bound within the longest edge of its end
+    nearer the goal), blocked nodes left out, pitch ignored: every cost is
     at most the true traversal time, so the result bounds the time to go from below. Nodes that
     cannot lie on a path arriving by ``cap`` (their bound plus distance from the start /
     (V + max current) exceeds it) are not expanded; every node left unsettled gets
@@ -439,31 +423,33 @@ def heuristic(
     # Pad by the stencil's reach so that no neighbour index leaves the array.
     pad = int(np.abs(offsets).max())
     shape = np.asarray(lat.shape)
-    pshape = shape + 2 * pad
-    status = np.full(tuple(pshape), 2, dtype=np.uint8)
+    pshape = tuple(int(v) for v in shape + 2 * pad)
     inner = tuple(slice(pad, pad + s) for s in shape)
-    status[inner] = np.where(lat.sd >= lat.margin, 0, 2).reshape(lat.shape)
-    pbound = np.zeros(tuple(pshape))
-    pbound[inner] = bound.reshape(lat.shape)
-    pphi = np.zeros(tuple(pshape))
+    state = np.full(pshape, -np.inf)
+    state[inner] = np.where(lat.sd >= lat.margin, np.inf, -np.inf).reshape(lat.shape)
+    pinv = np.zeros(pshape)
+    pinv[inner] = (1.0 / (speed + bound)).reshape(lat.shape)
+    pphi = np.zeros(pshape)
     pphi[inner] = phi.reshape(lat.shape)
     pstrides = np.array([pshape[1] * pshape[2], pshape[2], 1], dtype=np.int64)
     ijk = lat.coords(seeds) - lat.imin + pad
-    h = _static_backward(
-        status.ravel(),
-        pbound.ravel(),
+    # Bucket width: below the cheapest edge (shortest edge at the fastest bound).
+    width = float(lengths.min()) / (speed + float(bound.max(initial=0.0))) * (1.0 - 1e-9)
+    flat = state.ravel()
+    _static_backward(
+        flat,
+        pinv.ravel(),
         pphi.ravel(),
         np.ascontiguousarray(offsets @ pstrides, dtype=np.int64),
         lengths,
-        float(speed),
+        width,
         ijk @ pstrides,
         values,
         float(cap),
     )
-    settled = status.ravel() == 1
-    h = np.where(settled, h, -np.inf).reshape(tuple(pshape))[inner].ravel()
-    unsettled = ~np.isfinite(h)
-    h[unsettled] = np.maximum(cap - phi[unsettled], to_goal[unsettled])
+    coded = flat.reshape(pshape)[inner].ravel()
+    settled = (coded < 0.0) & np.isfinite(coded)
+    h = np.where(settled, -1.0 - coded, np.maximum(cap - phi, to_goal))
     return h
 
 
@@ -500,127 +486,271 @@ def search(
     :param speed: water speed V, m/s.
     :param max_pitch: pitch limit, rad.
     :param horizon: arrivals later than this are dropped, s.
-    :param h: (nodes,) consistent lower bounds of the time to go, s.
+    :param h: (nodes,) admissible lower bounds of the time to go, s.
     :param bucket: width of the batch of ``f`` values expanded together, s (default: the
         shortest edge's time at ``V`` + max current).
     :return: ``(time, node path (P,) with -1 for an off-lattice goal, arrival times (P,),
         expansions)``.
     """
-    offsets = stencil(size)
-    lengths = lat.cell * np.linalg.norm(offsets, axis=1)
-    units = offsets / np.linalg.norm(offsets, axis=1)[:, None]
-    flat_off = offsets @ lat.strides
-    shape = np.asarray(lat.shape)
-    field_ = lat.scene.current
-    packed = lat.scene.packed
-    margin = lat.margin
-    sd = lat.sd
-    goal = np.asarray(lat.scene.goal, dtype=float)
-    goal_radius = float(lengths.max())
-    off_lattice_goal = lat.goal_node < 0
-    fast = speed + lat.coarse.max_speed * BOUND_SAFETY
-    if bucket is None:
-        bucket = float(lengths.min()) / fast
-
-    n = lat.size
-    g = np.full(n, np.inf)
-    g_exp = np.full(n, np.inf)
-    parent = np.full(n, -1, dtype=np.int64)
-    in_open = np.zeros(n, dtype=bool)
-    start = int(lat.index(np.zeros((1, 3), dtype=np.int64))[0])
-    g[start] = 0.0
-    open_idx = np.array([start], dtype=np.int64)
-    in_open[start] = True
-    g_goal, goal_parent = math.inf, -1
-    expanded = 0
-
-    while open_idx.size:
-        f_open = g[open_idx] + h[open_idx]
-        fmin = float(f_open.min())
-        if fmin >= g_goal:
+    run = _Search(lat, size, speed, max_pitch, horizon, h, bucket)
+    while True:
+        batch = run.next_batch()
+        if batch is None:
             break
-        sel = f_open < fmin + bucket
-        batch = open_idx[sel]
-        open_idx = open_idx[~sel]
-        in_open[batch] = False
-        batch = batch[g[batch] < g_exp[batch]]
-        if batch.size == 0:
-            continue
-        expanded += batch.size
-        t_u = g[batch]
-        g_exp[batch] = t_u
-        p_u = lat.positions(batch)
-        c_u = field_.velocity(p_u, t_u)
-        ijk = lat.coords(batch) - lat.imin
+        if batch.size:
+            run.expand(batch)
+    return run.result()
 
-        # Stencil edges inside the lattice that could still improve their end node.
+
+class _Search:
+    """State of one forward search (:func:`search`): labels, parents and the open list."""
+
+    def __init__(
+        self,
+        lat: Lattice,
+        size: int,
+        speed: float,
+        max_pitch: float,
+        horizon: float,
+        h: FloatArray,
+        bucket: float | None,
+    ) -> None:
+        self.lat, self.speed, self.max_pitch, self.horizon, self.h = (
+            lat, speed, max_pitch, horizon, h
+        )  # fmt: skip
+        self.offsets = stencil(size)
+        norms = np.linalg.norm(self.offsets, axis=1)
+        self.lengths = lat.cell * norms
+        self.units = self.offsets / norms[:, None]
+        self.flat_off = self.offsets @ lat.strides
+        self.fast = speed + lat.coarse.max_speed * BOUND_SAFETY
+        self.bucket = float(self.lengths.min()) / self.fast if bucket is None else bucket
+        self.goal = np.asarray(lat.scene.goal, dtype=float)
+        n = lat.size
+        self.g = np.full(n, np.inf)
+        self.g_exp = np.full(n, np.inf)
+        self.parent = np.full(n, -1, dtype=np.int64)
+        self.in_open = np.zeros(n, dtype=bool)
+        start = int(lat.index(np.zeros((1, 3), dtype=np.int64))[0])
+        self.g[start] = 0.0
+        self.open_idx = np.array([start], dtype=np.int64)
+        self.in_open[start] = True
+        self.g_goal, self.goal_parent = math.inf, -1
+        self.expanded = 0
+
+    def next_batch(self) -> IntArray | None:
+        """Take the open nodes within a bucket of the smallest ``f`` (``None``: finished); the
+        batch keeps only those whose label improved since they were last expanded."""
+        if not self.open_idx.size:
+            return None
+        g, open_idx = self.g, self.open_idx
+        f_open = g[open_idx] + self.h[open_idx]
+        fmin = float(f_open.min())
+        if fmin >= self.g_goal:
+            return None
+        sel = f_open < fmin + self.bucket
+        batch = open_idx[sel]
+        self.open_idx = open_idx[~sel]
+        self.in_open[batch] = False
+        return batch[g[batch] < self.g_exp[batch]]
+
+    def expand(self, batch: IntArray) -> None:
+        """Relax every usable stencil edge out of ``batch`` and the straight edges to the goal."""
+        lat = self.lat
+        self.expanded += batch.size
+        t_u = self.g[batch]
+        self.g_exp[batch] = t_u
+        p_u = lat.positions(batch)
+        b_idx, e_idx, v = self._clear_edges(batch, t_u, p_u)
+        arrive, good = self._arrivals(t_u, p_u, b_idx, e_idx)
+        good &= (arrive <= self.horizon) & (arrive < self.g[v])
+        self._relax(v[good], arrive[good], batch[b_idx[good]])
+        if lat.goal_node < 0:
+            self._goal_edges(batch, t_u, p_u)
+        elif self.g[lat.goal_node] < self.g_goal:
+            self.g_goal = float(self.g[lat.goal_node])
+            self.goal_parent = int(self.parent[lat.goal_node])
+
+    def _clear_edges(
+        self, batch: IntArray, t_u: FloatArray, p_u: FloatArray
+    ) -> tuple[IntArray, IntArray, IntArray]:
+        """Stencil edges inside the lattice that could still improve their end node and keep
+        the margin: ``(row in batch, stencil index, end node)``."""
+        lat, offsets, margin, sd = self.lat, self.offsets, self.lat.margin, self.lat.sd
+        ijk = lat.coords(batch) - lat.imin
         inside = np.ones((batch.size, offsets.shape[0]), dtype=bool)
         for a in range(3):
             ia = ijk[:, a, None] + offsets[None, :, a]
-            inside &= (ia >= 0) & (ia < shape[a])
-        v_all = batch[:, None] + flat_off[None, :]
-        v_all = np.where(inside, v_all, 0)
-        useful = inside & (t_u[:, None] + lengths[None, :] / fast < g[v_all])
+            inside &= (ia >= 0) & (ia < lat.shape[a])
+        v_all = np.where(inside, batch[:, None] + self.flat_off[None, :], 0)
+        useful = inside & (t_u[:, None] + self.lengths[None, :] / self.fast < self.g[v_all])
         b_idx, e_idx = np.nonzero(useful)
         v = v_all[b_idx, e_idx]
-        sd_v, ell = sd[v], lengths[e_idx]
+        sd_v = sd[v]
         ok = sd_v >= margin
-        sure = sd[batch[b_idx]] + sd_v >= 2.0 * margin + ell
-        unsure = ok & ~sure
+        # 1-Lipschitz distance: both ends far enough from every obstacle clear the edge.
+        unsure = ok & (sd[batch[b_idx]] + sd_v < 2.0 * margin + self.lengths[e_idx])
         if unsure.any():
             k = np.flatnonzero(unsure)
-            ok[k] = segments_clear(packed, p_u[b_idx[k]], lat.positions(v[k]), margin)
-        b_idx, e_idx, v, ell = b_idx[ok], e_idx[ok], v[ok], ell[ok]
+            ok[k] = segments_clear(lat.scene.packed, p_u[b_idx[k]], lat.positions(v[k]), margin)
+        return b_idx[ok], e_idx[ok], v[ok]
 
-        # Edge time: explicit midpoint rule in time, the current at the node shared by its edges.
-        along0 = (c_u @ units.T)[b_idx, e_idx]
+    def _arrivals(
+        self, t_u: FloatArray, p_u: FloatArray, b_idx: IntArray, e_idx: IntArray
+    ) -> tuple[FloatArray, BoolArray]:
+        """Edge arrival times: the explicit midpoint rule in time, the current at the node
+        shared by its edges; ``(arrival, feasible)``."""
+        field_, speed, max_pitch = self.lat.scene.current, self.speed, self.max_pitch
+        c_u = field_.velocity(p_u, t_u)
+        ell, d = self.lengths[e_idx], self.units[e_idx]
+        along0 = (c_u @ self.units.T)[b_idx, e_idx]
         c2 = np.einsum("ij,ij->i", c_u, c_u)[b_idx]
-        dz = units[e_idx, 2]
-        g0, f0 = ground_speed(along0, c2, c_u[b_idx, 2], dz, speed, max_pitch)
+        g0, f0 = ground_speed(along0, c2, c_u[b_idx, 2], d[:, 2], speed, max_pitch)
         t0 = t_u[b_idx]
         tm = t0 + 0.5 * ell / np.where(f0, g0, 1.0)
-        d = units[e_idx]
         c_m = field_.velocity(p_u[b_idx] + 0.5 * ell[:, None] * d, tm)
         along_m = np.einsum("ij,ij->i", c_m, d)
         c2m = np.einsum("ij,ij->i", c_m, c_m)
-        gm, fm = ground_speed(along_m, c2m, c_m[:, 2], dz, speed, max_pitch)
-        arrive = t0 + ell / np.where(fm, gm, 1.0)
-        good = f0 & fm & (arrive <= horizon) & (arrive < g[v])
-        v, arrive, src = v[good], arrive[good], batch[b_idx[good]]
-        if v.size:
-            old = g[v].copy()
-            np.minimum.at(g, v, arrive)
-            win = (arrive == g[v]) & (arrive < old)
-            parent[v[win]] = src[win]
-            improved = np.unique(v[win])
-            fresh = improved[~in_open[improved]]
-            in_open[fresh] = True
-            open_idx = np.concatenate([open_idx, fresh])
+        gm, fm = ground_speed(along_m, c2m, c_m[:, 2], d[:, 2], speed, max_pitch)
+        return t0 + ell / np.where(fm, gm, 1.0), f0 & fm
 
-        # Straight edges from nodes near an off-lattice goal.
-        if off_lattice_goal:
-            near = np.linalg.norm(p_u - goal, axis=1) <= goal_radius
-            if near.any():
-                k = np.flatnonzero(near)
-                ends = np.tile(goal, (k.size, 1))
-                tt = segment_time(field_, p_u[k], ends, t_u[k], speed, max_pitch, 1)
-                clear = segments_clear(packed, p_u[k], ends, margin)
-                arr = np.where(clear, t_u[k] + tt, np.inf)
-                j = int(np.argmin(arr))
-                if arr[j] < g_goal and arr[j] <= horizon:
-                    g_goal, goal_parent = float(arr[j]), int(batch[k[j]])
-        elif g[lat.goal_node] < g_goal:
-            g_goal, goal_parent = float(g[lat.goal_node]), int(parent[lat.goal_node])
+    def _relax(self, v: IntArray, arrive: FloatArray, src: IntArray) -> None:
+        """Lower the labels of ``v`` to ``arrive`` where better and open the improved nodes."""
+        if not v.size:
+            return
+        g = self.g
+        old = g[v].copy()
+        np.minimum.at(g, v, arrive)
+        win = (arrive == g[v]) & (arrive < old)
+        self.parent[v[win]] = src[win]
+        improved = np.unique(v[win])
+        fresh = improved[~self.in_open[improved]]
+        self.in_open[fresh] = True
+        self.open_idx = np.concatenate([self.open_idx, fresh])
 
-    if not math.isfinite(g_goal):
-        return math.inf, np.zeros(0, dtype=np.int64), np.zeros(0), expanded
-    nodes = [lat.goal_node] if not off_lattice_goal else [-1]
-    u = goal_parent
-    while u >= 0:
-        nodes.append(u)
-        u = int(parent[u])
-    nodes.reverse()
-    idx = np.asarray(nodes, dtype=np.int64)
-    times = np.where(idx >= 0, g[np.maximum(idx, 0)], g_goal)
-    times[-1] = g_goal
-    return g_goal, idx, times, expanded
+    def _goal_edges(self, batch: IntArray, t_u: FloatArray, p_u: FloatArray) -> None:
+        """Straight edges to an off-lattice goal from the nodes within the longest edge."""
+        near = np.linalg.norm(p_u - self.goal, axis=1) <= float(self.lengths.max())
+        if not near.any():
+            return
+        scene = self.lat.scene
+        k = np.flatnonzero(near)
+        ends = np.tile(self.goal, (k.size, 1))
+        tt = segment_time(scene.current, p_u[k], ends, t_u[k], self.speed, self.max_pitch, 1)
+        clear = segments_clear(scene.packed, p_u[k], ends, self.lat.margin)
+        arr = np.where(clear, t_u[k] + tt, np.inf)
+        j = int(np.argmin(arr))
+        if arr[j] < self.g_goal and arr[j] <= self.horizon:
+            self.g_goal, self.goal_parent = float(arr[j]), int(batch[k[j]])
+
+    def result(self) -> tuple[float, IntArray, FloatArray, int]:
+        """``(time, node path, arrival times, expansions)`` as :func:`search` returns them."""
+        if not math.isfinite(self.g_goal):
+            return math.inf, np.zeros(0, dtype=np.int64), np.zeros(0), self.expanded
+        nodes = [self.lat.goal_node]
+        u = self.goal_parent
+        while u >= 0:
+            nodes.append(u)
+            u = int(self.parent[u])
+        nodes.reverse()
+        idx = np.asarray(nodes, dtype=np.int64)
+        times = np.where(idx >= 0, self.g[np.maximum(idx, 0)], self.g_goal)
+        times[-1] = self.g_goal
+        return self.g_goal, idx, times, self.expanded
+
+
+# --------------------------------------------------------------------------------------------
+# Every variant of a scene
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class LatticeRecord:
+    """One lattice variant of a reference run."""
+
+    cell: float
+    """Cell size, m."""
+    stencil: int
+    """Edge directions (26 or 98)."""
+    time: float
+    """Earliest arrival on the lattice, s (``inf``: unreachable)."""
+    expanded: int
+    """Node expansions."""
+    nodes: int
+    """Lattice nodes."""
+    seconds: float
+    """Wall-clock time of this variant (search; the first stencil of a cell also carries the
+    cell's clearances and heuristic), s."""
+
+
+@dataclass
+class LatticeRun:
+    """Every lattice variant of one scene (:func:`search_lattices`)."""
+
+    records: list[LatticeRecord]
+    """Variants, coarse cells first, larger stencils first within a cell."""
+    paths: dict[float, FloatArray]
+    """Per cell, the fastest variant's path from start to goal, (P, 3) m (reached cells only)."""
+    max_current_speed: float
+    """Largest sampled current speed over the domain and the horizon, m/s."""
+
+
+def search_lattices(
+    scene: Scene,
+    low: FloatArray,
+    high: FloatArray,
+    cells: Sequence[float],
+    stencils: Sequence[int],
+    speed: float,
+    max_pitch: float,
+    margin: float,
+    horizon: float,
+) -> LatticeRun:
+    """Search every (cell, stencil) lattice of a scene, sharing what the variants have in common.
+
+    One heuristic per cell, computed for the largest stencil, serves every stencil of that
+    cell: a smaller stencil's edges are a subset of the 98-stencil's (and its reach, over which
+    the current bound is dilated, is shorter), so its static cost to go is no smaller and the
+    heuristic stays a lower bound. Coarse cells come first; the heuristic of a finer cell stops
+    expanding at 1.02 times the coarser cell's time, which only limits where it is tight (it
+    stays admissible, see :func:`heuristic`).
+
+    :param scene: the scene.
+    :param low: (3,) lower corner of the domain box, m.
+    :param high: (3,) upper corner, m.
+    :param cells: cell sizes, m.
+    :param stencils: stencils, each 26 or 98.
+    :param speed: water speed V, m/s.
+    :param max_pitch: pitch limit, rad.
+    :param margin: clearance margin, m.
+    :param horizon: arrivals later than this are dropped, s.
+    :return: the records and the fastest path of each cell.
+    """
+    coarse = coarse_grids(scene, low, high, horizon)
+    sizes = sorted({int(s) for s in stencils}, reverse=True)
+    records: list[LatticeRecord] = []
+    paths: dict[float, FloatArray] = {}
+    cap = horizon
+    for cell in sorted({float(c) for c in cells}, reverse=True):
+        t0 = time.perf_counter()
+        lattice = Lattice(scene, low, high, cell, margin, coarse)
+        offsets = stencil(sizes[0])
+        reach = cell * float(np.linalg.norm(offsets, axis=1).max())
+        h = heuristic(lattice, offsets, speed, cap, reach)
+        setup = time.perf_counter() - t0
+        best = math.inf
+        for size in sizes:
+            t0 = time.perf_counter()
+            t_goal, idx, _, expanded = search(lattice, size, speed, max_pitch, horizon, h)
+            seconds = time.perf_counter() - t0 + setup
+            records.append(LatticeRecord(cell, size, t_goal, expanded, lattice.size, seconds))
+            setup = 0.0
+            if t_goal < best:
+                best = t_goal
+                pos = lattice.positions(np.maximum(idx, 0))
+                pos[idx < 0] = scene.goal
+                paths[cell] = pos
+        top = records[-len(sizes)].time
+        if math.isfinite(top):
+            cap = min(horizon, 1.02 * top)
+    return LatticeRun(records, paths, coarse.max_speed)

@@ -13,15 +13,22 @@ import numpy as np
 
 from auvbench.baselines.base import Planner
 from auvbench.baselines.reference import lattice as lat_mod
-from auvbench.baselines.reference.common import FloatArray
+from auvbench.baselines.reference.common import BoolArray, FloatArray
 from auvbench.baselines.reference.lattice import LatticeRecord
-from auvbench.baselines.reference.refine import follow_action, refine_path, simulate
+from auvbench.baselines.reference.refine import (
+    Refinement,
+    Replay,
+    follow_action,
+    optimise_all,
+    refine_path,
+    simulate,
+)
 from auvbench.envs.obstacles import signed_distance
 from auvbench.envs.rollout import VehicleTruth
 from auvbench.envs.tasks import Scene, Task
 
 #: Version of the result format and of the algorithm (a cache keyed on it stays valid).
-REFERENCE_VERSION = 1
+REFERENCE_VERSION = 2
 #: Worst-case relative excess of a stencil's path length over the straight line in still water
 #: (:func:`auvbench.baselines.reference.lattice.stencil_bias` over 4000 directions).
 STILL_WATER_BIAS = {26: 0.1281, 98: 0.0494}
@@ -36,8 +43,9 @@ class ReferenceResult:
 
     ``time`` is the reference ("physical limit"): the travel time of the refined path flown by
     the point-mass vehicle through the env's physics core, a feasible time and so an upper bound
-    on the optimum. The lattice times at each cell size and stencil show how far the discrete
-    search is from it.
+    on the optimum. For a task with a turn-rate limit the path is also one the task's vehicle
+    flies without collision wherever a candidate does (``rate_limited``, ``path_margin``). The
+    lattice times at each cell size and stencil show how far the discrete search is from it.
     """
 
     task: str
@@ -47,7 +55,8 @@ class ReferenceResult:
     speed: float
     """Water speed V, m/s."""
     margin: float
-    """Clearance margin kept from every obstacle, m."""
+    """Clearance margin of the lattices and the optimiser, m (the path keeps
+    ``path_margin``)."""
     time: float
     """The reference: refined path's time through the env's integrator (point mass), s."""
     success: bool
@@ -73,7 +82,11 @@ class ReferenceResult:
     remaining_error: float
     """``max(0, 1 - lower_estimate / time)``: the stated remaining error of the reference."""
     rate_limited: dict[str, float | bool] | None = None
-    """Replay with the task's rate-limited vehicle (time, success, collision, min_clearance)."""
+    """Replay of the path with the task's rate-limited vehicle (time, success, collision,
+    min_clearance); ``None`` for a point-mass task."""
+    path_margin: float | None = None
+    """Clearance margin the path keeps, m: ``margin``, or more where the rate-limited vehicle
+    flew none of the candidates with it (see :data:`RATE_MARGINS`)."""
     seconds: dict[str, float] = field(default_factory=dict)
     """Wall-clock seconds per stage."""
     config: dict[str, Any] = field(default_factory=dict)
@@ -181,66 +194,131 @@ def reference_time(
     )
     seconds.update(refined.seconds)
     t0 = time.perf_counter()
-    flight = _fly(task, scene, refined.candidates)
+    cap = float(0.5 * ends.min())
+    flights, pick = _fly(task, scene, refined, margin, cap, (low, high), spacing)
     seconds["replay"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - t_all
-    lower, remaining = _stated_error(run.records, flight.time)
+    point = flights.outcome(pick, flights.point)
+    ok = point["success"] and not point["collision"]
+    ref_time = point["time"] if ok else math.inf
+    lower, remaining = _stated_error(run.records, ref_time)
     return ReferenceResult(
         task=task.name,
         start=scene.start,
         goal=scene.goal,
         speed=task.speed,
         margin=margin,
-        time=flight.time,
-        success=flight.success,
-        min_clearance=flight.min_clearance,
-        path_time=refined.zermelo[flight.pick],
+        time=ref_time,
+        success=ok,
+        min_clearance=point["min_clearance"],
+        path_time=flights.zermelo[pick],
         shortcut_time=refined.shortcut_time,
         lattice=run.records,
-        waypoints=[tuple(map(float, w)) for w in refined.candidates[flight.pick]],
+        waypoints=[tuple(map(float, w)) for w in flights.paths[pick]],
         max_current_speed=run.max_current_speed,
         fifo=bool(task.speed > run.max_current_speed),
         lower_estimate=lower,
         remaining_error=remaining,
-        rate_limited=flight.rate_limited,
+        rate_limited=flights.outcome(pick, flights.rate) if flights.rate else None,
+        path_margin=flights.margins[pick],
         seconds=seconds,
         config=config,
     )
 
 
 @dataclass
-class _Flight:
-    """The candidate chosen by the replays (:func:`_fly`)."""
+class _Flights:
+    """Candidate paths and their replays through the env's physics core (:func:`_fly`)."""
 
-    pick: int
-    time: float
-    success: bool
-    min_clearance: float
-    rate_limited: dict[str, float | bool] | None
+    paths: list[FloatArray]
+    zermelo: list[float]
+    margins: list[float]
+    """Clearance margin each path keeps, m."""
+    point: list[Replay]
+    """Replays by the point-mass vehicle (``max_rate=None``), one batch per round."""
+    rate: list[Replay]
+    """Replays by the task's rate-limited vehicle (empty without ``max_rate``)."""
+
+    def add(self, task: Task, scene: Scene, paths: list[FloatArray], zermelo: list[float],
+            margin: float) -> None:  # fmt: skip
+        """Fly ``paths`` (one batch per vehicle) and keep them."""
+        self.paths += paths
+        self.zermelo += zermelo
+        self.margins += [margin] * len(paths)
+        self.point.append(simulate(task.replace(max_rate=None), scene, paths))
+        if task.max_rate is not None:
+            self.rate.append(simulate(task, scene, paths))
+
+    def flown(self, replays: list[Replay]) -> BoolArray:
+        """Which candidates the vehicle of ``replays`` flew to the goal without collision."""
+        return np.concatenate([r.success & ~r.collision for r in replays])
+
+    def flyable(self) -> BoolArray:
+        """Candidates both vehicles fly, with a point-mass time within :data:`RATE_TOLERANCE`
+        of the fastest point-mass success (all point-mass successes without a rate limit)."""
+        times = np.concatenate([r.time for r in self.point])
+        ok = self.flown(self.point)
+        if not self.rate:
+            return ok
+        best = np.min(np.where(ok, times, np.inf))
+        return ok & self.flown(self.rate) & (times <= best * (1.0 + RATE_TOLERANCE))
+
+    def pick(self) -> int:
+        """The fastest :meth:`flyable` candidate, else the fastest point-mass success."""
+        times = np.concatenate([r.time for r in self.point])
+        ok = self.flyable()
+        if not ok.any():
+            ok = self.flown(self.point)
+        return int(np.argmin(np.where(ok, times, np.inf)))
+
+    def outcome(self, i: int, replays: list[Replay]) -> dict[str, float | bool]:
+        """Time, success, collision and smallest clearance of candidate ``i``'s replay."""
+        field_ = {k: np.concatenate([getattr(r, k) for r in replays]) for k in OUTCOME}
+        return {k: (bool if k in ("success", "collision") else float)(v[i])
+                for k, v in field_.items()}  # fmt: skip
 
 
-def _fly(task: Task, scene: Scene, candidates: list[FloatArray]) -> _Flight:
-    """Fly every candidate through the env's physics core; the fastest success is the
-    reference (the optimised path unless its replay is slower or fails)."""
-    replay = simulate(task.replace(max_rate=None), scene, candidates)
-    ok = replay.success & ~replay.collision
-    pick = int(np.argmin(np.where(ok, replay.time, np.inf)))
-    rate = None
-    if task.max_rate is not None:
-        r = simulate(task, scene, [candidates[pick]])
-        rate = {
-            "time": float(r.time[0]),
-            "success": bool(r.success[0]),
-            "collision": bool(r.collision[0]),
-            "min_clearance": float(r.min_clearance[0]),
-        }
-    return _Flight(
-        pick,
-        float(replay.time[pick]) if ok[pick] else math.inf,
-        bool(ok[pick]),
-        float(replay.min_clearance[pick]),
-        rate,
-    )
+#: The replay outcomes a result reports.
+OUTCOME = ("time", "success", "collision", "min_clearance")
+#: Extra clearance margins, m, tried in turn when no candidate flies under the task's turn-rate
+#: limit: the optimiser's start paths are re-optimised keeping ``margin + extra`` (capped like
+#: the margin) and flown again.
+RATE_MARGINS = (0.3, 0.6, 1.0)
+#: A candidate the rate-limited vehicle flies is preferred to the fastest point-mass path only
+#: if its point-mass time is within this fraction of it (below every stated remaining error).
+RATE_TOLERANCE = 0.01
+
+
+def _fly(
+    task: Task,
+    scene: Scene,
+    refined: Refinement,
+    margin: float,
+    cap: float,
+    bounds: tuple[FloatArray, FloatArray],
+    spacing: float,
+) -> tuple[_Flights, int]:
+    """Fly every candidate through the env's physics core, by the point mass and, for a task
+    with a turn-rate limit, by the task's vehicle; where that vehicle flies none of them, add
+    candidates with a larger margin (:data:`RATE_MARGINS`). Returns the flights and the pick.
+
+    :param cap: largest margin (half the start's and the goal's clearance), m.
+    :param bounds: the domain box ``(low, high)``, m.
+    """
+    flights = _Flights([], [], [], [], [])
+    flights.add(task, scene, refined.candidates, refined.zermelo, margin)
+    for extra in RATE_MARGINS if flights.rate else ():
+        if flights.flyable().any():
+            break
+        wider = min(margin + extra, cap)
+        if wider <= max(flights.margins):
+            break
+        paths, times = optimise_all(
+            scene, refined.starts, task.speed, task.max_pitch, wider, *bounds, spacing
+        )
+        if paths:
+            flights.add(task, scene, paths, times, wider)
+    return flights, flights.pick()
 
 
 def _stated_error(records: list[LatticeRecord], ref_time: float) -> tuple[float, float]:

@@ -21,6 +21,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,10 +30,12 @@ from scipy.optimize import minimize
 from auvbench.baselines.reference.common import (
     BoolArray,
     FloatArray,
+    pitch_limit,
     segment_march,
     segment_time,
     segments_clear,
 )
+from auvbench.baselines.reference.kernels import field_code, march_paths
 from auvbench.baselines.steering import steering_action
 from auvbench.baselines.velocity_synthesis import velocity_synthesis
 from auvbench.envs.current import CurrentField
@@ -181,6 +184,9 @@ def path_time(
 ) -> tuple[FloatArray, FloatArray]:
     """Zermelo travel time of C polylines with W waypoints each, departing at t = 0.
 
+    One call of the compiled :func:`~auvbench.baselines.reference.kernels.march_paths` for the
+    project's current fields, a loop of :func:`segment_march` over the segments otherwise.
+
     :param field: current field.
     :param waypoints: (C, W, 3), m.
     :param speed: water speed V, m/s.
@@ -190,6 +196,12 @@ def path_time(
         (``inf`` where synthesis is infeasible), and each segment's largest pitch-limit excess
         (see :func:`~auvbench.baselines.reference.common.segment_march`; feasible where <= 0).
     """
+    code = field_code(field)
+    if code is not None:
+        limit = math.inf if max_pitch is None else pitch_limit(speed, max_pitch)
+        steps = np.asarray(n_sub, dtype=np.int64)
+        wps = np.ascontiguousarray(waypoints, dtype=float)
+        return march_paths(wps, steps, speed, limit, code.kind, code.uniform, code.jet)
     c, w = waypoints.shape[:2]
     t = np.zeros(c)
     excess = np.empty((c, w - 1))
@@ -361,6 +373,83 @@ def optimise(
         penalty.level += PENALTY_BUFFER
         pitch_weight *= 10.0
     return best, best_time, evals
+
+
+@dataclass
+class Refinement:
+    """The candidate paths of stage 2 (:func:`refine_path`), each to be flown."""
+
+    candidates: list[FloatArray]
+    """Waypoint paths from start to goal, (W_i, 3) m: the shortcut path first, then the
+    optimised ones."""
+    zermelo: list[float]
+    """Zermelo time of each candidate (the optimiser's objective), s."""
+    starts: list[FloatArray]
+    """The optimiser's start paths (the shortcut path, and the spirals where built)."""
+    shortcut_time: float
+    """Zermelo time of the shortcut path, s."""
+    seconds: dict[str, float]
+    """Wall-clock seconds of the shortcuts and of the optimisation."""
+
+
+def refine_path(
+    scene: Scene,
+    path: FloatArray,
+    speed: float,
+    max_pitch: float,
+    margin: float,
+    low: FloatArray,
+    high: FloatArray,
+    spacing: float,
+) -> Refinement:
+    """Shortcut a lattice path and optimise it (and, where the pitch limit blocks shortcuts, the
+    pitch-free shortcut bent into spirals both ways).
+
+    :param scene: the scene.
+    :param path: (P, 3) lattice path from start to goal, m.
+    :param speed: water speed V, m/s.
+    :param max_pitch: pitch limit, rad.
+    :param margin: clearance margin, m.
+    :param low: (3,) lower corner of the domain box, m.
+    :param high: (3,) upper corner, m.
+    :param spacing: largest segment of the optimised polylines, m.
+    :return: the candidates.
+    """
+    t0 = time.perf_counter()
+    wps, wtimes = shortcut(scene, path, speed, max_pitch, margin)
+    starts = [wps]
+    # Where the pitch limit blocks shortcuts (a steep descent can only zigzag on the lattice),
+    # also optimise from the shortcut path that ignores it; the optimiser enforces the limit.
+    relaxed, _ = shortcut(scene, path, speed, None, margin)
+    if len(relaxed) < len(wps):
+        starts += [bow(relaxed, max_pitch, spacing, side) for side in (1.0, -1.0)]
+    seconds = {"shortcut": time.perf_counter() - t0}
+    t0 = time.perf_counter()
+    paths, times = optimise_all(scene, starts, speed, max_pitch, margin, low, high, spacing)
+    seconds["optimise"] = time.perf_counter() - t0
+    zermelo = [float(wtimes[-1]), *times]
+    return Refinement([wps, *paths], zermelo, starts, float(wtimes[-1]), seconds)
+
+
+def optimise_all(
+    scene: Scene,
+    starts: list[FloatArray],
+    speed: float,
+    max_pitch: float,
+    margin: float,
+    low: FloatArray,
+    high: FloatArray,
+    spacing: float,
+) -> tuple[list[FloatArray], list[float]]:
+    """:func:`optimise` from each start; the results that pass the exact tests and their
+    Zermelo times."""
+    paths, times = [], []
+    for start in starts:
+        x, t_x, _ = optimise(scene, start, speed, max_pitch, margin, low, high, spacing)
+        if math.isfinite(t_x):
+            paths.append(x)
+            times.append(t_x)
+    return paths, times
 
 
 # --------------------------------------------------------------------------------------------
