@@ -37,7 +37,7 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import maximum_filter
+from scipy.ndimage import distance_transform_edt, maximum_filter
 from scipy.optimize import linprog
 
 from auvbench.baselines.reference.common import (
@@ -205,6 +205,25 @@ class Lattice:
         on = np.allclose(goal_ijk, np.round(goal_ijk), rtol=0.0, atol=1e-9)
         self.goal_node = self.index(np.round(goal_ijk).astype(np.int64)[None])[0] if on else -1
         self.sd = self._clearances()
+
+    def keep_near(self, path: FloatArray, radius: float) -> None:
+        """Block every node farther than ``radius`` from the polyline ``path`` (a tube search).
+
+        The distance is taken to the nodes nearest to the polyline's points (sampled every half
+        cell; a Euclidean distance transform), so the tube is ``radius`` to within a cell.
+        """
+        path = np.asarray(path, dtype=float)
+        seg = np.diff(path, axis=0)
+        n = np.maximum(1, np.ceil(np.linalg.norm(seg, axis=1) / (0.5 * self.cell))).astype(int)
+        steps = zip(path[:-1], seg, n, strict=True)
+        pieces = [a + (np.arange(1, k + 1) / k)[:, None] * d for a, d, k in steps]
+        pts = np.concatenate([path[:1], *pieces])
+        ijk = np.rint((pts - self.origin) / self.cell).astype(np.int64) - self.imin
+        ijk = ijk[np.all((ijk >= 0) & (ijk < np.asarray(self.shape)), axis=1)]
+        away = np.ones(self.shape, dtype=bool)
+        away[tuple(ijk.T)] = False
+        inside = distance_transform_edt(away).ravel() * self.cell <= radius
+        self.sd = np.where(inside, self.sd, -np.inf)
 
     def index(self, ijk: IntArray) -> IntArray:
         """Flat node index of lattice coordinates (N, 3) (relative to the start)."""
@@ -586,12 +605,11 @@ class _Search:
         useful = inside & (t_u[:, None] + self.lengths[None, :] / self.fast < self.g[v_all])
         b_idx, e_idx = np.nonzero(useful)
         v = v_all[b_idx, e_idx]
-        sd_v = sd[v]
-        ok = sd_v >= margin
+        ok = sd[v] >= margin
         # 1-Lipschitz distance: both ends far enough from every obstacle clear the edge.
-        unsure = ok & (sd[batch[b_idx]] + sd_v < 2.0 * margin + self.lengths[e_idx])
-        if unsure.any():
-            k = np.flatnonzero(unsure)
+        k = np.flatnonzero(ok)
+        k = k[sd[batch[b_idx[k]]] + sd[v[k]] < 2.0 * margin + self.lengths[e_idx[k]]]
+        if k.size:
             ok[k] = segments_clear(lat.scene.packed, p_u[b_idx[k]], lat.positions(v[k]), margin)
         return b_idx[ok], e_idx[ok], v[ok]
 
@@ -693,6 +711,17 @@ class LatticeRun:
     """Per cell, the fastest variant's path from start to goal, (P, 3) m (reached cells only)."""
     max_current_speed: float
     """Largest sampled current speed over the domain and the horizon, m/s."""
+    tube: LatticeRecord | None = None
+    """The tube lattice (half the finest cell, within ``tube`` of its path; largest stencil);
+    ``None`` when not searched."""
+    path: FloatArray | None = None
+    """The path stage 2 refines: the faster of the finest cell's and the tube's (``None``:
+    the finest cell is unreachable)."""
+
+
+#: Radius of the tube around the finest lattice's path where a lattice of half its cell is
+#: searched for the path to refine, m.
+TUBE_RADIUS = 2.0
 
 
 def search_lattices(
@@ -705,15 +734,19 @@ def search_lattices(
     max_pitch: float,
     margin: float,
     horizon: float,
+    tube: float | None = TUBE_RADIUS,
 ) -> LatticeRun:
-    """Search every (cell, stencil) lattice of a scene, sharing what the variants have in common.
+    """Search every (cell, stencil) lattice of a scene, then a finer lattice in a tube.
 
     One heuristic per cell, computed for the largest stencil, serves every stencil of that
     cell: a smaller stencil's edges are a subset of the 98-stencil's (and its reach, over which
     the current bound is dilated, is shorter), so its static cost to go is no smaller and the
     heuristic stays a lower bound. Coarse cells come first; the heuristic of a finer cell stops
     expanding at 1.02 times the coarser cell's time, which only limits where it is tight (it
-    stays admissible, see :func:`heuristic`).
+    stays admissible, see :func:`heuristic`). Last, a lattice of half the finest cell, its
+    nodes limited to within ``tube`` of the finest cell's path, is searched with the largest
+    stencil: a path as good as the finer lattice's for a fraction of its cost (its time bounds
+    that lattice's from above), to start the refinement from.
 
     :param scene: the scene.
     :param low: (3,) lower corner of the domain box, m.
@@ -724,33 +757,61 @@ def search_lattices(
     :param max_pitch: pitch limit, rad.
     :param margin: clearance margin, m.
     :param horizon: arrivals later than this are dropped, s.
-    :return: the records and the fastest path of each cell.
+    :param tube: radius of the tube, m (``None``: no tube lattice).
+    :return: the records and paths.
     """
     coarse = coarse_grids(scene, low, high, horizon)
     sizes = sorted({int(s) for s in stencils}, reverse=True)
-    records: list[LatticeRecord] = []
-    paths: dict[float, FloatArray] = {}
+    run = LatticeRun([], {}, coarse.max_speed)
     cap = horizon
     for cell in sorted({float(c) for c in cells}, reverse=True):
-        t0 = time.perf_counter()
         lattice = Lattice(scene, low, high, cell, margin, coarse)
-        offsets = stencil(sizes[0])
-        reach = cell * float(np.linalg.norm(offsets, axis=1).max())
-        h = heuristic(lattice, offsets, speed, cap, reach)
-        setup = time.perf_counter() - t0
-        best = math.inf
-        for size in sizes:
-            t0 = time.perf_counter()
-            t_goal, idx, _, expanded = search(lattice, size, speed, max_pitch, horizon, h)
-            seconds = time.perf_counter() - t0 + setup
-            records.append(LatticeRecord(cell, size, t_goal, expanded, lattice.size, seconds))
-            setup = 0.0
-            if t_goal < best:
-                best = t_goal
-                pos = lattice.positions(np.maximum(idx, 0))
-                pos[idx < 0] = scene.goal
-                paths[cell] = pos
-        top = records[-len(sizes)].time
-        if math.isfinite(top):
-            cap = min(horizon, 1.02 * top)
-    return LatticeRun(records, paths, coarse.max_speed)
+        found, path = _search_cell(lattice, sizes, speed, max_pitch, horizon, cap)
+        run.records += found
+        if path is not None:
+            run.paths[cell] = path
+            cap = min(horizon, 1.02 * found[0].time)
+    finest = min(float(c) for c in cells)
+    if finest not in run.paths:
+        return run
+    run.path = run.paths[finest]
+    if tube is not None:
+        axis = run.paths[finest]
+        box = (np.maximum(axis.min(0) - tube, low), np.minimum(axis.max(0) + tube, high))
+        lattice = Lattice(scene, *box, 0.5 * finest, margin, coarse)
+        lattice.keep_near(axis, tube)
+        (run.tube,), path = _search_cell(lattice, sizes[:1], speed, max_pitch, horizon, cap)
+        run.tube.nodes = int(np.count_nonzero(np.isfinite(lattice.sd)))
+        best = min(r.time for r in run.records if r.cell == finest)
+        if path is not None and run.tube.time < best:
+            run.path = path
+    return run
+
+
+def _search_cell(
+    lattice: Lattice,
+    sizes: list[int],
+    speed: float,
+    max_pitch: float,
+    horizon: float,
+    cap: float,
+) -> tuple[list[LatticeRecord], FloatArray | None]:
+    """Search one lattice with each stencil of ``sizes`` (largest first, whose heuristic all
+    share); returns the records and the fastest path (``None``: unreachable)."""
+    t0 = time.perf_counter()
+    offsets = stencil(sizes[0])
+    reach = lattice.cell * float(np.linalg.norm(offsets, axis=1).max())
+    h = heuristic(lattice, offsets, speed, cap, reach)
+    setup = time.perf_counter() - t0
+    records, best, path = [], math.inf, None
+    for size in sizes:
+        t0 = time.perf_counter()
+        t_goal, idx, _, expanded = search(lattice, size, speed, max_pitch, horizon, h)
+        seconds = time.perf_counter() - t0 + setup
+        records.append(LatticeRecord(lattice.cell, size, t_goal, expanded, lattice.size, seconds))
+        setup = 0.0
+        if t_goal < best:
+            best = t_goal
+            path = lattice.positions(np.maximum(idx, 0))
+            path[idx < 0] = lattice.scene.goal
+    return records, path

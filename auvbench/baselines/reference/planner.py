@@ -13,16 +13,10 @@ import numpy as np
 
 from auvbench.baselines.base import Planner
 from auvbench.baselines.reference import lattice as lat_mod
-from auvbench.baselines.reference.common import BoolArray, FloatArray
+from auvbench.baselines.reference.common import FloatArray
+from auvbench.baselines.reference.flight import fly
 from auvbench.baselines.reference.lattice import LatticeRecord
-from auvbench.baselines.reference.refine import (
-    Refinement,
-    Replay,
-    follow_action,
-    optimise_all,
-    refine_path,
-    simulate,
-)
+from auvbench.baselines.reference.refine import follow_action, refine_path
 from auvbench.envs.obstacles import signed_distance
 from auvbench.envs.rollout import VehicleTruth
 from auvbench.envs.tasks import Scene, Task
@@ -33,7 +27,7 @@ REFERENCE_VERSION = 2
 #: (:func:`auvbench.baselines.reference.lattice.stencil_bias` over 4000 directions).
 STILL_WATER_BIAS = {26: 0.1281, 98: 0.0494}
 #: Default lattice cell sizes, m, and stencils of :func:`reference_time`.
-DEFAULT_CELLS = (1.0, 0.5)
+DEFAULT_CELLS = (2.0, 1.0)
 DEFAULT_STENCILS = (26, 98)
 
 
@@ -68,7 +62,7 @@ class ReferenceResult:
     shortcut_time: float
     """Zermelo time after line-of-sight shortcutting of the finest lattice path, s."""
     lattice: list[LatticeRecord]
-    """Lattice variants, coarse to fine."""
+    """Lattice variants, coarse to fine (exact searches of the whole domain)."""
     waypoints: list[tuple[float, float, float]]
     """Refined path from start to goal, m."""
     max_current_speed: float
@@ -76,17 +70,21 @@ class ReferenceResult:
     fifo: bool
     """Vehicle faster than the current everywhere (label setting exact on each lattice)."""
     lower_estimate: float
-    """Lattice time of the finest cell and largest stencil / (1 + that stencil's still-water
-    worst-case excess), s: an estimate of the optimum from below, not a proof (in a current or
-    near the pitch limit a stencil's excess can be larger)."""
+    """Smallest lattice time of the largest stencil on the finest cell and the tube / (1 + that
+    stencil's still-water worst-case excess), s: an estimate of the optimum from below, not a
+    proof (in a current or near the pitch limit a stencil's excess can be larger)."""
     remaining_error: float
     """``max(0, 1 - lower_estimate / time)``: the stated remaining error of the reference."""
     rate_limited: dict[str, float | bool] | None = None
     """Replay of the path with the task's rate-limited vehicle (time, success, collision,
     min_clearance); ``None`` for a point-mass task."""
+    tube: LatticeRecord | None = None
+    """The lattice of half the finest cell searched within ``config["tube"]`` of the finest
+    lattice's path (its time bounds that lattice's from above; ``nodes`` counts the tube's);
+    ``None`` without one."""
     path_margin: float | None = None
     """Clearance margin the path keeps, m: ``margin``, or more where the rate-limited vehicle
-    flew none of the candidates with it (see :data:`RATE_MARGINS`)."""
+    flew none of the candidates with it (:mod:`auvbench.baselines.reference.flight`)."""
     seconds: dict[str, float] = field(default_factory=dict)
     """Wall-clock seconds per stage."""
     config: dict[str, Any] = field(default_factory=dict)
@@ -123,6 +121,8 @@ class ReferenceResult:
 
         d = dict(data)
         d["lattice"] = [LatticeRecord(**{**r, "time": num(r["time"])}) for r in data["lattice"]]
+        if d.get("tube") is not None:
+            d["tube"] = LatticeRecord(**{**d["tube"], "time": num(d["tube"]["time"])})
         for key in ("time", "path_time", "shortcut_time", "lower_estimate", "min_clearance"):
             d[key] = num(d[key])
         d["start"] = tuple(d["start"])
@@ -146,6 +146,7 @@ def reference_time(
     stencils: Sequence[int] = DEFAULT_STENCILS,
     margin: float = 0.1,
     spacing: float = 1.5,
+    tube: float | None = lat_mod.TUBE_RADIUS,
 ) -> ReferenceResult:
     """The time-optimal reference of one scene: lattice search, then refinement (SPEC 6).
 
@@ -161,6 +162,8 @@ def reference_time(
     :param margin: clearance margin, m (capped at half the start's and the goal's clearance).
     :param spacing: the shortcut path is split into segments no longer than this before the
         waypoint optimisation, m.
+    :param tube: radius of the tube around the finest lattice's path where a lattice of half
+        its cell is searched for the path to refine, m (``None``: refine the finest lattice's).
     :return: the result.
     :raises ValueError: a task with non-zero heave (the reference assumes w = 0).
     """
@@ -173,6 +176,7 @@ def reference_time(
         "stencils": [int(s) for s in stencils],
         "margin": float(margin),
         "spacing": float(spacing),
+        "tube": None if tube is None else float(tube),
     }
     t_all = time.perf_counter()
     low, high = np.asarray(task.domain_low), np.asarray(task.domain_high)
@@ -180,28 +184,23 @@ def reference_time(
     margin = float(min(margin, 0.5 * ends.min()))
     run = lat_mod.search_lattices(
         scene, low, high, cells, stencils, task.speed, task.max_pitch, margin,
-        task.episode_time_limit(scene),
+        task.episode_time_limit(scene), tube,
     )  # fmt: skip
     seconds = {"lattice": time.perf_counter() - t_all}
-    finest = min(float(c) for c in cells)
-    if finest not in run.paths:
+    if run.path is None:
         failed = _failed(task, scene, margin, run)
         failed.seconds = {**seconds, "total": time.perf_counter() - t_all}
         failed.config = config
         return failed
-    refined = refine_path(
-        scene, run.paths[finest], task.speed, task.max_pitch, margin, low, high, spacing
-    )
+    refined = refine_path(scene, run.path, task.speed, task.max_pitch, margin, low, high, spacing)
     seconds.update(refined.seconds)
     t0 = time.perf_counter()
     cap = float(0.5 * ends.min())
-    flights, pick = _fly(task, scene, refined, margin, cap, (low, high), spacing)
+    flights, pick = fly(task, scene, refined, margin, cap, (low, high), spacing)
     seconds["replay"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - t_all
-    point = flights.outcome(pick, flights.point)
-    ok = point["success"] and not point["collision"]
-    ref_time = point["time"] if ok else math.inf
-    lower, remaining = _stated_error(run.records, ref_time)
+    ref_time = flights.point_time(pick)
+    lower, remaining = _stated_error(run, ref_time)
     return ReferenceResult(
         task=task.name,
         start=scene.start,
@@ -209,11 +208,12 @@ def reference_time(
         speed=task.speed,
         margin=margin,
         time=ref_time,
-        success=ok,
-        min_clearance=point["min_clearance"],
+        success=math.isfinite(ref_time),
+        min_clearance=float(flights.outcome(pick, flights.point)["min_clearance"]),
         path_time=flights.zermelo[pick],
         shortcut_time=refined.shortcut_time,
         lattice=run.records,
+        tube=run.tube,
         waypoints=[tuple(map(float, w)) for w in flights.paths[pick]],
         max_current_speed=run.max_current_speed,
         fifo=bool(task.speed > run.max_current_speed),
@@ -226,107 +226,15 @@ def reference_time(
     )
 
 
-@dataclass
-class _Flights:
-    """Candidate paths and their replays through the env's physics core (:func:`_fly`)."""
-
-    paths: list[FloatArray]
-    zermelo: list[float]
-    margins: list[float]
-    """Clearance margin each path keeps, m."""
-    point: list[Replay]
-    """Replays by the point-mass vehicle (``max_rate=None``), one batch per round."""
-    rate: list[Replay]
-    """Replays by the task's rate-limited vehicle (empty without ``max_rate``)."""
-
-    def add(self, task: Task, scene: Scene, paths: list[FloatArray], zermelo: list[float],
-            margin: float) -> None:  # fmt: skip
-        """Fly ``paths`` (one batch per vehicle) and keep them."""
-        self.paths += paths
-        self.zermelo += zermelo
-        self.margins += [margin] * len(paths)
-        self.point.append(simulate(task.replace(max_rate=None), scene, paths))
-        if task.max_rate is not None:
-            self.rate.append(simulate(task, scene, paths))
-
-    def flown(self, replays: list[Replay]) -> BoolArray:
-        """Which candidates the vehicle of ``replays`` flew to the goal without collision."""
-        return np.concatenate([r.success & ~r.collision for r in replays])
-
-    def flyable(self) -> BoolArray:
-        """Candidates both vehicles fly, with a point-mass time within :data:`RATE_TOLERANCE`
-        of the fastest point-mass success (all point-mass successes without a rate limit)."""
-        times = np.concatenate([r.time for r in self.point])
-        ok = self.flown(self.point)
-        if not self.rate:
-            return ok
-        best = np.min(np.where(ok, times, np.inf))
-        return ok & self.flown(self.rate) & (times <= best * (1.0 + RATE_TOLERANCE))
-
-    def pick(self) -> int:
-        """The fastest :meth:`flyable` candidate, else the fastest point-mass success."""
-        times = np.concatenate([r.time for r in self.point])
-        ok = self.flyable()
-        if not ok.any():
-            ok = self.flown(self.point)
-        return int(np.argmin(np.where(ok, times, np.inf)))
-
-    def outcome(self, i: int, replays: list[Replay]) -> dict[str, float | bool]:
-        """Time, success, collision and smallest clearance of candidate ``i``'s replay."""
-        field_ = {k: np.concatenate([getattr(r, k) for r in replays]) for k in OUTCOME}
-        return {k: (bool if k in ("success", "collision") else float)(v[i])
-                for k, v in field_.items()}  # fmt: skip
-
-
-#: The replay outcomes a result reports.
-OUTCOME = ("time", "success", "collision", "min_clearance")
-#: Extra clearance margins, m, tried in turn when no candidate flies under the task's turn-rate
-#: limit: the optimiser's start paths are re-optimised keeping ``margin + extra`` (capped like
-#: the margin) and flown again.
-RATE_MARGINS = (0.3, 0.6, 1.0)
-#: A candidate the rate-limited vehicle flies is preferred to the fastest point-mass path only
-#: if its point-mass time is within this fraction of it (below every stated remaining error).
-RATE_TOLERANCE = 0.01
-
-
-def _fly(
-    task: Task,
-    scene: Scene,
-    refined: Refinement,
-    margin: float,
-    cap: float,
-    bounds: tuple[FloatArray, FloatArray],
-    spacing: float,
-) -> tuple[_Flights, int]:
-    """Fly every candidate through the env's physics core, by the point mass and, for a task
-    with a turn-rate limit, by the task's vehicle; where that vehicle flies none of them, add
-    candidates with a larger margin (:data:`RATE_MARGINS`). Returns the flights and the pick.
-
-    :param cap: largest margin (half the start's and the goal's clearance), m.
-    :param bounds: the domain box ``(low, high)``, m.
-    """
-    flights = _Flights([], [], [], [], [])
-    flights.add(task, scene, refined.candidates, refined.zermelo, margin)
-    for extra in RATE_MARGINS if flights.rate else ():
-        if flights.flyable().any():
-            break
-        wider = min(margin + extra, cap)
-        if wider <= max(flights.margins):
-            break
-        paths, times = optimise_all(
-            scene, refined.starts, task.speed, task.max_pitch, wider, *bounds, spacing
-        )
-        if paths:
-            flights.add(task, scene, paths, times, wider)
-    return flights, flights.pick()
-
-
-def _stated_error(records: list[LatticeRecord], ref_time: float) -> tuple[float, float]:
-    """``(lower_estimate, remaining_error)``: the finest cell's largest stencil, discounted by
-    that stencil's still-water worst case, and ``max(0, 1 - lower / time)``."""
-    finest = min(r.cell for r in records)
-    top = max((r for r in records if r.cell == finest), key=lambda r: r.stencil)
-    lower = top.time / (1.0 + STILL_WATER_BIAS[top.stencil])
+def _stated_error(run: lat_mod.LatticeRun, ref_time: float) -> tuple[float, float]:
+    """``(lower_estimate, remaining_error)``: the smallest time of the largest stencil on the
+    finest cell and the tube, discounted by that stencil's still-water worst case, and
+    ``max(0, 1 - lower / time)``."""
+    finest = min(r.cell for r in run.records)
+    size = max(r.stencil for r in run.records)
+    tops = [r for r in run.records if r.cell == finest and r.stencil == size]
+    best = min(r.time for r in tops + ([run.tube] if run.tube is not None else []))
+    lower = best / (1.0 + STILL_WATER_BIAS[size])
     remaining = max(0.0, 1.0 - lower / ref_time) if math.isfinite(ref_time) else 1.0
     return float(lower), float(remaining)
 
@@ -372,7 +280,7 @@ class ReferencePlanner(Planner):
     name = "reference"
 
     def __init__(self, result: ReferenceResult | None = None, **config: Any) -> None:
-        unknown = sorted(set(config) - {"cells", "stencils", "margin", "spacing"})
+        unknown = sorted(set(config) - {"cells", "stencils", "margin", "spacing", "tube"})
         if unknown:
             raise TypeError(f"unknown ReferencePlanner argument(s) {unknown}")
         self.result = result
