@@ -133,6 +133,32 @@ def segment_march(
     return _march_generic(field, p0, p1, t0, speed, max_pitch, n_sub)
 
 
+def segment_march_rows(
+    field: CurrentField,
+    p0: FloatArray,
+    p1: FloatArray,
+    t0: FloatArray,
+    speed: float,
+    max_pitch: float | None,
+    n_sub: NDArray[np.int64],
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`segment_march` with substeps per row ``n_sub`` (N,)."""
+    code = field_code(field)
+    if code is not None:
+        limit = math.inf if max_pitch is None else pitch_limit(speed, max_pitch)
+        p0, p1 = np.ascontiguousarray(p0, dtype=float), np.ascontiguousarray(p1, dtype=float)
+        t = np.ascontiguousarray(t0, dtype=float)
+        steps = np.ascontiguousarray(n_sub, dtype=np.int64)
+        return march_rows(p0, p1, t, steps, speed, limit, code.kind, code.uniform, code.jet)
+    tau, excess = np.empty(len(p0)), np.empty(len(p0))
+    for k in np.unique(n_sub):
+        rows = np.flatnonzero(n_sub == k)
+        tau[rows], excess[rows] = _march_generic(
+            field, p0[rows], p1[rows], t0[rows], speed, max_pitch, int(k)
+        )
+    return tau, excess
+
+
 def pitch_limit(speed: float, max_pitch: float) -> float:
     """Largest vertical water speed ``V sin(max_pitch)``, m/s, with a round-off allowance."""
     return speed * math.sin(max_pitch) * (1.0 + 1e-12)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from auvbench.baselines.velocity_synthesis import synthesize
 from auvbench.envs._backend import dual
 from auvbench.envs.current import (
     CurrentField,
@@ -184,7 +185,7 @@ def march_paths(
     uniform: FloatArray,
     jet: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
-    """Travel times of C polylines with W waypoints each, departing at t = 0 (one call).
+    """Travel of C polylines with W waypoints each, departing at t = 0 (one call).
 
     :param waypoints: (C, W, 3), m.
     :param n_sub: (W - 1,) substeps per segment.
@@ -193,16 +194,44 @@ def march_paths(
     :param kind: :attr:`FieldCode.kind`.
     :param uniform: :attr:`FieldCode.uniform`.
     :param jet: :attr:`FieldCode.jet`.
-    :return: ``(times (C,), pitch excess (C, W - 1))`` as :func:`march_rows` gives per segment.
+    :return: ``(arrival times (C, W), pitch excess (C, W - 1))``: the time at each waypoint
+        (0 at the first) and each segment's excess, as :func:`march_rows` gives them.
     """
     c = waypoints.shape[0]
     w = waypoints.shape[1]
-    t = np.zeros(c)
+    arrivals = np.zeros((c, w))
     excess = np.empty((c, w - 1))
     for k in range(w - 1):
         a = np.ascontiguousarray(waypoints[:, k])
         b = np.ascontiguousarray(waypoints[:, k + 1])
+        t = np.ascontiguousarray(arrivals[:, k])
         tau, e = march_rows(a, b, t, np.full(c, n_sub[k]), speed, limit, kind, uniform, jet)
         excess[:, k] = e
-        t = t + tau
-    return t, excess
+        arrivals[:, k + 1] = t + tau
+    return arrivals, excess
+
+
+@dual
+def synthesize_rows(
+    direction: FloatArray, current: FloatArray, speed: float
+) -> tuple[FloatArray, BoolArray]:
+    """Velocity synthesis, eq. (6)-(7), of N rows in one call: the baselines' one
+    :func:`~auvbench.baselines.velocity_synthesis.synthesize`, row by row, on the normalised
+    directions (what :func:`~auvbench.baselines.velocity_synthesis.velocity_synthesis` does,
+    without its checks: the callers' directions are finite and non-zero).
+
+    :param direction: (N, 3) desired ground directions.
+    :param current: (N, 3) currents, m/s.
+    :param speed: water speed V, m/s.
+    :return: ``(water velocities (N, 3), feasible (N,))``.
+    """
+    n = direction.shape[0]
+    norms = np.sqrt((direction * direction).sum(axis=1))
+    out = np.empty((n, 3))
+    ok = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        u = direction[i] / norms[i]
+        c = current[i]
+        vx, vy, vz, f = synthesize(u[0], u[1], u[2], c[0], c[1], c[2], speed)
+        out[i, 0], out[i, 1], out[i, 2], ok[i] = vx, vy, vz, f
+    return out, ok

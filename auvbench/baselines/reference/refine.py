@@ -4,13 +4,12 @@
    waypoint it jumps to the farthest later lattice node that a straight, clear segment reaches
    no later than the lattice path did (with FIFO travel times the rest of the path then arrives
    no later either), so the time never grows.
-2. :func:`optimise` moves the waypoints of the densified polyline to minimise its Zermelo travel
-   time (:func:`~auvbench.baselines.reference.common.segment_time`, the midpoint rule of the
-   env's integrator in its continuous form) under the clearance and pitch constraints, with
-   L-BFGS-B on batched finite differences and quadratic penalties on the exact signed distance
-   and on the pitch excess; the result is accepted only if every segment then passes the exact
-   tests, otherwise the shortcut path is kept. :func:`bow` gives it a start it can leave where
-   the pitch limit blocks every shortcut (descents steeper than the limit).
+2. :func:`~auvbench.baselines.reference.optimise.optimise` moves the waypoints of the densified
+   polyline to minimise its Zermelo travel time under the clearance and pitch constraints (see
+   :mod:`auvbench.baselines.reference.optimise`); the result is accepted only if every segment
+   then passes the exact tests, otherwise the shortcut path is kept. :func:`bow` gives it a
+   start it can leave where the pitch limit blocks every shortcut (descents steeper than the
+   limit). :func:`refine_path` runs both and returns the candidates.
 3. :func:`simulate` flies waypoint paths through the environment's own physics core
    (:class:`~auvbench.envs.physics.Batch`, i.e. :func:`~auvbench.envs.kinematics.integrate` and
    the swept goal and collision tests) with the same steering law that
@@ -25,39 +24,25 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
+from numpy.typing import NDArray
 
 from auvbench.baselines.reference.common import (
     BoolArray,
     FloatArray,
-    pitch_limit,
-    segment_march,
     segment_time,
     segments_clear,
 )
-from auvbench.baselines.reference.kernels import field_code, march_paths
+from auvbench.baselines.reference.kernels import synthesize_rows
+from auvbench.baselines.reference.optimise import SUBSTEP, optimise_all
 from auvbench.baselines.steering import steering_action
-from auvbench.baselines.velocity_synthesis import velocity_synthesis
+from auvbench.envs._backend import dual
 from auvbench.envs.current import CurrentField
-from auvbench.envs.obstacles import PackedObstacles, signed_distance
 from auvbench.envs.physics import Batch
 from auvbench.envs.sonar import Sonar
 from auvbench.envs.tasks import Scene, Task
 
 #: A waypoint is passed when the vehicle is within this distance of it, m (or past its plane).
 SWITCH_RADIUS = 1e-3
-#: Substep of the travel-time integration of the optimiser and the shortcuts, m.
-SUBSTEP = 0.25
-#: Current variation along a segment below which one substep integrates it, m/s.
-UNIFORM_CURRENT = 0.01
-#: Weight of the optimiser's pitch-limit penalty, s / (m/s)^2.
-PITCH_WEIGHT = 1e3
-#: The pitch penalty acts above ``(sin(max_pitch) - PITCH_BUFFER) V`` of vertical water speed.
-PITCH_BUFFER = 1e-3
-#: Spacing of the clearance samples of the optimiser's penalty, m.
-PENALTY_SPACING = 0.05
-#: The penalty acts below margin + this buffer, so that the optimum passes the exact test, m.
-PENALTY_BUFFER = 3e-3
 
 
 def shortcut(
@@ -112,16 +97,6 @@ def shortcut(
     return path[keep], np.asarray(t_keep)
 
 
-def densify(waypoints: FloatArray, spacing: float) -> FloatArray:
-    """Split every segment into equal pieces no longer than ``spacing``."""
-    out = [waypoints[:1]]
-    for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
-        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
-        s = np.arange(1, n + 1)[:, None] / n
-        out.append(a + s * (b - a))
-    return np.concatenate(out, axis=0)
-
-
 def bow(waypoints: FloatArray, max_pitch: float, spacing: float, side: float) -> FloatArray:
     """Densify a polyline and turn its too-steep segments into flyable circular-arc spirals.
 
@@ -173,206 +148,6 @@ def bow(waypoints: FloatArray, max_pitch: float, spacing: float, side: float) ->
         xy[-1] = b[:2]
         out.append(np.column_stack([xy, a[2] + s * d[2]]))
     return np.concatenate(out, axis=0)
-
-
-def path_time(
-    field: CurrentField,
-    waypoints: FloatArray,
-    speed: float,
-    max_pitch: float,
-    n_sub: np.ndarray,
-) -> tuple[FloatArray, FloatArray]:
-    """Zermelo travel time of C polylines with W waypoints each, departing at t = 0.
-
-    One call of the compiled :func:`~auvbench.baselines.reference.kernels.march_paths` for the
-    project's current fields, a loop of :func:`segment_march` over the segments otherwise.
-
-    :param field: current field.
-    :param waypoints: (C, W, 3), m.
-    :param speed: water speed V, m/s.
-    :param max_pitch: pitch limit, rad.
-    :param n_sub: (W - 1,) substeps per segment.
-    :return: ``(times (C,), pitch excess (C, W - 1))``: times as if pitch were unlimited
-        (``inf`` where synthesis is infeasible), and each segment's largest pitch-limit excess
-        (see :func:`~auvbench.baselines.reference.common.segment_march`; feasible where <= 0).
-    """
-    code = field_code(field)
-    if code is not None:
-        limit = math.inf if max_pitch is None else pitch_limit(speed, max_pitch)
-        steps = np.asarray(n_sub, dtype=np.int64)
-        wps = np.ascontiguousarray(waypoints, dtype=float)
-        return march_paths(wps, steps, speed, limit, code.kind, code.uniform, code.jet)
-    c, w = waypoints.shape[:2]
-    t = np.zeros(c)
-    excess = np.empty((c, w - 1))
-    for k in range(w - 1):
-        tau, excess[:, k] = segment_march(
-            field, waypoints[:, k], waypoints[:, k + 1], t, speed, max_pitch, int(n_sub[k])
-        )
-        t = t + tau
-    return t, excess
-
-
-def feasible_time(
-    field: CurrentField, waypoints: FloatArray, speed: float, max_pitch: float, n_sub: np.ndarray
-) -> float:
-    """Zermelo time of one polyline (W, 3) with the pitch limit enforced (``inf`` if broken)."""
-    t, excess = path_time(field, waypoints[None], speed, max_pitch, n_sub)
-    return float(t[0]) if np.all(excess <= 0.0) else math.inf
-
-
-def substeps(field: CurrentField, waypoints: FloatArray, speed: float) -> np.ndarray:
-    """Substeps per segment for :func:`path_time`: one where the current is uniform along the
-    segment over its nominal travel (within ``UNIFORM_CURRENT`` m/s), else ``SUBSTEP`` long.
-
-    :param field: current field.
-    :param waypoints: (W, 3) polyline, m.
-    :param speed: water speed V, m/s (for the nominal times).
-    :return: (W - 1,) int substeps.
-    """
-    seg = np.diff(waypoints, axis=0)
-    length = np.linalg.norm(seg, axis=1)
-    t_start = np.concatenate([[0.0], np.cumsum(length)[:-1]]) / speed
-    s = np.linspace(0.0, 1.0, 6)
-    pts = waypoints[:-1, None, :] + s[None, :, None] * seg[:, None, :]
-    ts = t_start[:, None] + s[None, :] * (length / speed)[:, None]
-    c = field.velocity(pts.reshape(-1, 3), ts.ravel()).reshape(len(seg), len(s), 3)
-    spread = np.linalg.norm(c - c[:, :1], axis=2).max(axis=1)
-    fine = np.maximum(1, np.ceil(length / SUBSTEP)).astype(np.int64)
-    return np.where(spread < UNIFORM_CURRENT, 1, fine)
-
-
-@dataclass
-class _Penalty:
-    """Quadratic clearance penalty on fixed sample points of each segment."""
-
-    packed: PackedObstacles
-    level: float
-    weight: float
-    s: FloatArray  # (K,) parameters of the samples along their segment
-    seg: np.ndarray  # (K,) segment of each sample
-
-    def __call__(self, x: FloatArray) -> tuple[float, FloatArray]:
-        a, b = x[self.seg], x[self.seg + 1]
-        p = a + self.s[:, None] * (b - a)
-        viol = self.level - signed_distance(self.packed, p)
-        grad = np.zeros_like(x)
-        bad = viol > 0
-        if not bad.any():
-            return 0.0, grad
-        pb, vb = p[bad], viol[bad]
-        eps = 1e-6
-        steps = np.concatenate([np.eye(3), -np.eye(3)]) * eps
-        sd = signed_distance(self.packed, (pb[:, None, :] + steps[None]).reshape(-1, 3))
-        sd = sd.reshape(len(pb), 6)
-        nabla = (sd[:, :3] - sd[:, 3:]) / (2 * eps)
-        gp = (-2.0 * self.weight * vb)[:, None] * nabla  # d penalty / d point
-        sb, kb = self.s[bad], self.seg[bad]
-        np.add.at(grad, kb, (1.0 - sb)[:, None] * gp)
-        np.add.at(grad, kb + 1, sb[:, None] * gp)
-        return float(self.weight * np.sum(vb * vb)), grad
-
-
-def optimise(
-    scene: Scene,
-    waypoints: FloatArray,
-    speed: float,
-    max_pitch: float,
-    margin: float,
-    low: FloatArray,
-    high: FloatArray,
-    spacing: float = 1.5,
-    max_iter: int = 60,
-) -> tuple[FloatArray, float, int]:
-    """Minimise the Zermelo time of the polyline over its interior waypoints, keeping clearance.
-
-    :param scene: the scene.
-    :param waypoints: (W, 3) waypoints from start to goal (e.g. the shortcut path), m.
-    :param speed: water speed V, m/s.
-    :param max_pitch: pitch limit, rad.
-    :param margin: clearance margin, m.
-    :param low: (3,) lower corner of the domain box, m.
-    :param high: (3,) upper corner, m.
-    :param spacing: the path is first split into segments no longer than this, m.
-    :param max_iter: L-BFGS-B iterations per round.
-    :return: ``(waypoints, Zermelo time, evaluations)``; the input path when nothing better
-        passes the exact clearance and pitch tests (its time ``inf`` if it fails them itself).
-    """
-    x0 = densify(np.asarray(waypoints, dtype=float), spacing)
-    w = len(x0)
-    lengths = np.linalg.norm(np.diff(x0, axis=0), axis=1)
-    field_ = scene.current
-    n_sub = substeps(field_, x0, speed)
-    has_obstacles = scene.packed.num_spheres + scene.packed.num_boxes > 0
-
-    def clear(x: FloatArray) -> bool:
-        return not has_obstacles or bool(
-            np.all(segments_clear(scene.packed, x[:-1], x[1:], margin))
-        )
-
-    base_time = feasible_time(field_, x0, speed, max_pitch, n_sub) if clear(x0) else math.inf
-    if w <= 2:
-        return x0, base_time, 1
-    n_s = np.maximum(2, np.ceil(lengths / PENALTY_SPACING)).astype(np.int64)
-    seg = np.repeat(np.arange(w - 1), n_s)
-    s = np.concatenate([(np.arange(k) + 0.5) / k for k in n_s])
-    penalty = _Penalty(scene.packed, margin + PENALTY_BUFFER, 1e3, s, seg)
-    eps = 1e-6
-    nv = 3 * (w - 2)
-    steps = np.eye(nv) * eps
-    evals = 0
-    lo = np.tile(np.asarray(low, dtype=float) + 1e-6, w - 2)
-    hi = np.tile(np.asarray(high, dtype=float) - 1e-6, w - 2)
-
-    def full(v: FloatArray) -> FloatArray:
-        x = x0.copy()
-        x[1:-1] = v.reshape(-1, 3)
-        return x
-
-    def fun(v: FloatArray) -> tuple[float, FloatArray]:
-        nonlocal evals
-        evals += 1
-        cands = np.concatenate([v[None], v[None] + steps], axis=0)
-        xs = np.broadcast_to(x0, (len(cands), w, 3)).copy()
-        xs[:, 1:-1] = cands.reshape(len(cands), w - 2, 3)
-        t, excess = path_time(field_, xs, speed, max_pitch, n_sub)
-        # The pitch limit enters as a smooth penalty, aimed a little inside the limit.
-        over = np.maximum(excess + PITCH_BUFFER * speed, 0.0)
-        t = t + pitch_weight * np.sum(over * over, axis=1)
-        if not np.isfinite(t[0]):
-            return 1e6, np.zeros(nv)
-        grad = np.where(np.isfinite(t[1:]), (t[1:] - t[0]) / eps, 0.0)
-        val = float(t[0])
-        if has_obstacles:
-            pv, pg = penalty(xs[0])
-            val += pv
-            grad = grad + pg[1:-1].ravel()
-        return val, grad
-
-    best, best_time = x0, base_time
-    pitch_weight = PITCH_WEIGHT
-    v = x0[1:-1].ravel()
-    for _ in range(3):
-        n_sub = substeps(field_, full(v), speed)
-        res = minimize(
-            fun,
-            v,
-            jac=True,
-            method="L-BFGS-B",
-            bounds=list(zip(lo, hi, strict=True)),
-            options={"maxiter": max_iter, "maxfun": 2 * max_iter, "ftol": 1e-12, "gtol": 1e-7},
-        )
-        v = res.x
-        x = full(v)
-        t = feasible_time(field_, x, speed, max_pitch, n_sub)
-        if math.isfinite(t) and clear(x):
-            if t < best_time:
-                best, best_time = x, t
-            break
-        penalty.weight *= 10.0
-        penalty.level += PENALTY_BUFFER
-        pitch_weight *= 10.0
-    return best, best_time, evals
 
 
 @dataclass
@@ -437,60 +212,50 @@ def refine_path(
     return Refinement(paths, times, starts, sources, float(wtimes[-1]), seconds)
 
 
-def optimise_all(
-    scene: Scene,
-    starts: list[FloatArray],
-    speed: float,
-    max_pitch: float,
-    margin: float,
-    low: FloatArray,
-    high: FloatArray,
-    spacing: float,
-) -> tuple[list[FloatArray], list[float]]:
-    """:func:`optimise` from each start; the results that pass the exact tests and their
-    Zermelo times."""
-    paths, times = [], []
-    for start in starts:
-        x, t_x, _ = optimise(scene, start, speed, max_pitch, margin, low, high, spacing)
-        if math.isfinite(t_x):
-            paths.append(x)
-            times.append(t_x)
-    return paths, times
-
-
 # --------------------------------------------------------------------------------------------
 # Following a waypoint path in the environment
 # --------------------------------------------------------------------------------------------
 
 
-def advance_targets(position: FloatArray, waypoints: FloatArray, target: np.ndarray) -> np.ndarray:
-    """Move each vehicle's target waypoint on once it is passed.
+@dual
+def aim_rows(
+    state: FloatArray, waypoints: FloatArray, target: NDArray[np.int64]
+) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Move each vehicle's target waypoint on once it is passed, and aim at it.
 
     Waypoint k is passed when the vehicle is within ``SWITCH_RADIUS`` of it or beyond the plane
     through it perpendicular to the segment that leads to it; the last waypoint (the goal) is
-    never passed.
+    never passed. The aim points from the vehicle to its target; on the waypoint itself (only
+    ever the goal, once the episode is over) along the segment; where that is zero too
+    (coincident waypoints) along the vehicle's heading, so it is never zero.
 
-    :param position: (N, 3) vehicle positions, m.
-    :param waypoints: (N, W, 3) or (W, 3) waypoints, m.
+    :param state: (N, 5) true states.
+    :param waypoints: (N, W, 3) waypoints, m.
     :param target: (N,) current target indices (>= 1).
-    :return: (N,) new target indices.
+    :return: ``(unit aim directions (N, 3), new target indices (N,))``.
     """
-    wp = np.broadcast_to(waypoints, (len(position), *np.shape(waypoints)[-2:]))
-    last = wp.shape[1] - 1
+    n, last = state.shape[0], waypoints.shape[1] - 1
+    out = np.empty((n, 3))
     target = target.copy()
-    rows = np.arange(len(position))
-    for _ in range(last):
-        k = target
-        q = wp[rows, k]
-        u = q - wp[rows, k - 1]
-        passed = (np.einsum("ij,ij->i", position - q, u) >= 0.0) | (
-            np.linalg.norm(position - q, axis=1) <= SWITCH_RADIUS
-        )
-        move = passed & (k < last)
-        if not move.any():
-            break
-        target = np.where(move, k + 1, k)
-    return target
+    for i in range(n):
+        p = state[i, :3]
+        k = target[i]
+        while k < last:
+            rel, u = p - waypoints[i, k], waypoints[i, k] - waypoints[i, k - 1]
+            if (rel * u).sum() < 0.0 and np.sqrt((rel * rel).sum()) > SWITCH_RADIUS:
+                break
+            k += 1
+        target[i] = k
+        aim = waypoints[i, k] - p
+        if not np.sqrt((aim * aim).sum()) > 1e-12:
+            aim = waypoints[i, k] - waypoints[i, k - 1]
+        if not np.sqrt((aim * aim).sum()) > 1e-12:
+            ct = np.cos(state[i, 3])
+            aim = np.array(
+                [np.cos(state[i, 4]) * ct, np.sin(state[i, 4]) * ct, -np.sin(state[i, 3])]
+            )
+        out[i] = aim / np.sqrt((aim * aim).sum())
+    return out, target
 
 
 def follow_action(
@@ -504,11 +269,11 @@ def follow_action(
 ) -> tuple[np.ndarray, np.ndarray, BoolArray]:
     """The reference's steering: aim at the target waypoint with velocity synthesis.
 
-    The desired ground direction points from the vehicle to its target waypoint; velocity
-    synthesis (eq. 6-7, the baselines' shared
-    :func:`~auvbench.baselines.velocity_synthesis.velocity_synthesis`, with its best effort when
-    infeasible) turns it into the water-relative direction; the shared steering law turns that
-    into the action (clipping the pitch to the limit). The reference knows the field in
+    The desired ground direction points from the vehicle to its target waypoint
+    (:func:`aim_rows`); velocity synthesis (eq. 6-7, the baselines' shared
+    :func:`~auvbench.baselines.velocity_synthesis.synthesize` row by row, with its best effort
+    when infeasible) turns it into the water-relative direction; the shared steering law turns
+    that into the action (clipping the pitch to the limit). The reference knows the field in
     advance, so with ``field`` and ``time`` it synthesises against the current where the env's
     integrator will take it, at the step's predicted midpoint (two fixed-point passes), rather
     than against the current measured at the vehicle: in the jet's strong gradients that keeps
@@ -523,27 +288,17 @@ def follow_action(
     :param time: (N,) episode times, s (with ``field``).
     :return: ``(action (N, 2) float32, new targets (N,), synthesis feasible (N,))``.
     """
+    state = np.ascontiguousarray(state, dtype=float)
+    current = np.ascontiguousarray(current, dtype=float)
     pos = state[:, :3]
-    target = advance_targets(pos, waypoints, target)
     wp = np.broadcast_to(waypoints, (len(pos), *np.shape(waypoints)[-2:]))
-    rows = np.arange(len(pos))
-    aim = wp[rows, target] - pos
-    # On the waypoint itself (only ever the goal, once the episode is over) aim along the segment;
-    # where that is zero too (coincident waypoints) hold the vehicle's heading, never zero.
-    seg = wp[rows, target] - wp[rows, target - 1]
-    theta, psi = state[:, 3], state[:, 4]
-    heading = np.stack(
-        [np.cos(psi) * np.cos(theta), np.sin(psi) * np.cos(theta), -np.sin(theta)], axis=1
-    )
-    aim = np.where(np.linalg.norm(aim, axis=1)[:, None] > 1e-12, aim, seg)
-    aim = np.where(np.linalg.norm(aim, axis=1)[:, None] > 1e-12, aim, heading)
-    d = aim / np.linalg.norm(aim, axis=1)[:, None]
-    v, feasible = velocity_synthesis(d, current, task.speed)
+    d, target = aim_rows(state, np.ascontiguousarray(wp, dtype=float), target.astype(np.int64))
+    v, feasible = synthesize_rows(d, current, task.speed)
     if field is not None and time is not None:
         half = 0.5 * task.dt
         for _ in range(2):
             c_mid = field.velocity(pos + half * (v + current), np.asarray(time) + half)
-            v, feasible = velocity_synthesis(d, c_mid, task.speed)
+            v, feasible = synthesize_rows(d, np.ascontiguousarray(c_mid), task.speed)
     speed = np.linalg.norm(v, axis=1)
     v_dir = np.where(speed[:, None] > 0, v / np.maximum(speed, 1e-300)[:, None], d)
     vehicle = task.vehicle
