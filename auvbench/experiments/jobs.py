@@ -24,11 +24,12 @@ from auvbench.experiments.runs import (
     check_output_dir,
     check_run,
     clean_partial,
-    git_commit,
     job_lock,
+    read_spec,
     run_name,
     write_run,
 )
+from auvbench.records import git_commit, start_record
 
 #: Keys every job spec has.
 SPEC_KEYS = ("task", "planner", "label", "seed", "params", "episodes", "env", "save_paths")
@@ -84,14 +85,6 @@ def job_done(runs_dir: Path, spec: dict[str, Any]) -> bool:
     return check_run(job_dir(runs_dir, spec), spec) is None
 
 
-def _saved_spec(folder: Path) -> dict[str, Any] | None:
-    try:
-        saved = json.loads((folder / "config.json").read_text()).get("spec")
-    except (OSError, ValueError, AttributeError):
-        return None
-    return saved if isinstance(saved, dict) else None
-
-
 def _without_digest(spec: dict[str, Any]) -> dict[str, Any]:
     params = spec.get("params")
     params = params if isinstance(params, dict) else {}
@@ -102,7 +95,7 @@ def spec_conflict(folder: Path, spec: dict[str, Any]) -> str | None:
     """How the run in ``folder`` differs from ``spec`` in a way that makes replacing it lose a
     result (``None``: no run there, the same spec, or only the pinned agent digest changed, i.e.
     the agent was retrained and its old evaluation is stale)."""
-    saved = _saved_spec(folder)
+    saved = read_spec(folder)
     if saved is None:
         return None
     strip, strip_new = _without_digest(saved), _without_digest(json.loads(json.dumps(spec)))
@@ -140,6 +133,7 @@ def _run_locked(spec: dict[str, Any], runs_dir: str, out: Path) -> str:
     from auvbench.experiments.evaluate import evaluate
     from auvbench.experiments.registry import make_planner
 
+    record = start_record(spec=spec)
     start = time.perf_counter()
     planner = make_planner(spec["planner"], **spec["params"])
     paths: dict[int, Any] | None = {} if spec.get("save_paths") else None
@@ -149,9 +143,8 @@ def _run_locked(spec: dict[str, Any], runs_dir: str, out: Path) -> str:
     )
     seconds = time.perf_counter() - start
     write_run(
-        Path(runs_dir), out.name, rows, {"spec": spec}, paths=paths, records=records,
-        seconds=seconds,
-    )  # fmt: skip
+        Path(runs_dir), out.name, rows, record, paths=paths, records=records, seconds=seconds
+    )
     return str(out)
 
 

@@ -13,10 +13,8 @@ Every figure and table is built from the run folders only.
 from __future__ import annotations
 
 import json
-import os
 import re
 import time
-import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,8 +25,8 @@ import numpy as np
 from auvbench.agents.safe_io import sha256_file
 from auvbench.envs.tasks import EVAL_SEEDS, TRAIN_SEEDS
 from auvbench.experiments.jobs import job_dir, job_spec, run_jobs
-from auvbench.experiments.runs import write_text_atomic
 from auvbench.experiments.tables import build_tables, load_cells
+from auvbench.records import EVALUATION, atomic_file, git_commit, write_atomic, write_json_atomic
 
 PAPER_TASKS = ("GNRON", "UTrap", "Clutter")
 SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs")
@@ -220,10 +218,8 @@ def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
     axes[0][0].legend(loc="lower right", fontsize=7)
     fig.tight_layout()
     out = cfg.out / "figures" / "learning_curves.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".learning_curves.{uuid.uuid4().hex}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, out)
+    with atomic_file(out) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return out
 
@@ -312,15 +308,15 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
         folders = run_jobs(specs, runs_dir, cfg.backend, cfg.jobs, cfg.ray_address, cfg.progress)
         cells = load_cells(runs_dir, folders)  # this job list's folders only, never stale ones
         md, csv_text = build_tables(cells, cfg.tasks, methods, TITLES[cond])
-        write_text_atomic(cfg.out / f"{cond}.md", md)
-        write_text_atomic(cfg.out / f"{cond}.csv", csv_text)
+        write_atomic(cfg.out / f"{cond}.md", md)
+        write_atomic(cfg.out / f"{cond}.csv", csv_text)
         ref_csv = reference_table(runs_dir, cfg.tasks)
         if ref_csv:
-            write_text_atomic(cfg.out / f"reference_{cond}.csv", ref_csv)
+            write_atomic(cfg.out / f"reference_{cond}.csv", ref_csv)
         summary["conditions"][cond] = [str(job_dir(runs_dir, s)) for s in specs]
     training_md = training_table(cfg)
     if training_md:
-        write_text_atomic(cfg.out / "ppo_training.md", training_md)
+        write_atomic(cfg.out / "ppo_training.md", training_md)
     else:
         (cfg.out / "ppo_training.md").unlink(missing_ok=True)  # no agents: no stale table
     figures = [trajectory_figure(cfg, t, c) for c in FIGURE_CONDITIONS for t in cfg.tasks]
@@ -337,13 +333,11 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
         report += ["", training_md.rstrip()]
     for f in summary["figures"]:
         report += ["", f"![{Path(f).stem}](figures/{Path(f).name})"]
-    write_text_atomic(cfg.out / "summary.md", "\n".join(report) + "\n")
+    write_atomic(cfg.out / "summary.md", "\n".join(report) + "\n")
     if cfg.readme is not None and cfg.readme.is_file():
         update_readme(cfg.readme, cfg.out)
     summary["seconds"] = time.perf_counter() - t0
-    write_text_atomic(
-        cfg.out / "build.json", json.dumps(build_record(cfg, jobs, summary), indent=1)
-    )
+    write_json_atomic(cfg.out / "build.json", build_record(cfg, jobs, summary), indent=1)
     return summary
 
 
@@ -352,12 +346,10 @@ def build_record(
 ) -> dict[str, Any]:
     """How long the tables took: this invocation's wall time, and the jobs' own wall seconds
     (from each run's ``done.json``; jobs made before timing was recorded are counted apart)."""
-    from auvbench.experiments.runs import git_commit
-
     job_seconds, untimed = 0.0, 0
     for cond, specs in jobs.items():
         for spec in specs:
-            done = job_dir(cfg.runs / cond, spec) / "done.json"
+            done = job_dir(cfg.runs / cond, spec) / EVALUATION.done
             seconds = json.loads(done.read_text()).get("seconds") if done.is_file() else None
             if seconds is None:
                 untimed += 1
@@ -392,4 +384,4 @@ def update_readme(readme: Path, out: Path) -> None:
         body.append((out / "ppo_training.md").read_text().strip())
     block = f"{README_START}\n" + "\n\n".join(body) + f"\n{README_END}"
     pattern = re.compile(re.escape(README_START) + ".*?" + re.escape(README_END), re.S)
-    write_text_atomic(readme, pattern.sub(lambda _: block, text))
+    write_atomic(readme, pattern.sub(lambda _: block, text))

@@ -1,10 +1,13 @@
 """Runs are data: one folder per (task, planner, seed) with episodes.csv, config.json, done.json.
 
-Every folder is written under a temporary name and renamed when complete, so a folder that
-exists under its final name is whole. A folder is trusted by its content, not by its name or by
-``done.json`` alone: :func:`check_run` says why a folder is not a complete run of a job spec
-(missing or unreadable files, another spec, episodes missing or out of order, invalid values),
-and such a folder is redone.
+The folder is the evaluation layout of :mod:`auvbench.records`: ``config.json`` is the run's
+record (the job ``spec``, the command, the git commit, the package versions, start and finish
+times), ``done.json`` (episode count, seconds) is written last, and the whole folder is written
+under a temporary name and renamed when complete (:func:`~auvbench.records.atomic_folder`), so a
+folder that exists under its final name is whole. A folder is trusted by its content, not by its
+name or by ``done.json`` alone: :func:`check_run` says why a folder is not a complete run of a job
+spec (missing or unreadable files, another spec, episodes missing or out of order, invalid
+values), and such a folder is redone.
 
 Concurrency: each job holds an exclusive lock (``<runs>/.locks/<name>.lock``, ``flock``) while it
 checks, runs and writes its folder, so two processes on one runs folder never run the same job
@@ -20,18 +23,31 @@ import fcntl
 import functools
 import json
 import math
-import os
-import re
 import shutil
-import subprocess
-import sys
 import uuid
 import zipfile
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from auvbench.experiments.evaluate import METRICS
+from auvbench.records import (
+    EVALUATION,
+    atomic_folder,
+    check_done,
+    finish_record,
+    read_record,
+    start_record,
+    temp_folder_owner,
+    write_json_atomic,
+)
+
+#: The files of an evaluation run folder (besides ``config.json`` and ``done.json``).
+EPISODES_FILE = "episodes.csv"
+PATHS_FILE = "paths.npz"
+RECORDS_FILE = "records.json"
 
 BOOL_COLUMNS = {"success", "collision", "timeout", "out_of_domain", "success_near"}
 INT_COLUMNS = {"seed", "steps", "vs_infeasible_steps"}
@@ -99,31 +115,6 @@ def check_output_file(path: str | Path, what: str = "output file") -> Path:
 def run_name(task: str, planner: str, seed: int | str) -> str:
     """Folder name of a run: ``<task>__<planner>__<seed>``."""
     return f"{task}__{planner}__{seed}"
-
-
-@functools.lru_cache(maxsize=1)
-def git_commit() -> str:
-    """The git commit of the checkout when first asked in this process (the code that runs), or
-    ``"unknown"``."""
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            cwd=Path(__file__).resolve().parent,
-            timeout=10,
-        )
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def write_episodes(path: Path, rows: Iterable[Mapping[str, Any]]) -> None:
@@ -215,48 +206,47 @@ def write_run(
 ) -> Path:
     """Write a complete run folder atomically (temporary folder, then rename).
 
+    :param config: the run's record: what :func:`~auvbench.records.start_record` returned when
+        the job started (``spec=...``), or just its content (``{"spec": ...}``: the provenance
+        is then taken now).
     :param paths: optional trajectories by episode seed, saved as ``paths.npz`` (key ``seed_<s>``).
     :param records: optional per-episode planner records by seed, saved as ``records.json``.
-    :param seconds: the job's wall-clock seconds, recorded in ``done.json``.
+    :param seconds: the job's wall-clock seconds, recorded in ``config.json`` and ``done.json``.
 
     The caller holds the run's :func:`job_lock`; an existing folder of that name (one that
     :func:`check_run` refused) is moved aside under a temporary name and removed after the new
     one is in place.
     """
-    runs_dir.mkdir(parents=True, exist_ok=True)
-    final = runs_dir / name
-    tmp = runs_dir / f".tmp-{name}-{uuid.uuid4().hex}"
-    tmp.mkdir()
-    write_episodes(tmp / "episodes.csv", rows)
-    if paths:
-        import numpy as np
-
-        np.savez_compressed(tmp / "paths.npz", **{f"seed_{k}": v for k, v in paths.items()})
-    if records:
-        (tmp / "records.json").write_text(json.dumps({str(k): v for k, v in records.items()}))
-    meta = {
-        **config,
-        "command": sys.argv,
-        "git_commit": git_commit(),
-    }
-    (tmp / "config.json").write_text(json.dumps(meta, indent=2, sort_keys=True, default=str))
-    done = {"episodes": len(rows)}
+    record = {**start_record(), **config}
+    done: dict[str, Any] = {"episodes": len(rows)}
     if seconds is not None:
         done["seconds"] = round(seconds, 3)
-    (tmp / "done.json").write_text(json.dumps(done))
-    old = None
-    if final.exists():
-        old = runs_dir / f".tmp-{name}-{uuid.uuid4().hex}"
-        os.replace(final, old)
-    os.replace(tmp, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-    return final
+        finish_record(record, done["seconds"])
+    with atomic_folder(Path(runs_dir) / name) as tmp:
+        write_episodes(tmp / EPISODES_FILE, rows)
+        if paths:
+            np.savez_compressed(tmp / PATHS_FILE, **{f"seed_{k}": v for k, v in paths.items()})
+        if records:
+            write_json_atomic(
+                tmp / RECORDS_FILE, {str(k): v for k, v in records.items()}, indent=None
+            )
+        write_json_atomic(tmp / EVALUATION.record, record, sort_keys=True, default=str)
+        write_json_atomic(tmp / EVALUATION.done, done, indent=None)
+    return Path(runs_dir) / name
 
 
 def is_complete(run_dir: Path) -> bool:
     """A run folder is complete when its ``done.json`` exists (it is written last)."""
-    return (run_dir / "done.json").is_file()
+    return (Path(run_dir) / EVALUATION.done).is_file()
+
+
+def read_spec(run_dir: Path) -> dict[str, Any] | None:
+    """The job spec recorded in ``run_dir/config.json``, or ``None`` (no record, or none there)."""
+    try:
+        spec = read_record(run_dir, EVALUATION).get("spec")
+    except (OSError, ValueError):
+        return None
+    return spec if isinstance(spec, dict) else None
 
 
 def check_run(run_dir: Path, spec: Mapping[str, Any]) -> str | None:
@@ -266,18 +256,15 @@ def check_run(run_dir: Path, spec: Mapping[str, Any]) -> str | None:
     and an ``episodes.csv`` of valid rows whose seeds are exactly the spec's episodes, in order;
     with ``save_paths``, a readable ``paths.npz`` with one path per episode.
     """
-    if not run_dir.is_dir():
-        return "no such folder"
-    if not is_complete(run_dir):
-        return "no done.json (the job did not finish)"
-    try:
-        saved = json.loads((run_dir / "config.json").read_text()).get("spec")
-    except (OSError, ValueError, AttributeError) as exc:
-        return f"config.json unreadable ({exc})"
-    if saved != json.loads(json.dumps(spec)):
+    return check_done(Path(run_dir), EVALUATION, functools.partial(_spec_content, spec=spec))
+
+
+def _spec_content(run_dir: Path, record: Mapping[str, Any], spec: Mapping[str, Any]) -> str | None:
+    """The content check of :func:`check_run` (the hook of :func:`~auvbench.records.check_done`)."""
+    if record.get("spec") != json.loads(json.dumps(spec)):
         return "made from another spec"
     try:
-        rows = read_episodes(run_dir / "episodes.csv")
+        rows = read_episodes(run_dir / EPISODES_FILE)
     except RunDataError as exc:
         return str(exc)
     seeds = [r["seed"] for r in rows]
@@ -287,10 +274,8 @@ def check_run(run_dir: Path, spec: Mapping[str, Any]) -> str | None:
             f"{len(spec['episodes'])} (seeds differ or are missing)"
         )
     if spec.get("save_paths"):
-        import numpy as np
-
         try:
-            with np.load(run_dir / "paths.npz", allow_pickle=False) as z:
+            with np.load(run_dir / PATHS_FILE, allow_pickle=False) as z:
                 keys = set(z.files)
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
             return f"paths.npz unreadable ({exc})"
@@ -309,10 +294,10 @@ def clean_partial(runs_dir: Path) -> int:
         return 0
     removed = 0
     for p in runs_dir.iterdir():
-        m = re.fullmatch(r"\.tmp-(.+)-[0-9a-f]{32}", p.name)
-        if not m:
+        owner = temp_folder_owner(p)
+        if owner is None:
             continue
-        with job_lock(runs_dir, m.group(1), blocking=False) as held:
+        with job_lock(runs_dir, owner, blocking=False) as held:
             if held:
                 shutil.rmtree(p, ignore_errors=True)
                 removed += 1

@@ -1,0 +1,290 @@
+"""Run folders, for training and evaluation alike: the record each holds, how it is written, and
+when it counts as done.
+
+Every run folder holds a **record** (a JSON object) with the resolved configuration of the run
+and its provenance, the same keys for every kind of run (:data:`RECORD_KEYS`, built by
+:func:`start_record` and :func:`finish_record`)::
+
+    command         the command line, as a list (sys.argv by default)
+    command_line    the same, as one shell-quoted string
+    git_commit      the commit of the code that runs (:func:`git_commit`)
+    versions        Python and the packages that compute the result (:func:`versions`)
+    started         local time the run started, ISO 8601
+    finished_at     local time it finished (absent until then)
+    seconds         wall-clock seconds of the work (summed over the sessions of a resumed run)
+
+beside the run's own content: a training run's ``config`` (the resolved PPO settings), ``task``,
+``seed``, ``resumes`` ...; an evaluation job's ``spec``. Two layouts hold it (:class:`Layout`):
+
+- :data:`TRAINING` (``<task>__ppo__<seed>/``, :mod:`auvbench.agents`): one ``run.json``, written
+  when the run starts and rewritten as it goes; its ``finished`` flag says the run is complete.
+- :data:`EVALUATION` (``<task>__<planner>__<seed>/``, :mod:`auvbench.experiments.runs`): the
+  folder is written whole under a temporary name and renamed (:func:`atomic_folder`); the
+  record is ``config.json``, and ``done.json`` (episode count, seconds) is written last.
+
+Files are replaced atomically (:func:`write_atomic`, :func:`write_json_atomic`,
+:func:`atomic_file`: a temporary name unique to the call, then a rename), so a reader sees the
+old file or the new one, never a part. A folder is trusted by its content
+(:func:`check_done`: the record says it finished, and the run's own check of its data agrees).
+
+This module is below :mod:`auvbench.agents` and :mod:`auvbench.experiments`, and imports neither.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import importlib.metadata
+import json
+import os
+import platform
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import auvbench
+
+#: Keys of the record that every run folder holds (see the module docstring).
+RECORD_KEYS = (
+    "command",
+    "command_line",
+    "git_commit",
+    "versions",
+    "started",
+    "finished_at",
+    "seconds",
+)
+#: Distributions whose versions a record holds (besides Python and auvbench).
+VERSIONED = ("numpy", "torch", "stable_baselines3", "gymnasium")
+#: A temporary folder beside ``<name>``: ``.tmp-<name>-<32 hex digits>``.
+_TEMP_FOLDER = re.compile(r"\.tmp-(.+)-[0-9a-f]{32}")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where a kind of run folder keeps its record and how it says it is done."""
+
+    record: str
+    """File of the record."""
+    done: str | None
+    """File written last, whose presence says the run finished; ``None``: the record's own
+    ``finished`` flag says it."""
+
+
+#: A training run: ``run.json``, rewritten as the run goes, ``finished`` when done.
+TRAINING = Layout(record="run.json", done=None)
+#: An evaluation job: ``config.json`` (the record) and ``done.json`` (written last).
+EVALUATION = Layout(record="config.json", done="done.json")
+
+
+# --------------------------------------------------------------------------- provenance
+
+
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str:
+    """``git rev-parse HEAD`` of the source tree when first asked in this process (the code that
+    runs, even if the checkout moves on meanwhile), or ``"unknown"``."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    commit = out.stdout.strip()
+    return commit if out.returncode == 0 and re.fullmatch(r"[0-9a-f]{40}", commit) else "unknown"
+
+
+def versions() -> dict[str, str | None]:
+    """Versions of Python, auvbench and :data:`VERSIONED` (``None`` for one not installed), read
+    from the installed distributions, so nothing heavy is imported to ask."""
+    found: dict[str, str | None] = {"python": platform.python_version()}
+    for name in VERSIONED:
+        try:
+            found[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            found[name] = None
+    found["auvbench"] = auvbench.__version__
+    return found
+
+
+def now() -> str:
+    """The local time, ISO 8601 with the UTC offset (how records stamp times)."""
+    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
+
+
+def start_record(command: Sequence[str] | None = None, **content: Any) -> dict[str, Any]:
+    """A new record: ``content`` (the run's resolved config and its own keys) and the provenance
+    (command, git commit, versions, start time).
+
+    :param command: the command line to record (default ``sys.argv``).
+    :param content: the run's own keys, e.g. ``spec=...`` or ``task=..., config=...``.
+    """
+    command = [str(c) for c in (sys.argv if command is None else command)]
+    return {
+        **content,
+        "command": command,
+        "command_line": shlex.join(command),
+        "git_commit": git_commit(),
+        "versions": versions(),
+        "started": now(),
+    }
+
+
+def finish_record(record: dict[str, Any], seconds: float, **results: Any) -> dict[str, Any]:
+    """Mark ``record`` finished (in place, and return it): ``finished_at`` now, ``seconds`` the
+    work's wall-clock seconds, and the run's ``results``."""
+    record.update(results, finished_at=now(), seconds=seconds)
+    return record
+
+
+# --------------------------------------------------------------------------- atomic writes
+
+
+@contextlib.contextmanager
+def atomic_file(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` (unique to this call, same suffix, so a writer
+    that goes by the suffix, e.g. ``savefig``, still can); once the block has written it, it is
+    renamed to ``path``. If the block raises, the temporary file is removed and ``path`` is
+    left as it was."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_atomic(path: str | Path, data: str | bytes) -> Path:
+    """Write ``data`` (text, UTF-8, or bytes) to ``path`` through a temporary file and a rename.
+
+    :return: ``path``.
+    """
+    with atomic_file(path) as tmp:
+        if isinstance(data, bytes):
+            tmp.write_bytes(data)
+        else:
+            tmp.write_text(data, encoding="utf-8")
+    return Path(path)
+
+
+def write_json_atomic(
+    path: str | Path,
+    data: Any,
+    *,
+    indent: int | None = 2,
+    sort_keys: bool = False,
+    default: Callable[[Any], Any] | None = None,
+) -> Path:
+    """Write ``data`` as JSON (and a final newline) to ``path`` atomically (:func:`write_atomic`).
+
+    :return: ``path``.
+    """
+    text = json.dumps(data, indent=indent, sort_keys=sort_keys, default=default)
+    return write_atomic(path, text + "\n")
+
+
+def temp_folder(final: str | Path) -> Path:
+    """A fresh temporary name beside the folder ``final``: ``.tmp-<name>-<hex>``."""
+    final = Path(final)
+    return final.parent / f".tmp-{final.name}-{uuid.uuid4().hex}"
+
+
+def temp_folder_owner(path: str | Path) -> str | None:
+    """The name of the folder that the temporary folder ``path`` (:func:`temp_folder`) was
+    made for, or ``None`` if ``path`` is not one."""
+    m = _TEMP_FOLDER.fullmatch(Path(path).name)
+    return m.group(1) if m else None
+
+
+def replace_folder(new: str | Path, final: str | Path) -> Path:
+    """Rename the complete folder ``new`` to ``final``; a folder already at ``final`` is moved
+    aside under a temporary name first and removed once the new one is in place, so ``final``
+    is at every moment either the old folder or the new one, whole.
+
+    :return: ``final``.
+    """
+    final = Path(final)
+    old = None
+    if final.exists():
+        old = temp_folder(final)
+        os.replace(final, old)
+    os.replace(new, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+@contextlib.contextmanager
+def atomic_folder(final: str | Path) -> Iterator[Path]:
+    """Yield an empty temporary folder beside ``final`` (:func:`temp_folder`); when the block has
+    filled it, it replaces ``final`` whole (:func:`replace_folder`). If the block raises, the
+    temporary folder is removed and ``final`` is left as it was."""
+    final = Path(final)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temp_folder(final)
+    tmp.mkdir()
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    replace_folder(tmp, final)
+
+
+# --------------------------------------------------------------------------- done by content
+
+
+def read_record(folder: str | Path, layout: Layout) -> dict[str, Any]:
+    """The record of the run in ``folder``.
+
+    :raises OSError: no record file; ``ValueError``: not a JSON object.
+    """
+    record = json.loads((Path(folder) / layout.record).read_text())
+    if not isinstance(record, dict):
+        raise ValueError(f"expected a JSON object, got {type(record).__name__}")
+    return record
+
+
+def check_done(
+    folder: str | Path,
+    layout: Layout,
+    content: Callable[[Path, Mapping[str, Any]], str | None] | None = None,
+) -> str | None:
+    """Why ``folder`` is not a finished run (``None`` if it is one).
+
+    In order: the folder exists; it finished (``layout.done`` exists, or the record's
+    ``finished`` flag is set); its record is readable; and ``content(folder, record)``, the
+    run's own check of its data (the right spec, every episode, valid values, ...), finds
+    nothing wrong.
+
+    :param folder: the run folder.
+    :param layout: :data:`TRAINING` or :data:`EVALUATION`.
+    :param content: returns why the folder's data is not the complete run, or ``None``.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        return "no such folder"
+    if layout.done is not None and not (folder / layout.done).is_file():
+        return f"no {layout.done} (the job did not finish)"
+    try:
+        record = read_record(folder, layout)
+    except (OSError, ValueError) as exc:
+        return f"{layout.record} unreadable ({exc})"
+    if layout.done is None and record.get("finished") is not True:
+        return f"{layout.record} does not say finished (the run did not finish)"
+    return None if content is None else content(folder, record)
