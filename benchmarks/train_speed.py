@@ -29,7 +29,7 @@ def measure(task: str, layout: str, steps: int, seed: int = 0) -> tuple[float, f
     from stable_baselines3.common.utils import set_random_seed
 
     from auvbench.agents.config import activation_class, load_config
-    from auvbench.agents.train import _vec_normalize, build_task, make_train_venv
+    from auvbench.agents.venvs import build_task, make_train_venv, vec_normalize
 
     vec = "subproc" if layout.startswith("s") else "dummy"
     n_envs = int(layout.removeprefix("s"))
@@ -45,7 +45,7 @@ def measure(task: str, layout: str, steps: int, seed: int = 0) -> tuple[float, f
     )
     torch.set_num_threads(1)
     set_random_seed(seed)
-    venv = _vec_normalize(make_train_venv(build_task(task, cfg), cfg, seed, vec), cfg, True)
+    venv = vec_normalize(make_train_venv(build_task(task, cfg), cfg, seed, vec), cfg, True)
     kwargs = cfg.policy_kwargs()
     kwargs["activation_fn"] = activation_class(cfg.activation)
     model = PPO(

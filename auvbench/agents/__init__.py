@@ -7,12 +7,25 @@ Train with :func:`train` (or ``auvbench train``), load with :class:`PPOPlanner`:
     result = train("UTrap", seed=3, timesteps=300_000)
     planner = PPOPlanner(result.agent_dir)  # the safe format: nothing is unpickled
 
-torch and stable-baselines3 are imported only when a function needs them.
+The modules, by concern: ``config`` (settings, ``hyperparams.yaml``), ``training`` (:func:`train`)
+and ``trainer`` (a run's stages), ``run_folder`` (the run folder and its record), ``seeding``
+(training and evaluation seeds), ``venvs`` (the envs of a run), ``callbacks`` (SB3 callbacks),
+``curves`` (evaluation logs), ``curriculum``, ``checkpoint`` (safe resume points), ``export``
+(the committed agents), ``safe_io`` (the safe agent format), ``planner``, ``sb3_vec_env``.
+
+torch and stable-baselines3 are imported only when a function needs them: this package imports
+neither (``trainer``, ``venvs``, ``callbacks`` and ``sb3_vec_env`` do, and load on the first
+:func:`train`).
 """
+
+import importlib
 
 from auvbench.agents.checkpoint import latest_checkpoint
 from auvbench.agents.config import ConfigError, Curriculum, PPOConfig, Schedule, load_config
+from auvbench.agents.curves import read_curve
+from auvbench.agents.export import export_agent, train_committed_agents
 from auvbench.agents.planner import PPOPlanner
+from auvbench.agents.run_folder import TrainResult
 from auvbench.agents.safe_io import (
     ObsNormalizer,
     SafeFormatError,
@@ -20,15 +33,13 @@ from auvbench.agents.safe_io import (
     load_safe,
     save_safe,
 )
-from auvbench.agents.train import (
-    EvalSeeds,
-    TrainResult,
-    TrainSeeds,
-    export_agent,
-    read_curve,
-    train,
-    train_committed_agents,
-)
+from auvbench.agents.seeding import EvalSeeds, TrainSeeds
+
+# The old module auvbench/agents/train.py (an import path the CLI still uses) is loaded before the
+# function below takes its name, so the package's `train` is the function, whichever is imported
+# first (importing a submodule for the first time sets the package attribute of its name).
+importlib.import_module("auvbench.agents.train")
+from auvbench.agents.training import train  # noqa: E402
 
 __all__ = [
     "ConfigError",

@@ -1,18 +1,17 @@
-"""The goal-tolerance curriculum: its rule (pure Python), the env hook and the SB3 callback.
+"""The goal-tolerance curriculum: its rule (pure Python) and the env hook.
 
 The rule (:class:`ToleranceCurriculum`) sees one finished training episode at a time, with the
 tolerance that episode ran under, and decides when to tighten; the training envs learn of a new
 tolerance through :meth:`GoalTolerance.set_goal_tolerance` (``AUVEnv.set_task``, effective from
-their next reset, so an episode never changes tolerance half-way); :class:`CurriculumCallback`
-connects the two inside ``model.learn``, logs the tolerance to TensorBoard, and its state is
-saved in every checkpoint (``checkpoints/<N>/curriculum.json``, :mod:`auvbench.agents.checkpoint`)
-so that ``--resume`` continues at the tolerance the run had reached. The evaluation env is never
-touched.
+their next reset, so an episode never changes tolerance half-way); the SB3 callback
+:class:`~auvbench.agents.callbacks.CurriculumCallback` connects the two inside ``model.learn``
+and logs the tolerance to TensorBoard. The state is saved in every checkpoint
+(``checkpoints/<N>/curriculum.json``, :mod:`auvbench.agents.checkpoint`) so that ``--resume``
+continues at the tolerance the run had reached. The evaluation env is never touched.
 """
 
 from __future__ import annotations
 
-import json
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 from auvbench.agents.config import Curriculum
+from auvbench.records import write_json_atomic
 
 #: ``checkpoints/<N>/curriculum.json``: the curriculum state at checkpoint ``N``.
 STATE_FILE = "curriculum.json"
@@ -108,9 +108,7 @@ class ToleranceCurriculum:
 
 def save_state(path: Path, curriculum: ToleranceCurriculum) -> None:
     """Write ``curriculum.state()`` to ``path`` atomically."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(curriculum.state(), indent=1) + "\n")
-    tmp.replace(path)
+    write_json_atomic(path, curriculum.state(), indent=1)
 
 
 class GoalTolerance(gym.Wrapper):
@@ -143,46 +141,3 @@ class GoalTolerance(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(action)
         info["goal_tolerance"] = self.episode_tolerance
         return obs, reward, terminated, truncated, info
-
-
-def curriculum_callback_class() -> type:
-    """The SB3 callback class (built on first use, so importing this module needs no SB3)."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class CurriculumCallback(BaseCallback):
-        """Feeds finished training episodes to a :class:`ToleranceCurriculum` and hands every
-        new tolerance to the training envs (``env_method("set_goal_tolerance")``); logs
-        ``curriculum/goal_tolerance`` and ``curriculum/success_rate`` to TensorBoard.
-
-        :param curriculum: the rule and its state.
-        :param verbose: 1: print each promotion.
-        """
-
-        def __init__(self, curriculum: ToleranceCurriculum, verbose: int = 0) -> None:
-            super().__init__(verbose)
-            self.curriculum = curriculum
-
-        def _on_training_start(self) -> None:
-            self.training_env.env_method("set_goal_tolerance", self.curriculum.tolerance)
-
-        def _on_step(self) -> bool:
-            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
-                if not done:
-                    continue
-                promoted = self.curriculum.record(
-                    bool(info.get("is_success", False)),
-                    float(info["goal_tolerance"]),
-                    self.num_timesteps,
-                )
-                if promoted:
-                    tol = self.curriculum.tolerance
-                    self.training_env.env_method("set_goal_tolerance", tol)
-                    if self.verbose:
-                        print(f"curriculum: goal tolerance -> {tol:g} m at {self.num_timesteps}")
-            return True
-
-        def _on_rollout_end(self) -> None:
-            self.logger.record("curriculum/goal_tolerance", self.curriculum.tolerance)
-            self.logger.record("curriculum/success_rate", self.curriculum.success_rate)
-
-    return CurriculumCallback

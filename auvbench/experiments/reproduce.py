@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from auvbench.agents.safe_io import sha256_file
+from auvbench.agents.export import CURVE_JSON, TRAINING_JSON, VALIDATION_JSON
+from auvbench.agents.safe_io import MANIFEST_FILE, sha256_file
 from auvbench.envs.tasks import EVAL_SEEDS, TRAIN_SEEDS
 from auvbench.experiments.jobs import job_dir, job_spec, run_jobs
 from auvbench.experiments.tables import build_tables, load_cells
@@ -101,7 +102,7 @@ def ppo_models(models: Path, task: str) -> dict[int, Path]:
     found = {}
     for seed in TRAIN_SEEDS:
         d = Path(models) / task / f"seed{seed}"
-        if (d / "manifest.json").is_file():
+        if (d / MANIFEST_FILE).is_file():
             found[seed] = d
     return found
 
@@ -119,7 +120,7 @@ def _agent_specs(
     manifest's digest pins the agent, so a retrained one is evaluated again."""
     specs = []
     for seed, path in sorted(ppo_models(cfg.models, trained_on).items()):
-        params = {"model": str(path), "manifest_sha256": sha256_file(path / "manifest.json")}
+        params = {"model": str(path), "manifest_sha256": sha256_file(path / MANIFEST_FILE)}
         specs.append(
             job_spec(task, "ppo", episodes, seed=seed, params=params, env=env, label=label,
                      save_paths=save_paths)
@@ -191,7 +192,7 @@ def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
     curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     for task in (*cfg.tasks, GENERALIST_TASK):
         for seed in TRAIN_SEEDS:
-            f = cfg.models / task / f"seed{seed}" / "curve.json"
+            f = cfg.models / task / f"seed{seed}" / CURVE_JSON
             if f.is_file():
                 data = json.loads(f.read_text())
                 if data:
@@ -238,10 +239,10 @@ def training_table(cfg: ReproduceConfig) -> str:
     for task in (*cfg.tasks, GENERALIST_TASK):
         for seed in TRAIN_SEEDS:
             d = cfg.models / task / f"seed{seed}"
-            if not (d / "training.json").is_file():
+            if not (d / TRAINING_JSON).is_file():
                 continue
-            tr = json.loads((d / "training.json").read_text())
-            vfile = d / "validation_curve.json"
+            tr = json.loads((d / TRAINING_JSON).read_text())
+            vfile = d / VALIDATION_JSON
             curve = json.loads(vfile.read_text()) if vfile.is_file() else []
             sel = tr.get("selected_timesteps")
             at = [p for p in curve if p["timesteps"] == sel]

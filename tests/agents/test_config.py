@@ -16,7 +16,7 @@ from auvbench.agents.config import (
     load_config,
     read_yaml,
 )
-from auvbench.agents.train import build_task
+from auvbench.agents.venvs import build_task
 from auvbench.envs.tasks import TASKS, RewardWeights
 
 

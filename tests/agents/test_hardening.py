@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 import torch
 
-from auvbench.agents import SafeFormatError, latest_checkpoint, load_safe, train
+from auvbench.agents import SafeFormatError, TrainResult, latest_checkpoint, load_safe, train
 from auvbench.agents.checkpoint import (
     CHECKPOINT_FILES,
     OPTIMIZER_FILE,
@@ -44,9 +44,7 @@ from auvbench.agents.safe_io import (
 from auvbench.experiments.cli import main as cli_main
 from tests.agents.test_train import quick_config, tiny_task
 
-# (``import auvbench.agents.train as m`` would give the function ``train``, which the package
-# exports under the module's name.)
-train_mod = importlib.import_module("auvbench.agents.train")
+trainer_mod = importlib.import_module("auvbench.agents.trainer")
 checkpoint_mod = importlib.import_module("auvbench.agents.checkpoint")
 SEED = 2
 #: 1024 steps of 2 envs x 128 steps: checkpoints at 512 (after one update, before the second)
@@ -96,7 +94,7 @@ def _copy_run(run_dir: Path, out: Path, drop: tuple[str, ...] = ("1024",)) -> Pa
     return copy
 
 
-def _resume(out: Path) -> train_mod.TrainResult:
+def _resume(out: Path) -> TrainResult:
     return train(tiny_task(), SEED, out=out, resume=True, verbose=0, progress_bar=False)
 
 
@@ -182,7 +180,7 @@ def test_resume_equals_the_pickle_resume_bit_for_bit(run, tmp_path: Path, monkey
         model._last_obs = None
         return model
 
-    monkeypatch.setattr(train_mod, "make_model", pickle_resume)
+    monkeypatch.setattr(trainer_mod, "make_model", pickle_resume)
     _copy_run(run_dir, tmp_path / "pickle")
     results.append(_resume(tmp_path / "pickle"))
     a, b, old = results

@@ -24,7 +24,7 @@ from auvbench.agents import (
     train_committed_agents,
 )
 from auvbench.agents.safe_io import verify
-from auvbench.agents.train import make_train_venv
+from auvbench.agents.venvs import make_train_venv
 from auvbench.envs import (
     EVAL_SEEDS,
     TRAIN_SEED_LIMIT,
@@ -37,6 +37,7 @@ from auvbench.envs import (
 from auvbench.envs.rollout import rollout
 from auvbench.experiments.cli import CliError
 from auvbench.experiments.cli.train import add_parser as add_train_parser
+from auvbench.records import RECORD_KEYS, versions
 
 
 def tiny_task() -> Task:
@@ -158,7 +159,7 @@ def test_evaluations_do_not_change_what_is_trained(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("n,n_envs", [(20, 10), (3, 3), (7, 4), (1, 1)])
 def test_eval_seed_chunks_follow_sb3_episode_targets(n: int, n_envs: int) -> None:
-    from auvbench.agents.train import eval_seed_chunks
+    from auvbench.agents.venvs import eval_seed_chunks
 
     seeds = VALIDATION_SEEDS[:n]
     chunks = eval_seed_chunks(seeds, n_envs)
@@ -322,6 +323,9 @@ def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) ->
     assert record["command"] == ["auvbench", "train", "--task", "Tiny"]
     assert record["git_commit"] == "unknown" or len(record["git_commit"]) == 40
     assert record["num_timesteps"] == 512
+    # the record every run folder holds (auvbench/records.py), as evaluation folders do
+    assert set(RECORD_KEYS) <= set(record) and record["versions"] == versions()
+    assert record["seconds"] >= first.seconds > 0 and record["started"] <= record["finished_at"]
     assert any((run / "tb").rglob("events.out.tfevents.*"))
     assert latest_checkpoint(run)[0] == 512
     # A crash after the last checkpoint leaves evaluations the resumed run must not duplicate.
@@ -352,7 +356,7 @@ def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) ->
 
 
 def test_monitor_seconds_is_the_latest_episode_end_of_a_session(tmp_path: Path) -> None:
-    from auvbench.agents.train import monitor_seconds
+    from auvbench.agents.run_folder import monitor_seconds
 
     header = '#{"t_start": 0, "env_id": "None"}\nr,l,t,episode_seed\n'
     (tmp_path / "train_0_0.monitor.csv").write_text(header + "1,5,3.5,1\n2,5,7.25,2\n")
@@ -449,7 +453,7 @@ def test_committed_agents_are_trained_once_resumed_and_exported(tmp_path: Path) 
     record = json.loads((run / "run.json").read_text())
     assert record["finished"] and [r["from_timesteps"] for r in record["resumes"]] == [512]
     # the interrupted session's time comes from its Monitor CSVs
-    from auvbench.agents.train import monitor_seconds
+    from auvbench.agents.run_folder import monitor_seconds
 
     lost = monitor_seconds(run / "monitor", 0)
     assert lost > 0 and record["interrupted_seconds"] == pytest.approx(lost, abs=0.01)
