@@ -350,3 +350,115 @@ def test_reference_runs_on_the_random_scene_that_crashed_it() -> None:
 
     (row,) = evaluate(make_planner("reference"), "auvbench/Random-v0", [1_000_002])
     assert row["seed"] == 1_000_002 and row["steps"] > 0
+
+
+# ---------------------------------------------------------------------------------------------
+# What makes the reference fast, and flyable
+# ---------------------------------------------------------------------------------------------
+
+
+def jet_lattice(cell: float = 0.5) -> tuple[lat_mod.Lattice, float]:
+    """The strong-jet lattice of the brute-force test, and its horizon."""
+    task = small_task(
+        goal=(4.0, 3.0, 1.0),
+        current=MeanderingJet(y0=1.5, length_scale=1.5, peak_speed=1.0),
+        obstacles=(Sphere((2.0, 1.5, 0.5), 0.7),),
+        domain_low=(-1.0, -1.0, -1.0),
+        domain_high=(5.0, 4.0, 2.0),
+        max_pitch=1.0,
+    )
+    scene = task.sample(np.random.default_rng(0))
+    horizon = task.episode_time_limit(scene)
+    coarse = lat_mod.coarse_grids(scene, task.domain_low, task.domain_high, horizon)
+    return lat_mod.Lattice(scene, task.domain_low, task.domain_high, cell, 0.1, coarse), horizon
+
+
+def test_the_98_stencil_heuristic_serves_the_26_stencil_search() -> None:
+    # search_lattices computes one heuristic per cell, for the largest stencil: it must stay a
+    # lower bound for the 26-stencil lattice, whose search then equals plain Dijkstra.
+    lattice, horizon = jet_lattice()
+    h = lat_mod.heuristic(lattice, stencil(98), SPEED, horizon, 0.5 * math.sqrt(12))
+    t_goal, _, _, _ = lat_mod.search(lattice, 26, SPEED, 1.0, horizon, h)
+    assert t_goal == pytest.approx(brute_force(lattice, 26, horizon), rel=1e-9)
+
+
+def test_tube_lattices_bound_the_full_lattices_and_equal_them_when_wide() -> None:
+    task = sphere_task()
+    scene = task.sample(np.random.default_rng(0))
+    low, high = np.asarray(task.domain_low), np.asarray(task.domain_high)
+    horizon = task.episode_time_limit(scene)
+    args = (SPEED, 1.0, 0.1, horizon)
+    full = lat_mod.search_lattices(scene, low, high, (1.0, 0.5, 0.25), (98,), *args, ())
+    narrow = lat_mod.search_lattices(scene, low, high, (1.0,), (98,), *args, (0.6, 0.4)).tubes
+    wide = lat_mod.search_lattices(scene, low, high, (1.0,), (98,), *args, (30.0, 30.0)).tubes
+    assert [r.cell for r in narrow] == [r.cell for r in wide] == [0.5, 0.25]
+    for i, exact in enumerate(full.records[1:]):
+        assert exact.time * (1 - 1e-12) <= narrow[i].time < math.inf
+        assert narrow[i].nodes < wide[i].nodes == exact.nodes
+        assert wide[i].time == pytest.approx(exact.time, rel=1e-12)
+
+
+def fake_replay(time: list[float], ok: list[bool]) -> Any:
+    from auvbench.baselines.reference.refine import Replay
+
+    n = len(time)
+    return Replay(
+        time=np.asarray(time),
+        success=np.asarray(ok),
+        collision=~np.asarray(ok),
+        min_clearance=np.full(n, 0.1),
+        path_length=np.zeros(n),
+        trajectories=[],
+    )
+
+
+def test_flights_prefer_a_rate_limited_flyable_path_within_tolerance() -> None:
+    from auvbench.baselines.reference.flight import RATE_TOLERANCE, Flights
+
+    flights = Flights(paths=[np.zeros((2, 3))] * 4, zermelo=[0.0] * 4, margins=[0.1] * 4)
+    flights.sources = [0] * 4
+    # Point-mass times; the fastest (0) the rate-limited vehicle cannot fly.
+    within = 20.0 * (1 + 0.5 * RATE_TOLERANCE)
+    flights.point = [fake_replay([20.0, within, 20.0 * (1 + 2 * RATE_TOLERANCE), 19.0],
+                                 [True, True, True, False])]  # fmt: skip
+    flights.rate = [fake_replay([30.0, 21.0, 21.0, 21.0], [False, True, True, True])]
+    assert flights.pick() == 1 and flights.point_time(1) == within
+    # Nothing flyable within the tolerance: the fastest point-mass success is kept.
+    flights.rate = [fake_replay([30.0, 21.0, 21.0, 21.0], [False, False, True, True])]
+    assert not flights.flyable().any() and flights.pick() == 0
+    # Without a rate limit the fastest point-mass success wins; a failed one never does.
+    flights.rate = []
+    assert flights.pick() == 0 and flights.point_time(3) == math.inf
+
+
+def test_rate_limited_task_gets_a_path_its_vehicle_flies() -> None:
+    # The tangent path around the sphere, flown by the default 1 rad/s vehicle: the result
+    # records that replay, and the path it hands to the env is one that vehicle flies.
+    result = reference_time(sphere_task(max_rate=1.0), cells=(1.0, 0.5), stencils=(26, 98))
+    rl = result.rate_limited
+    assert rl is not None and rl["success"] and not rl["collision"]
+    assert result.path_margin is not None and result.path_margin >= result.margin
+    info = replay(sphere_task(max_rate=1.0), result)
+    assert info["success"] and not info["collision"]
+    assert info["time"] == pytest.approx(rl["time"], abs=1e-9)
+
+
+def test_records_of_the_previous_version_still_load(sphere_result: ReferenceResult) -> None:
+    old = sphere_result.to_dict()
+    for key in ("tubes", "path_margin"):
+        old.pop(key)
+    back = ReferenceResult.from_dict(old)
+    assert back.tubes == [] and back.path_margin is None and back.time == sphere_result.time
+
+
+@pytest.mark.parametrize("seed", [1_000_003, 1_000_011, 7, 123_456])
+def test_reference_runs_on_random_scenes(seed: int) -> None:
+    # Evaluation seeds (1_000_000 +) and training-range seeds of the procedural task.
+    from auvbench.experiments.evaluate import evaluate
+    from auvbench.experiments.registry import make_planner
+
+    records: dict[int, dict[str, Any]] = {}
+    (row,) = evaluate(make_planner("reference"), "auvbench/Random-v0", [seed], records=records)
+    assert row["seed"] == seed and row["steps"] > 0
+    ref = ReferenceResult.from_dict(records[seed])
+    assert ref.success and math.isfinite(ref.time) and 0.0 <= ref.remaining_error < 0.1

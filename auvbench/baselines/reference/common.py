@@ -21,10 +21,9 @@ from auvbench.envs.obstacles import PackedObstacles, signed_distance
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-#: Sphere tracing calls a segment blocked when its clearance above the margin drops below this, m.
+#: Segment clearance tests call a segment blocked when its clearance above the margin may drop
+#: below this, m.
 TRACE_TOLERANCE = 1e-3
-#: Sphere tracing gives up (and calls the segment blocked) after this many steps.
-TRACE_MAX_STEPS = 200
 
 
 def directional_ground_speed(
@@ -215,17 +214,20 @@ def segments_clear(
 ) -> BoolArray:
     """Whether every point of each segment keeps a clearance of at least ``margin``.
 
-    Sphere tracing on the world model's exact signed distance, which is 1-Lipschitz: from a
-    point with distance ``d`` no point within ``d - margin`` along the segment can be closer than
-    ``margin``, so the trace steps by ``d - margin`` from both ends towards the middle. It is
-    conservative: a segment whose clearance above the margin falls below ``tolerance`` anywhere
-    (or that needs more than ``TRACE_MAX_STEPS`` steps) counts as blocked.
+    Bisection on the world model's exact signed distance, which is 1-Lipschitz: on a piece of
+    length ``L`` whose ends keep ``f_a`` and ``f_b`` above the margin, no point keeps less than
+    ``(f_a + f_b - L) / 2``. Every segment starts as one piece; a piece is settled when that
+    bound reaches ``tolerance``, and the others are halved (one vectorised distance query per
+    round for every open piece of every segment). It is conservative: a segment counts as
+    blocked as soon as a point keeps less than ``tolerance`` above the margin, or a piece
+    shorter than ``tolerance`` is still open (its clearance cannot be settled to the
+    tolerance), as a sphere trace stepping ``d - margin`` would judge it.
 
     :param packed: the scene's obstacles.
     :param p0: (N, 3) segment starts, m.
     :param p1: (N, 3) segment ends, m.
     :param margin: required clearance, m.
-    :param tolerance: numerical tolerance of the trace, m.
+    :param tolerance: numerical tolerance, m.
     :return: (N,) True where the whole segment is clear.
     """
     p0 = np.asarray(p0, dtype=float)
@@ -233,27 +235,24 @@ def segments_clear(
     n = len(p0)
     seg = p1 - p0
     length = np.linalg.norm(seg, axis=1)
-    d = seg / np.where(length > 0, length, 1.0)[:, None]
-    lo = np.zeros(n)  # covered from the start up to lo
-    hi = length.copy()  # covered from hi to the end
-    clear = np.zeros(n, dtype=bool)
-    active = np.ones(n, dtype=bool)
-    for _ in range(TRACE_MAX_STEPS):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
+    free = signed_distance(packed, np.concatenate([p0, p1])) - margin
+    blocked = (free[:n] < tolerance) | (free[n:] < tolerance)
+    # Open pieces: segment row, parameters of the ends (0..1) and the ends' free distances.
+    row, sa, sb, fa, fb = np.arange(n), np.zeros(n), np.ones(n), free[:n], free[n:]
+    while row.size:
+        piece = (sb - sa) * length[row]
+        open_ = fa + fb - piece < 2.0 * tolerance
+        blocked[row[open_ & (piece < tolerance)]] = True
+        keep = open_ & ~blocked[row]
+        row, sa, sb, fa, fb = row[keep], sa[keep], sb[keep], fa[keep], fb[keep]
+        if row.size == 0:
             break
-        pts = np.concatenate(
-            [p0[idx] + lo[idx, None] * d[idx], p0[idx] + hi[idx, None] * d[idx]], axis=0
-        )
-        free = signed_distance(packed, pts) - margin
-        fa, fb = free[: idx.size], free[idx.size :]
-        blocked = (fa < tolerance) | (fb < tolerance)
-        lo[idx] += fa
-        hi[idx] -= fb
-        done = ~blocked & (lo[idx] >= hi[idx])
-        clear[idx[done]] = True
-        active[idx[blocked | done]] = False
-    return clear
+        sm = 0.5 * (sa + sb)
+        fm = signed_distance(packed, p0[row] + sm[:, None] * seg[row]) - margin
+        blocked[row[fm < tolerance]] = True
+        row, sa, sb = np.concatenate([row, row]), np.concatenate([sa, sm]), np.concatenate([sm, sb])
+        fa, fb = np.concatenate([fa, fm]), np.concatenate([fm, fb])
+    return ~blocked
 
 
 def path_clear(packed: PackedObstacles, waypoints: FloatArray, margin: float) -> bool:

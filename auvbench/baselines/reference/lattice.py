@@ -32,12 +32,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import distance_transform_edt, maximum_filter
+from scipy.ndimage import maximum_filter
 from scipy.optimize import linprog
 
 from auvbench.baselines.reference.common import (
@@ -177,6 +177,8 @@ class Lattice:
     :param margin: clearance margin, m.
     :param coarse: coarse screening grid ``(signed distances, current bound)`` shared by every
         lattice of the scene (see :func:`coarse_grids`).
+    :param tube: ``(path (P, 3), radius)``: keep only the nodes within ``radius`` of the
+        polyline (a tube lattice; the others are blocked), m.
     """
 
     def __init__(
@@ -187,6 +189,7 @@ class Lattice:
         cell: float,
         margin: float,
         coarse: CoarseGrids,
+        tube: tuple[FloatArray, float] | None = None,
     ) -> None:
         self.scene = scene
         self.cell = float(cell)
@@ -204,26 +207,28 @@ class Lattice:
         goal_ijk = (np.asarray(scene.goal) - self.origin) / cell
         on = np.allclose(goal_ijk, np.round(goal_ijk), rtol=0.0, atol=1e-9)
         self.goal_node = self.index(np.round(goal_ijk).astype(np.int64)[None])[0] if on else -1
-        self.sd = self._clearances()
+        keep = None if tube is None else self._tube_mask(*tube)
+        self.sd = self._clearances(keep)
 
-    def keep_near(self, path: FloatArray, radius: float) -> None:
-        """Block every node farther than ``radius`` from the polyline ``path`` (a tube search).
-
-        The distance is taken to the nodes nearest to the polyline's points (sampled every half
-        cell; a Euclidean distance transform), so the tube is ``radius`` to within a cell.
-        """
+    def _tube_mask(self, path: FloatArray, radius: float) -> BoolArray:
+        """Flat mask of the nodes within ``radius`` of the nodes nearest to the polyline's
+        points (sampled every cell), so within ``radius`` of the polyline to within a cell."""
         path = np.asarray(path, dtype=float)
         seg = np.diff(path, axis=0)
-        n = np.maximum(1, np.ceil(np.linalg.norm(seg, axis=1) / (0.5 * self.cell))).astype(int)
+        n = np.maximum(1, np.ceil(np.linalg.norm(seg, axis=1) / self.cell)).astype(int)
         steps = zip(path[:-1], seg, n, strict=True)
         pieces = [a + (np.arange(1, k + 1) / k)[:, None] * d for a, d, k in steps]
         pts = np.concatenate([path[:1], *pieces])
-        ijk = np.rint((pts - self.origin) / self.cell).astype(np.int64) - self.imin
+        centres = np.unique(np.rint((pts - self.origin) / self.cell).astype(np.int64), axis=0)
+        r = int(math.floor(radius / self.cell))
+        g = np.arange(-r, r + 1)
+        ball = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+        ball = ball[np.einsum("ij,ij->i", ball, ball) * self.cell**2 <= radius**2]
+        ijk = (centres[:, None, :] + ball[None, :, :]).reshape(-1, 3) - self.imin
         ijk = ijk[np.all((ijk >= 0) & (ijk < np.asarray(self.shape)), axis=1)]
-        away = np.ones(self.shape, dtype=bool)
-        away[tuple(ijk.T)] = False
-        inside = distance_transform_edt(away).ravel() * self.cell <= radius
-        self.sd = np.where(inside, self.sd, -np.inf)
+        keep = np.zeros(self.size, dtype=bool)
+        keep[ijk @ self.strides] = True
+        return keep
 
     def index(self, ijk: IntArray) -> IntArray:
         """Flat node index of lattice coordinates (N, 3) (relative to the start)."""
@@ -269,16 +274,20 @@ class Lattice:
         ).ravel()
         return value, dist
 
-    def _clearances(self) -> FloatArray:
+    def _clearances(self, keep: BoolArray | None = None) -> FloatArray:
         """Signed distance at every node: exact near obstacles, a lower bound elsewhere.
 
         The coarse grid's distance minus the distance to its nearest coarse node bounds the
         distance from below (1-Lipschitz); nodes whose bound is below ``margin`` plus the longest
-        98-stencil edge plus a cell get the exact value of the world model.
+        98-stencil edge plus a cell get the exact value of the world model. Nodes outside
+        ``keep`` get ``-inf`` (blocked).
         """
         value, dist = self._coarse_lookup(self.coarse.sd)
         out = value - dist
-        near = np.flatnonzero(out < self.margin + self.cell * (math.sqrt(12.0) + 1.0))
+        if keep is not None:
+            out[~keep] = -np.inf
+        limit = self.margin + self.cell * (math.sqrt(12.0) + 1.0)
+        near = np.flatnonzero((out < limit) & (out > -np.inf))
         for a in range(0, near.size, 1 << 16):
             idx = near[a : a + (1 << 16)]
             out[idx] = signed_distance(self.scene.packed, self.positions(idx))
@@ -711,17 +720,16 @@ class LatticeRun:
     """Per cell, the fastest variant's path from start to goal, (P, 3) m (reached cells only)."""
     max_current_speed: float
     """Largest sampled current speed over the domain and the horizon, m/s."""
-    tube: LatticeRecord | None = None
-    """The tube lattice (half the finest cell, within ``tube`` of its path; largest stencil);
-    ``None`` when not searched."""
+    tubes: list[LatticeRecord] = field(default_factory=list)
+    """The tube lattices (largest stencil), coarse to fine; ``nodes`` counts the tube's."""
     path: FloatArray | None = None
-    """The path stage 2 refines: the faster of the finest cell's and the tube's (``None``:
-    the finest cell is unreachable)."""
+    """The path stage 2 refines: the finest tube lattice's that reached the goal, else the
+    finest cell's (``None``: the finest cell is unreachable)."""
 
 
-#: Radius of the tube around the finest lattice's path where a lattice of half its cell is
-#: searched for the path to refine, m.
-TUBE_RADIUS = 2.0
+#: Radii of the tube lattices, m: the i-th has half the cell of the one before it (the first,
+#: half the finest cell's) and keeps the nodes within its radius of that one's path.
+TUBES = (2.0, 1.0)
 
 
 def search_lattices(
@@ -734,19 +742,19 @@ def search_lattices(
     max_pitch: float,
     margin: float,
     horizon: float,
-    tube: float | None = TUBE_RADIUS,
+    tubes: Sequence[float] = TUBES,
 ) -> LatticeRun:
-    """Search every (cell, stencil) lattice of a scene, then a finer lattice in a tube.
+    """Search every (cell, stencil) lattice of a scene, then finer lattices in tubes.
 
     One heuristic per cell, computed for the largest stencil, serves every stencil of that
     cell: a smaller stencil's edges are a subset of the 98-stencil's (and its reach, over which
     the current bound is dilated, is shorter), so its static cost to go is no smaller and the
     heuristic stays a lower bound. Coarse cells come first; the heuristic of a finer cell stops
     expanding at 1.02 times the coarser cell's time, which only limits where it is tight (it
-    stays admissible, see :func:`heuristic`). Last, a lattice of half the finest cell, its
-    nodes limited to within ``tube`` of the finest cell's path, is searched with the largest
-    stencil: a path as good as the finer lattice's for a fraction of its cost (its time bounds
-    that lattice's from above), to start the refinement from.
+    stays admissible, see :func:`heuristic`). Then each tube lattice, at half the cell of the
+    level before it and limited to the nodes within its radius of that level's path, is
+    searched with the largest stencil: the path of a fine lattice for a fraction of its cost
+    (its time bounds that lattice's from above), to start the refinement from.
 
     :param scene: the scene.
     :param low: (3,) lower corner of the domain box, m.
@@ -757,7 +765,7 @@ def search_lattices(
     :param max_pitch: pitch limit, rad.
     :param margin: clearance margin, m.
     :param horizon: arrivals later than this are dropped, s.
-    :param tube: radius of the tube, m (``None``: no tube lattice).
+    :param tubes: radii of the tube lattices, m (empty: none).
     :return: the records and paths.
     """
     coarse = coarse_grids(scene, low, high, horizon)
@@ -771,20 +779,21 @@ def search_lattices(
         if path is not None:
             run.paths[cell] = path
             cap = min(horizon, 1.02 * found[0].time)
-    finest = min(float(c) for c in cells)
-    if finest not in run.paths:
-        return run
-    run.path = run.paths[finest]
-    if tube is not None:
-        axis = run.paths[finest]
-        box = (np.maximum(axis.min(0) - tube, low), np.minimum(axis.max(0) + tube, high))
-        lattice = Lattice(scene, *box, 0.5 * finest, margin, coarse)
-        lattice.keep_near(axis, tube)
-        (run.tube,), path = _search_cell(lattice, sizes[:1], speed, max_pitch, horizon, cap)
-        run.tube.nodes = int(np.count_nonzero(np.isfinite(lattice.sd)))
-        best = min(r.time for r in run.records if r.cell == finest)
-        if path is not None and run.tube.time < best:
-            run.path = path
+    cell = min(float(c) for c in cells)
+    run.path = run.paths.get(cell)
+    for radius in tubes if run.path is not None else ():
+        cell *= 0.5
+        box = (
+            np.maximum(run.path.min(0) - radius, low),
+            np.minimum(run.path.max(0) + radius, high),
+        )
+        lattice = Lattice(scene, *box, cell, margin, coarse, tube=(run.path, radius))
+        (record,), path = _search_cell(lattice, sizes[:1], speed, max_pitch, horizon, cap)
+        record.nodes = int(np.count_nonzero(lattice.sd > -np.inf))
+        run.tubes.append(record)
+        if path is None:
+            break
+        run.path, cap = path, min(horizon, 1.02 * record.time)
     return run
 
 

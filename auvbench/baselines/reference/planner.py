@@ -70,7 +70,7 @@ class ReferenceResult:
     fifo: bool
     """Vehicle faster than the current everywhere (label setting exact on each lattice)."""
     lower_estimate: float
-    """Smallest lattice time of the largest stencil on the finest cell and the tube / (1 + that
+    """Smallest lattice time of the largest stencil on the finest cell and the tubes / (1 + that
     stencil's still-water worst-case excess), s: an estimate of the optimum from below, not a
     proof (in a current or near the pitch limit a stencil's excess can be larger)."""
     remaining_error: float
@@ -78,10 +78,10 @@ class ReferenceResult:
     rate_limited: dict[str, float | bool] | None = None
     """Replay of the path with the task's rate-limited vehicle (time, success, collision,
     min_clearance); ``None`` for a point-mass task."""
-    tube: LatticeRecord | None = None
-    """The lattice of half the finest cell searched within ``config["tube"]`` of the finest
-    lattice's path (its time bounds that lattice's from above; ``nodes`` counts the tube's);
-    ``None`` without one."""
+    tubes: list[LatticeRecord] = field(default_factory=list)
+    """The tube lattices, coarse to fine: each at half the cell of the level before it, within
+    its radius (``config["tubes"]``) of that level's path (its time bounds the full lattice's
+    of that cell from above; ``nodes`` counts the tube's)."""
     path_margin: float | None = None
     """Clearance margin the path keeps, m: ``margin``, or more where the rate-limited vehicle
     flew none of the candidates with it (:mod:`auvbench.baselines.reference.flight`)."""
@@ -121,8 +121,7 @@ class ReferenceResult:
 
         d = dict(data)
         d["lattice"] = [LatticeRecord(**{**r, "time": num(r["time"])}) for r in data["lattice"]]
-        if d.get("tube") is not None:
-            d["tube"] = LatticeRecord(**{**d["tube"], "time": num(d["tube"]["time"])})
+        d["tubes"] = [LatticeRecord(**{**r, "time": num(r["time"])}) for r in d.get("tubes", [])]
         for key in ("time", "path_time", "shortcut_time", "lower_estimate", "min_clearance"):
             d[key] = num(d[key])
         d["start"] = tuple(d["start"])
@@ -146,7 +145,7 @@ def reference_time(
     stencils: Sequence[int] = DEFAULT_STENCILS,
     margin: float = 0.1,
     spacing: float = 1.5,
-    tube: float | None = lat_mod.TUBE_RADIUS,
+    tubes: Sequence[float] = lat_mod.TUBES,
 ) -> ReferenceResult:
     """The time-optimal reference of one scene: lattice search, then refinement (SPEC 6).
 
@@ -162,8 +161,9 @@ def reference_time(
     :param margin: clearance margin, m (capped at half the start's and the goal's clearance).
     :param spacing: the shortcut path is split into segments no longer than this before the
         waypoint optimisation, m.
-    :param tube: radius of the tube around the finest lattice's path where a lattice of half
-        its cell is searched for the path to refine, m (``None``: refine the finest lattice's).
+    :param tubes: radii of the tube lattices searched after the cells for the path to refine
+        (see :func:`~auvbench.baselines.reference.lattice.search_lattices`), m (empty: refine
+        the finest cell's path).
     :return: the result.
     :raises ValueError: a task with non-zero heave (the reference assumes w = 0).
     """
@@ -176,7 +176,7 @@ def reference_time(
         "stencils": [int(s) for s in stencils],
         "margin": float(margin),
         "spacing": float(spacing),
-        "tube": None if tube is None else float(tube),
+        "tubes": [float(r) for r in tubes],
     }
     t_all = time.perf_counter()
     low, high = np.asarray(task.domain_low), np.asarray(task.domain_high)
@@ -184,7 +184,7 @@ def reference_time(
     margin = float(min(margin, 0.5 * ends.min()))
     run = lat_mod.search_lattices(
         scene, low, high, cells, stencils, task.speed, task.max_pitch, margin,
-        task.episode_time_limit(scene), tube,
+        task.episode_time_limit(scene), tubes,
     )  # fmt: skip
     seconds = {"lattice": time.perf_counter() - t_all}
     if run.path is None:
@@ -213,7 +213,7 @@ def reference_time(
         path_time=flights.zermelo[pick],
         shortcut_time=refined.shortcut_time,
         lattice=run.records,
-        tube=run.tube,
+        tubes=run.tubes,
         waypoints=[tuple(map(float, w)) for w in flights.paths[pick]],
         max_current_speed=run.max_current_speed,
         fifo=bool(task.speed > run.max_current_speed),
@@ -228,13 +228,12 @@ def reference_time(
 
 def _stated_error(run: lat_mod.LatticeRun, ref_time: float) -> tuple[float, float]:
     """``(lower_estimate, remaining_error)``: the smallest time of the largest stencil on the
-    finest cell and the tube, discounted by that stencil's still-water worst case, and
+    finest cell and the tubes, discounted by that stencil's still-water worst case, and
     ``max(0, 1 - lower / time)``."""
     finest = min(r.cell for r in run.records)
     size = max(r.stencil for r in run.records)
     tops = [r for r in run.records if r.cell == finest and r.stencil == size]
-    best = min(r.time for r in tops + ([run.tube] if run.tube is not None else []))
-    lower = best / (1.0 + STILL_WATER_BIAS[size])
+    lower = min(r.time for r in tops + run.tubes) / (1.0 + STILL_WATER_BIAS[size])
     remaining = max(0.0, 1.0 - lower / ref_time) if math.isfinite(ref_time) else 1.0
     return float(lower), float(remaining)
 
@@ -280,7 +279,7 @@ class ReferencePlanner(Planner):
     name = "reference"
 
     def __init__(self, result: ReferenceResult | None = None, **config: Any) -> None:
-        unknown = sorted(set(config) - {"cells", "stencils", "margin", "spacing", "tube"})
+        unknown = sorted(set(config) - {"cells", "stencils", "margin", "spacing", "tubes"})
         if unknown:
             raise TypeError(f"unknown ReferencePlanner argument(s) {unknown}")
         self.result = result
