@@ -8,7 +8,8 @@ goal tests, the clearance and the sonar ray-cast. :class:`~auvbench.envs.auv_env
 The arithmetic of a step lives in small functions written once in the numpy subset that numba
 compiles (:func:`~auvbench.envs._backend.dual`): the numba backend runs them compiled, the numpy
 backend runs the same source (see :mod:`auvbench.envs._backend`). Everything is elementwise over
-slots, with no reduction across them, so a slot's numbers never depend on N.
+slots, with no reduction across them, so a slot's numbers never depend on N. The reward is
+:func:`auvbench.envs.reward.step_reward`.
 """
 
 from __future__ import annotations
@@ -26,13 +27,12 @@ from auvbench.envs._validate import check_action
 from auvbench.envs.current import CurrentField, MeanderingJet
 from auvbench.envs.kinematics import _segment_point, body_to_earth, integrate
 from auvbench.envs.obstacles import PackedObstacles, raycast, signed_distance, stack_packed
+from auvbench.envs.reward import REWARD_TERMS, reward_weights, step_reward
 from auvbench.envs.rollout import Truth
 from auvbench.envs.tasks import Scene, Task
 
 FloatArray = NDArray[np.float64]
 
-#: Names of the reward terms, in the order they are summed.
-REWARD_TERMS = ("progress", "success", "collision", "clearance", "time")
 #: Scale of the near-goal distance feature exp(-d / GOAL_NEAR_SCALE), m.
 GOAL_NEAR_SCALE = 1.0
 #: Bound of the body-frame current / speed feature.
@@ -129,47 +129,54 @@ def _resolve(
     return success, collision, frac
 
 
+#: Rows of :attr:`Batch._tally`, the running sums and extremes of each episode.
+_TIME, _PATH_LENGTH, _CLOSEST, _MIN_CLEARANCE, _DISTANCE = range(5)
+
+
 @dual
-def _account(
+def _tally(
     pos: FloatArray,
     goal: FloatArray,
     frac: FloatArray,
     seg_len: FloatArray,
     goal_dist: FloatArray,
     clearance: FloatArray,
-    d_prev: FloatArray,
+    dt: float,
+    tally: FloatArray,
+    steps: NDArray[np.int64],
+) -> None:
+    """Bookkeeping of a step, in place: the rows of ``tally`` (time, path length, closest
+    approach, min clearance, distance to the goal at ``pos``; see ``_TIME`` ...) and ``steps``.
+
+    :param goal_dist: distance of the goal to the step's segment (the swept closest approach).
+    """
+    tally[_TIME] += frac * dt
+    steps += 1
+    tally[_PATH_LENGTH] += frac * seg_len
+    tally[_CLOSEST] = np.minimum(tally[_CLOSEST], goal_dist)
+    tally[_MIN_CLEARANCE] = np.minimum(tally[_MIN_CLEARANCE], clearance)
+    g = goal - pos
+    g0, g1, g2 = g[:, 0], g[:, 1], g[:, 2]
+    tally[_DISTANCE] = np.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+
+
+@dual
+def _episode_end(
+    pos: FloatArray,
     success: NDArray[np.bool_],
     collision: NDArray[np.bool_],
     time: FloatArray,
-    steps: NDArray[np.int64],
-    path_length: FloatArray,
-    closest: FloatArray,
-    min_clearance: FloatArray,
-    d_goal: FloatArray,
-    flags: NDArray[np.bool_],
     time_limit: FloatArray,
     lo: FloatArray,
     hi: FloatArray,
-    dt: float,
-    weights: FloatArray,
-    terms: FloatArray,
+    flags: NDArray[np.bool_],
 ) -> tuple:
-    """Bookkeeping and reward of a step, in place: time, steps, path length, closest approach,
-    min clearance, goal distance, episode flags (success, collision, out of domain; rows of
-    ``flags``) and the reward terms (rows of ``terms``, order :data:`REWARD_TERMS`; ``weights``:
-    progress, success, collision, clearance, clearance distance, time, progress_log,
-    progress_log_eps).
+    """Whether each episode ends with this step: terminated (success or collision), truncated
+    (time limit, or ``pos`` outside the domain box ``lo``..``hi``); the rows of ``flags``
+    (success, collision, out of domain) are set in place.
 
-    :return: ``(reward, terminated, truncated)``.
+    :return: ``(terminated, truncated)``.
     """
-    time += frac * dt
-    steps += 1
-    path_length += frac * seg_len
-    closest[:] = np.minimum(closest, goal_dist)
-    min_clearance[:] = np.minimum(min_clearance, clearance)
-    g = goal - pos
-    g0, g1, g2 = g[:, 0], g[:, 1], g[:, 2]
-    d_goal[:] = np.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
     x, y, z = pos[:, 0], pos[:, 1], pos[:, 2]
     outside = (x < lo[0]) | (x > hi[0]) | (y < lo[1]) | (y > hi[1]) | (z < lo[2]) | (z > hi[2])
     out = outside & np.logical_not(success) & np.logical_not(collision)
@@ -177,18 +184,8 @@ def _account(
     flags[0] |= success
     flags[1] |= collision
     flags[2] |= out
-    near = np.minimum(np.maximum(1.0 - clearance / weights[4], 0.0), 1.0)
-    eps = weights[7]
-    terms[0] = weights[0] * (d_prev - d_goal) + weights[6] * (
-        np.log(d_prev + eps) - np.log(d_goal + eps)
-    )
-    terms[1] = weights[1] * success.astype(np.float64)
-    terms[2] = weights[2] * collision.astype(np.float64)
-    terms[3] = weights[3] * near
-    terms[4] = weights[5] * frac * dt
-    reward = (((terms[0] + terms[1]) + terms[2]) + terms[3]) + terms[4]
     terminated = success | collision
-    return reward, terminated, (out | timeout) & np.logical_not(terminated)
+    return terminated, (out | timeout) & np.logical_not(terminated)
 
 
 @dual
@@ -258,20 +255,26 @@ class Batch:
         self.scenes: list[Scene | None] = [None] * n
         self.rngs: list[np.random.Generator | None] = [None] * n
         self.state = np.zeros((n, 5))
-        self.time = np.zeros(n)
         self.steps = np.zeros(n, dtype=np.int64)
         self.goal = np.zeros((n, 3))
         self.time_limit = np.zeros(n)
         self.phase: FloatArray | None = None
-        self.path_length = np.zeros(n)
-        self.min_clearance = np.full(n, np.inf)
-        self.closest_approach = np.full(n, np.inf)
-        self.distance_to_goal = np.zeros(n)
+        # the running sums and extremes of each episode, one row each (views below)
+        self._tally = np.zeros((5, n))
+        self.time = self._tally[_TIME]
+        self.path_length = self._tally[_PATH_LENGTH]
+        self.closest_approach = self._tally[_CLOSEST]
+        self.min_clearance = self._tally[_MIN_CLEARANCE]
+        self.distance_to_goal = self._tally[_DISTANCE]
+        self.closest_approach[:] = np.inf
+        self.min_clearance[:] = np.inf
         self.clipped = np.zeros(n, dtype=np.int64)
         self._flags = np.zeros((3, n), dtype=bool)
         self.success, self.collision, self.out_of_domain = self._flags
-        self._terms = np.zeros((len(REWARD_TERMS), n))
-        self.terms = dict(zip(REWARD_TERMS, self._terms, strict=True))
+        #: the last step's reward terms, (5, N), rows in the order of REWARD_TERMS (and as a
+        #: dict of the rows)
+        self.reward_rows = np.zeros((len(REWARD_TERMS), n))
+        self.terms = dict(zip(REWARD_TERMS, self.reward_rows, strict=True))
         self.ranges = np.zeros((n, *task.sonar.shape))
         self.true_ranges = self.ranges
         self.rotation = np.zeros((n, 3, 3))
@@ -279,11 +282,7 @@ class Batch:
         self._lo = np.asarray(task.domain_low, dtype=float)
         self._hi = np.asarray(task.domain_high, dtype=float)
         self._diag = domain_diagonal(task)
-        w = task.reward
-        self._weights = np.array(
-            [w.progress, w.success, w.collision, w.clearance, w.clearance_distance, w.time,
-             w.progress_log, w.progress_log_eps]
-        )  # fmt: skip
+        self._weights = reward_weights(task.reward)
         self._sensed: tuple[FloatArray, FloatArray] | None = None
         self.packed: PackedObstacles | None = None
         self.field: CurrentField | None = None
@@ -316,7 +315,7 @@ class Batch:
         self.path_length[slots] = 0.0
         self.clipped[slots] = 0
         self._flags[:, slots] = False
-        self._terms[:, slots] = 0.0
+        self.reward_rows[:, slots] = 0.0
         self._refresh_world(slots)
         pos = self.state[slots, :3]
         packed = self._packed_rows(slots)
@@ -445,11 +444,13 @@ class Batch:
         self.state = new
         pos = new[:, :3].copy()
         clearance = signed_distance(self.packed, pos)
-        reward, terminated, truncated = _account(
-            pos, self.goal, frac, seg_len, goal_dist, clearance, d_prev, success, collision,
-            self.time, self.steps, self.path_length, self.closest_approach, self.min_clearance,
-            self.distance_to_goal, self._flags, self.time_limit, self._lo, self._hi, dt,
-            self._weights, self._terms,
+        _tally(pos, self.goal, frac, seg_len, goal_dist, clearance, dt, self._tally, self.steps)
+        terminated, truncated = _episode_end(
+            pos, success, collision, self.time, self.time_limit, self._lo, self._hi, self._flags
+        )
+        reward = step_reward(
+            self._weights, d_prev, self.distance_to_goal, clearance, success, collision, frac, dt,
+            self.reward_rows,
         )  # fmt: skip
         self._sense(None if skip is None else np.flatnonzero(~skip))
         return StepResult(reward, terminated, truncated)
@@ -490,7 +491,7 @@ class Batch:
         """The ``info`` dict of slot ``i`` (keys: SPEC section 9, plus the true state)."""
         state = self.state[i].copy()
         success = bool(self.success[i])
-        terms = self._terms[:, i].tolist()
+        terms = self.reward_rows[:, i].tolist()
         return {
             "success": success,
             "is_success": success,

@@ -311,7 +311,7 @@ class AUVVectorEnv(VectorEnv):
         fresh arrays, ``reward_terms`` a dict of them."""
         b = self.batch
         sl: Any = slice(None) if rows is None else rows
-        terms = b._terms[:, sl]
+        terms = b.reward_rows[:, sl]
         success = b.success[sl].copy()
         state = b.state[sl].copy()
         values: dict[str, Any] = {

@@ -9,7 +9,7 @@ import pytest
 
 import auvbench  # noqa: F401
 from auvbench.envs import AUVEnv, Cuboid, NoCurrent, Sphere
-from auvbench.envs.physics import REWARD_TERMS
+from auvbench.envs.reward import REWARD_TERMS
 
 IDS = ["auvbench/GNRON-v0", "auvbench/UTrap-v0", "auvbench/Clutter-v0", "auvbench/Random-v0"]
 
