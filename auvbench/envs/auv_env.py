@@ -56,11 +56,19 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     along that segment, so nothing tunnels at any speed or ``dt``.
 
     ## Reward
-    Sum of the named terms in ``info["reward_terms"]`` (weights in :class:`RewardWeights`):
-    ``progress`` (+1 per metre closer to G, plus +1 per unit decrease of ``log(d + 0.05 m)``:
-    potential-based, so it cannot be farmed by circling), ``success`` (+50 once), ``collision``
-    (-50 once), ``clearance`` (-0.1 per step at zero clearance, linear to 0 at 0.5 m), ``time``
-    (-0.1 per s).
+    Sum of the named terms in ``info["reward_terms"]`` (weights in :class:`RewardWeights`;
+    the formulas: :func:`auvbench.envs.reward.step_reward`): ``progress`` (+1 per metre closer
+    to G, plus +1 per unit decrease of ``log(d + 0.05 m)``: potential-based, so it cannot be
+    farmed by circling), ``success`` (+50 once), ``collision`` (-50 once), ``clearance`` (-0.1
+    per step at zero clearance, linear to 0 at 0.5 m), ``time`` (-0.1 per s).
+
+    ## Info
+    Every step and reset report the keys of :data:`auvbench.envs.schema.INFO_FIELDS` (each
+    declared there with its dtype, shape and units): ``success`` (also as ``is_success``),
+    ``collision``, ``out_of_domain``, ``position``, ``time``, ``steps``, ``distance_to_goal``,
+    ``closest_approach``, ``min_clearance``, ``path_length``, ``goal_tolerance``,
+    ``reward_terms``, ``action_clipped`` and the true state ``state``, ``current``,
+    ``sonar_ranges``; numbers as Python scalars, arrays of their own.
 
     ## Starting state
     The task's start (jittered by up to 0.5 m per axis in the randomised form), pointing at G
@@ -106,7 +114,6 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.scene: Scene | None = None
         self._core: physics.Batch | None = None
         self._ended: str | None = None  # "terminated" or "truncated" once the episode ended
-        self._episode_seed = -1
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -126,8 +133,8 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if scene is None:
             scene = self.task.sample(self.np_random)
         self.scene = scene
-        self._episode_seed = -1 if seed is None else int(seed)
-        self._core = physics.Batch.start(self.task, [scene], [self.np_random])
+        seeds = None if seed is None else [int(seed)]
+        self._core = physics.Batch.start(self.task, [scene], [self.np_random], seeds)
         self._ended = None
         self._path = [self._core.state[0, :3].copy()]
         obs = self._core.observation(0)
@@ -141,7 +148,7 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         """
         if self._core is None:
             raise ResetNeededError("truth() called before reset(); call reset() first")
-        return self._core.truth(np.array([self._episode_seed]))
+        return self._core.truth()
 
     def step(
         self, action: np.ndarray

@@ -9,7 +9,8 @@ The arithmetic of a step lives in small functions written once in the numpy subs
 compiles (:func:`~auvbench.envs._backend.dual`): the numba backend runs them compiled, the numpy
 backend runs the same source (see :mod:`auvbench.envs._backend`). Everything is elementwise over
 slots, with no reduction across them, so a slot's numbers never depend on N. The reward is
-:func:`auvbench.envs.reward.step_reward`.
+:func:`auvbench.envs.reward.step_reward`; what a step reports (``info``) is declared in
+:mod:`auvbench.envs.schema`, which reads it from a ``Batch``.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from auvbench.envs import schema
 from auvbench.envs._backend import dual
 from auvbench.envs._validate import check_action
 from auvbench.envs.current import CurrentField, MeanderingJet
@@ -269,6 +271,8 @@ class Batch:
         self.closest_approach[:] = np.inf
         self.min_clearance[:] = np.inf
         self.clipped = np.zeros(n, dtype=np.int64)
+        #: each episode's reset seed, -1 where unknown (the vector env's ``episode_seed``)
+        self.episode_seed = np.full(n, -1, dtype=np.int64)
         self._flags = np.zeros((3, n), dtype=bool)
         self.success, self.collision, self.out_of_domain = self._flags
         #: the last step's reward terms, (5, N), rows in the order of REWARD_TERMS (and as a
@@ -289,11 +293,18 @@ class Batch:
 
     @classmethod
     def start(
-        cls, task: Task, scenes: Sequence[Scene], rngs: Sequence[np.random.Generator]
+        cls,
+        task: Task,
+        scenes: Sequence[Scene],
+        rngs: Sequence[np.random.Generator],
+        seeds: Sequence[int] | None = None,
     ) -> Batch:
-        """A batch whose slot i starts ``scenes[i]`` with generator ``rngs[i]``."""
+        """A batch whose slot i starts ``scenes[i]`` with generator ``rngs[i]`` (``seeds``: the
+        episodes' reset seeds, for :attr:`episode_seed`; default -1, unknown)."""
         batch = cls(task, len(scenes))
         batch.reset_slots(np.arange(len(scenes)), scenes, rngs)
+        if seeds is not None:
+            batch.episode_seed[:] = seeds
         return batch
 
     def reset_slots(
@@ -474,9 +485,9 @@ class Batch:
         rows = self.observation_rows()
         return split_observation(rows if i is None else rows[i], self.task.sonar.shape)
 
-    def truth(self, seeds: NDArray[np.int64]) -> Truth:
+    def truth(self, seeds: NDArray[np.int64] | None = None) -> Truth:
         """The privileged state of every slot now (copies; ``seeds``: each episode's reset
-        seed, -1 if unknown)."""
+        seed, -1 if unknown; default :attr:`episode_seed`)."""
         return Truth(
             task=self.task,
             state=self.state.copy(),
@@ -484,35 +495,13 @@ class Batch:
             time=self.time.copy(),
             sonar_ranges=self.true_ranges.copy(),
             scenes=tuple(self.scenes),
-            seeds=np.asarray(seeds, dtype=np.int64).copy(),
+            seeds=np.asarray(self.episode_seed if seeds is None else seeds, dtype=np.int64).copy(),
         )
 
     def info(self, i: int) -> dict[str, Any]:
-        """The ``info`` dict of slot ``i`` (keys: SPEC section 9, plus the true state)."""
-        state = self.state[i].copy()
-        success = bool(self.success[i])
-        terms = self.reward_rows[:, i].tolist()
-        return {
-            "success": success,
-            "is_success": success,
-            "collision": bool(self.collision[i]),
-            "out_of_domain": bool(self.out_of_domain[i]),
-            "position": state[:3].copy(),
-            "time": float(self.time[i]),
-            "steps": int(self.steps[i]),
-            "distance_to_goal": float(self.distance_to_goal[i]),
-            "closest_approach": float(self.closest_approach[i]),
-            "min_clearance": float(self.min_clearance[i]),
-            "path_length": float(self.path_length[i]),
-            "goal_tolerance": float(self.task.goal_tolerance),
-            "reward_terms": dict(zip(REWARD_TERMS, terms, strict=True)),
-            "action_clipped": int(self.clipped[i]),
-            "state": state,
-            "current": self.current_here[i].copy(),
-            # fixed shape, so Gymnasium's vector envs can merge infos; the hit points are
-            # Sonar.hit_points(position, body_to_earth(theta, psi), sonar_ranges)
-            "sonar_ranges": self.true_ranges[i].copy(),
-        }
+        """The ``info`` dict of slot ``i``, as the single env reports it (the keys of
+        :data:`~auvbench.envs.schema.INFO_FIELDS`)."""
+        return schema.slot_info(self, i)
 
 
 def _non_finite_message(action: FloatArray) -> str:

@@ -34,6 +34,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
+from auvbench.envs import schema
 from auvbench.envs._validate import FieldTypeError
 from auvbench.envs.tasks import Scene, Task
 
@@ -189,18 +190,8 @@ class _Trace:
 
 
 def _slot_info(infos: dict[str, Any], i: int) -> dict[str, Any]:
-    """Slot ``i`` of a vector env's info (the single env's form)."""
-    out: dict[str, Any] = {}
-    for key, value in infos.items():
-        if key.startswith("_"):
-            continue
-        if isinstance(value, dict):
-            out[key] = {k: float(v[i]) for k, v in value.items() if not k.startswith("_")}
-        elif value.ndim == 1 and value.dtype != object:
-            out[key] = value[i].item()
-        else:
-            out[key] = value[i]
-    return out
+    """Slot ``i`` of a vector env's info (the single env's form, :func:`schema.slot_view`)."""
+    return schema.slot_view(infos, i)
 
 
 class _Driver:

@@ -4,8 +4,11 @@ SB3 does not take Gymnasium vector envs, so this adapter speaks SB3's ``VecEnv``
 (``reset() -> obs``, ``step_async``/``step_wait``, one info dict per env with
 ``terminal_observation`` and ``TimeLimit.truncated`` where an episode ended, ``seed``,
 ``get_attr``/``set_attr``/``env_method``) on top of one :class:`AUVVectorEnv` in ``SAME_STEP``
-autoreset mode. It is what ``auvbench train --vec native`` runs; slot i reproduces a
-``DummyVecEnv`` of single :class:`AUVEnv` envs seeded alike (``tests/envs/test_vector_env.py``).
+autoreset mode, through the vector env's public arrays API (:meth:`AUVVectorEnv.step_arrays`,
+:meth:`~AUVVectorEnv.observation`, :meth:`~AUVVectorEnv.slot_infos`); the per-env info dicts are
+the step-output schema's single-env view (:mod:`auvbench.envs.schema`). It is what
+``auvbench train --vec native`` runs; slot i reproduces a ``DummyVecEnv`` of single
+:class:`AUVEnv` envs seeded alike (``tests/envs/test_vector_env.py``).
 """
 
 from __future__ import annotations
@@ -23,22 +26,11 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvStepReturn,
 )
 
-from auvbench.envs import physics
 from auvbench.envs.tasks import Task
 from auvbench.envs.vector_env import AUVVectorEnv
 
 #: ``step_infos`` choices: ``"end"`` (full info only where an episode ended) or ``"all"``.
 STEP_INFOS = ("end", "all")
-_BOOL_KEYS = ("success", "is_success", "collision", "out_of_domain")
-_INT_KEYS = ("steps", "action_clipped", "episode_seed")
-_FLOAT_KEYS = (
-    "time",
-    "distance_to_goal",
-    "closest_approach",
-    "min_clearance",
-    "path_length",
-    "goal_tolerance",
-)
 
 
 class AUVSB3VecEnv(VecEnv):
@@ -110,8 +102,7 @@ class AUVSB3VecEnv(VecEnv):
         if any(o != self._options[0] for o in self._options):
             raise ValueError("AUVSB3VecEnv takes the same reset options for every env")
         obs, _ = self.vector_env.reset(seed=seeds, options=options)
-        values = self.vector_env._values()
-        self.reset_infos = [_slot_dict(values, i) for i in range(self.num_envs)]
+        self.reset_infos = self.vector_env.slot_infos()
         self._reset_seeds()
         self._reset_options()
         return _contiguous(obs)
@@ -129,28 +120,26 @@ class AUVSB3VecEnv(VecEnv):
         if self._actions is None:
             raise RuntimeError("call step_async() before step_wait()")
         venv = self.vector_env
-        reward, terminated, truncated, final = venv._step_arrays(self._actions)
+        out = venv.step_arrays(self._actions)
         self._actions = None
-        dones = terminated | truncated
+        terminated, truncated = out.terminated, out.truncated
         if self.step_infos == "all":
-            values = venv._values()
-            infos = [_slot_dict(values, i) for i in range(self.num_envs)]
+            infos = venv.slot_infos()
             for info in infos:
                 info["TimeLimit.truncated"] = False
         else:
             infos = [{"TimeLimit.truncated": False} for _ in range(self.num_envs)]
-        if final is not None:
-            ended, rows, last = final
-            fresh = venv._values(ended)
-            shape = venv.task.sonar.shape
-            for k, i in enumerate(ended):
-                info = _slot_dict(last, k)
+        if out.final is not None:
+            final = out.final
+            fresh = venv.slot_infos(final.slots)
+            for j, i in enumerate(final.slots):
+                info = final.slot_info(j)
                 info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                info["terminal_observation"] = physics.split_observation(rows[k], shape)
+                info["terminal_observation"] = final.observation(j)
                 infos[i] = info
-                self.reset_infos[i] = _slot_dict(fresh, k)
-        obs = _contiguous(venv._observation())
-        return obs, reward.astype(np.float32), dones, infos
+                self.reset_infos[i] = fresh[j]
+        obs = _contiguous(venv.observation())
+        return obs, out.reward.astype(np.float32), terminated | truncated, infos
 
     def close(self) -> None:
         """Close the vector env."""
@@ -189,26 +178,6 @@ class AUVSB3VecEnv(VecEnv):
     ) -> list[bool]:
         """No env is wrapped (wrap the VecEnv instead, e.g. ``VecMonitor``)."""
         return [False for _ in self._get_indices(indices)]
-
-
-def _slot_dict(values: dict[str, Any], k: int) -> dict[str, Any]:
-    """Row ``k`` of info values (:meth:`AUVVectorEnv._values`) as the single env's info dict:
-    Python scalars where it has them, array copies otherwise."""
-    out: dict[str, Any] = {}
-    for key, value in values.items():
-        if key == "reward_terms":
-            out[key] = {t: float(value[t][k]) for t in physics.REWARD_TERMS}
-        elif key in _BOOL_KEYS:
-            out[key] = bool(value[k])
-        elif key in _INT_KEYS:
-            out[key] = int(value[k])
-        elif key in _FLOAT_KEYS:
-            out[key] = float(value[k])
-        elif value.dtype == object:
-            out[key] = value[k]
-        else:
-            out[key] = value[k].copy()
-    return out
 
 
 def _contiguous(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

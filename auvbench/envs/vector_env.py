@@ -10,6 +10,7 @@ slot, so there is no second copy of any equation. Slot i behaves, bit for bit, l
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -19,7 +20,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from auvbench.envs import physics
+from auvbench.envs import physics, schema
 from auvbench.envs._validate import (
     FieldTypeError,
     ResetNeededError,
@@ -32,6 +33,47 @@ from auvbench.envs.tasks import Scene, Task, resolve_task
 
 #: The keys of ``reset(options=...)``.
 RESET_OPTIONS = ("reset_mask", "scene")
+
+
+@dataclass(frozen=True)
+class FinalStep:
+    """The last step of the episodes that ended in a ``SAME_STEP`` step, kept before the slots
+    were reset (what ``info["final_obs"]``/``info["final_info"]`` and the SB3 adapter's
+    ``terminal_observation`` report)."""
+
+    slots: NDArray[np.int64]
+    """The slots whose episode ended, (k,), ascending."""
+    observation_rows: NDArray[np.float32]
+    """Their last observations as flat float32 rows (k, n_beams + 12)
+    (:meth:`~auvbench.envs.physics.Batch.observation_rows`)."""
+    info: dict[str, Any]
+    """Their last info values, one row per slot of :attr:`slots`, without masks
+    (:func:`auvbench.envs.schema.batched`)."""
+    sonar_shape: tuple[int, int]
+    """The sonar's ``(n_elevation, n_azimuth)``, to split the observation rows."""
+
+    def observation(self, j: int) -> dict[str, np.ndarray]:
+        """The last observation of ``slots[j]`` (a Dict observation of views of one row)."""
+        return physics.split_observation(self.observation_rows[j], self.sonar_shape)
+
+    def slot_info(self, j: int) -> dict[str, Any]:
+        """The last info of ``slots[j]``, as the single env reports it."""
+        return schema.slot_view(self.info, j)
+
+
+@dataclass(frozen=True)
+class StepArrays:
+    """What :meth:`AUVVectorEnv.step_arrays` returns: the step's arrays, no info dicts built."""
+
+    reward: NDArray[np.float64]
+    """(N,) rewards (0 for a slot that a ``NEXT_STEP`` autoreset reset instead of stepping)."""
+    terminated: NDArray[np.bool_]
+    """(N,) success or collision."""
+    truncated: NDArray[np.bool_]
+    """(N,) time limit or out of the domain, and not terminated."""
+    final: FinalStep | None
+    """``SAME_STEP`` mode, where some slots ended: their last step (they are reset already, so
+    the env's present state is that of their new episodes); None otherwise."""
 
 
 class AUVVectorEnv(VectorEnv):
@@ -64,17 +106,26 @@ class AUVVectorEnv(VectorEnv):
     * ``SAME_STEP``: a slot that ends is reset in the same step; the returned observation and
       info are those of the new episode, and the last ones are in ``info["final_obs"]`` (object
       array of observation dicts) and ``info["final_info"]`` (a dict of arrays), with the masks
-      ``_final_obs``/``_final_info`` (what the SB3 adapter uses);
+      ``_final_obs``/``_final_info`` (:meth:`step_arrays` gives them as a :class:`FinalStep`);
     * ``DISABLED``: no automatic reset; reset ended slots with
       ``reset(options={"reset_mask": mask})`` before stepping them again.
 
     ## Info
     A dict of arrays with a leading ``num_envs`` axis and a ``_key`` mask per key (all True:
     every slot reports every key), as Gymnasium vector envs merge the single envs' infos. Keys:
-    those of the single env, ``reward_terms`` as a dict of arrays; ``sonar_ranges`` (exact
-    ranges, (N, n_el, n_az), m) instead of the variable-length ``sonar_points``, which
-    :meth:`~auvbench.envs.sonar.Sonar.hit_points` rebuilds from ``state`` and them (pass
-    ``sonar_points=True`` for an object array of them as well, at some cost per step).
+    those of the single env (:data:`auvbench.envs.schema.INFO_FIELDS`), ``reward_terms`` as a
+    dict of arrays; ``sonar_ranges`` (exact ranges, (N, n_el, n_az), m) instead of the
+    variable-length ``sonar_points``, which :meth:`~auvbench.envs.sonar.Sonar.hit_points`
+    rebuilds from ``state`` and them (pass ``sonar_points=True`` for an object array of them as
+    well, at some cost per step). :func:`auvbench.envs.schema.slot_view` turns slot i of it
+    into the single env's info dict.
+
+    ## Arrays without infos (for front ends such as the SB3 adapter)
+    :meth:`step_arrays` is :meth:`step` without the info dicts: it returns a
+    :class:`StepArrays` (rewards, terminated, truncated, and in ``SAME_STEP`` mode the
+    :class:`FinalStep` of the slots that ended: their last observation rows and info values).
+    After it, :meth:`observation` is the batched observation of the present state and
+    :meth:`slot_infos` the single-env info dicts of some or all slots.
 
     ## Arguments
     ``AUVVectorEnv(task, num_envs, autoreset_mode=..., sonar_points=False, episode_seeds=None,
@@ -130,11 +181,9 @@ class AUVVectorEnv(VectorEnv):
         self.batch = physics.Batch(task, self.num_envs)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._slot_seeds: list[int | None] = [None] * self.num_envs
-        self._episode_seed = np.full(self.num_envs, -1, dtype=np.int64)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._ended = np.zeros(self.num_envs, dtype=bool)
         self._started = False
-        self._every = np.ones(self.num_envs, dtype=bool)  # the info masks: every slot reports
 
     # ---------------------------------------------------------------------------------- API
 
@@ -182,11 +231,11 @@ class AUVVectorEnv(VectorEnv):
         self._reset_slots(slots, scene)
         if self.episode_seeds is None:
             for i in slots:
-                self._episode_seed[i] = -1 if seeds[i] is None else int(seeds[i])
+                self.batch.episode_seed[i] = -1 if seeds[i] is None else int(seeds[i])
         self._started = True
         self._autoreset[slots] = False
         self._ended[slots] = False
-        return self._observation(), self._infos()
+        return self.observation(), schema.with_masks(self._info_values())
 
     def step(
         self, actions: np.ndarray
@@ -194,27 +243,33 @@ class AUVVectorEnv(VectorEnv):
         dict[str, np.ndarray], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict
     ]:
         """Step every slot with its action (N, 2), autoresetting as ``autoreset_mode`` says."""
-        reward, terminated, truncated, final = self._step_arrays(actions)
+        out = self.step_arrays(actions)
         infos: dict[str, Any] = {}
-        if final is not None:
-            ended, rows, values = final
-            done = np.zeros(self.num_envs, dtype=bool)
-            done[ended] = True
-            final_obs = np.full(self.num_envs, None, dtype=object)
-            for k, i in enumerate(ended):
-                final_obs[i] = physics.split_observation(rows[k], self.task.sonar.shape)
+        if out.final is not None:
+            final, n = out.final, self.num_envs
+            done = np.zeros(n, dtype=bool)
+            done[final.slots] = True
+            final_obs = np.full(n, None, dtype=object)
+            for j, i in enumerate(final.slots):
+                final_obs[i] = final.observation(j)
             infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
-            infos["final_info"], infos["_final_info"] = _expand(values, ended, done), done.copy()
-        obs = self._observation()
-        infos.update(self._with_masks(self._values()))
-        return obs, reward, terminated, truncated, infos
+            infos["final_info"] = schema.expand(final.info, final.slots, n)
+            infos["_final_info"] = done.copy()
+        obs = self.observation()
+        infos.update(schema.with_masks(self._info_values()))
+        return obs, out.reward, out.terminated, out.truncated, infos
 
-    def _step_arrays(self, actions: np.ndarray) -> tuple:
-        """The physics and autoreset part of :meth:`step`, without building the infos.
+    def step_arrays(self, actions: np.ndarray) -> StepArrays:
+        """:meth:`step` without building the info dicts: the physics and the autoresets.
 
-        :return: ``(reward, terminated, truncated, final)``; ``final`` is None unless the mode is
-            ``SAME_STEP`` and some slots ended: then ``(ended slots, their last observation rows
-            (k, D), their last info values, see :meth:`_values`)``.
+        Read the new state with :meth:`observation` and :meth:`slot_infos` afterwards.
+
+        :param actions: (N, 2), finite (out-of-range values are clipped).
+        :return: the rewards, terminated, truncated, and in ``SAME_STEP`` mode the last step of
+            the slots that ended (:class:`StepArrays`).
+        :raises ResetNeededError: before the first :meth:`reset`, or (``DISABLED``) a slot
+            whose episode ended and was not reset.
+        :raises ValueError: actions of another shape than (N, 2), or non-finite ones.
         """
         if not self._started:
             raise ResetNeededError("step() called before reset(); call reset() first")
@@ -244,12 +299,29 @@ class AUVVectorEnv(VectorEnv):
         final = None
         if mode == AutoresetMode.SAME_STEP and done.any():
             ended = np.flatnonzero(done)
-            final = (ended, self.batch.observation_rows()[ended], self._values(ended))
+            final = FinalStep(
+                slots=ended,
+                observation_rows=self.batch.observation_rows()[ended],
+                info=self._info_values(ended),
+                sonar_shape=self.task.sonar.shape,
+            )
             self._reset_slots(ended, None)
         self._autoreset = done
         if mode == AutoresetMode.DISABLED:
             self._ended = done.copy()
-        return reward, terminated, truncated, final
+        return StepArrays(reward, terminated, truncated, final)
+
+    def observation(self) -> dict[str, np.ndarray]:
+        """The batched observation of the present state (views of one fresh float32 array)."""
+        return physics.split_observation(self.batch.observation_rows(), self.task.sonar.shape)
+
+    def slot_infos(self, rows: Sequence[int] | NDArray[np.int64] | None = None) -> list[dict]:
+        """The info of each slot of ``rows`` (default: every slot) at the present state, as the
+        single env reports it (Python scalars, arrays of their own), with this env's optional
+        keys (``sonar_points``, ``episode_seed``)."""
+        rows = None if rows is None else np.asarray(rows, dtype=np.int64)
+        values = self._info_values(rows)
+        return [schema.slot_view(values, k) for k in range(len(values["success"]))]
 
     def truth(self) -> Truth:
         """The privileged state of every slot now, for scripted planners
@@ -260,7 +332,7 @@ class AUVVectorEnv(VectorEnv):
         """
         if not self._started:
             raise ResetNeededError("truth() called before reset(); call reset() first")
-        return self.batch.truth(self._episode_seed)
+        return self.batch.truth()
 
     def set_goal_tolerance(self, tolerance: float) -> None:
         """Judge success with ``tolerance`` (m) from now on, in every slot (a goal-tolerance
@@ -289,9 +361,9 @@ class AUVVectorEnv(VectorEnv):
             s = None if self.episode_seeds is None else self.episode_seeds(int(i))
             if s is not None:
                 self._rngs[i], self._slot_seeds[i] = seeding.np_random(int(s))
-                self._episode_seed[i] = int(s)
+                self.batch.episode_seed[i] = int(s)
             elif self.episode_seeds is None:
-                self._episode_seed[i] = -1  # reset() sets the seeds it was given afterwards
+                self.batch.episode_seed[i] = -1  # reset() sets the seeds it was given afterwards
             if self._rngs[i] is None:
                 self._rngs[i], self._slot_seeds[i] = seeding.np_random()
             rng = self._rngs[i]
@@ -299,76 +371,18 @@ class AUVVectorEnv(VectorEnv):
             rngs.append(rng)
         self.batch.reset_slots(np.asarray(slots, dtype=np.int64), scenes, rngs)
 
-    def _observation(self) -> dict[str, np.ndarray]:
-        return physics.split_observation(self.batch.observation_rows(), self.task.sonar.shape)
-
-    def _infos(self) -> dict[str, Any]:
-        """The batched info of the present state (fresh arrays, every mask True)."""
-        return self._with_masks(self._values())
-
-    def _values(self, rows: NDArray[np.int64] | None = None) -> dict[str, Any]:
-        """The info values of the present state, one row per slot of ``rows`` (default: all);
-        fresh arrays, ``reward_terms`` a dict of them."""
-        b = self.batch
-        sl: Any = slice(None) if rows is None else rows
-        terms = b.reward_rows[:, sl]
-        success = b.success[sl].copy()
-        state = b.state[sl].copy()
-        values: dict[str, Any] = {
-            "success": success,
-            "is_success": success.copy(),
-            "collision": b.collision[sl].copy(),
-            "out_of_domain": b.out_of_domain[sl].copy(),
-            "position": state[:, :3].copy(),
-            "time": b.time[sl].copy(),
-            "steps": b.steps[sl].copy(),
-            "distance_to_goal": b.distance_to_goal[sl].copy(),
-            "closest_approach": b.closest_approach[sl].copy(),
-            "min_clearance": b.min_clearance[sl].copy(),
-            "path_length": b.path_length[sl].copy(),
-            "goal_tolerance": np.full(len(success), float(self.task.goal_tolerance)),
-            "reward_terms": {k: terms[j].copy() for j, k in enumerate(physics.REWARD_TERMS)},
-            "action_clipped": b.clipped[sl].copy(),
-            "state": state,
-            "current": b.current_here[sl].copy(),
-            "sonar_ranges": b.true_ranges[sl].copy(),
-        }
-        idx = range(self.num_envs) if rows is None else rows
+    @property
+    def info_fields(self) -> tuple[schema.InfoField, ...]:
+        """The keys this env reports: :data:`~auvbench.envs.schema.INFO_FIELDS`, then
+        ``sonar_points`` (with ``sonar_points``) and ``episode_seed`` (with ``episode_seeds``)."""
+        optional = []
         if self.sonar_points:
-            sonar = self.task.sonar
-            points = np.empty(len(idx), dtype=object)
-            for k, i in enumerate(idx):
-                points[k] = sonar.hit_points(b.state[i, :3], b.rotation[i], b.true_ranges[i])
-            values["sonar_points"] = points
+            optional.append("sonar_points")
         if self.episode_seeds is not None:
-            values["episode_seed"] = self._episode_seed[sl].copy()
-        return values
+            optional.append("episode_seed")
+        return schema.fields(optional)
 
-    def _with_masks(self, values: dict[str, Any]) -> dict[str, Any]:
-        """``values`` of every slot with a ``_key`` mask (all True) per key, in place."""
-        every = self._every
-        for key in list(values):
-            if key == "reward_terms":
-                for k in physics.REWARD_TERMS:
-                    values[key][f"_{k}"] = every.copy()
-            values[f"_{key}"] = every.copy()
-        return values
-
-
-def _expand(values: dict[str, Any], rows: NDArray[np.int64], mask: NDArray[np.bool_]) -> dict:
-    """Values of the slots ``rows`` as full-size arrays (zeros / None elsewhere) with the masks
-    ``mask``, as Gymnasium's ``_add_info`` builds ``final_info`` from the ended slots only."""
-    out: dict[str, Any] = {}
-    for key, value in values.items():
-        if isinstance(value, dict):
-            out[key] = _expand(value, rows, mask)
-        else:
-            full = (
-                np.full(len(mask), None, dtype=object)
-                if value.dtype == object
-                else np.zeros((len(mask), *value.shape[1:]), dtype=value.dtype)
-            )
-            full[rows] = value
-            out[key] = full
-        out[f"_{key}"] = mask.copy()
-    return out
+    def _info_values(self, rows: NDArray[np.int64] | None = None) -> dict[str, Any]:
+        """The info values of the present state, one row per slot of ``rows`` (default: all),
+        without masks (:func:`auvbench.envs.schema.batched`)."""
+        return schema.batched(self.batch, rows, self.info_fields)

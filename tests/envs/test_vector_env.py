@@ -1,5 +1,6 @@
 """The natively batched env: slot i equals the single env bit for bit (whole episodes, every
-autoreset mode), Gymnasium vector-env checks, seeding, and SB3's VecEnv contract."""
+autoreset mode), Gymnasium vector-env checks, seeding, the arrays API that front ends use, and
+SB3's VecEnv contract."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import auvbench  # noqa: F401
 from auvbench.envs import _backend
 from auvbench.envs.auv_env import AUVEnv
 from auvbench.envs.sb3_vec_env import AUVSB3VecEnv
+from auvbench.envs.schema import slot_view
 from auvbench.envs.vector_env import AUVVectorEnv
 
 # Short episodes (time limit 3 s = 30 steps) so every slot goes through several autoresets;
@@ -178,6 +180,35 @@ def test_same_step_and_disabled_modes_equal_single_envs(mode: AutoresetMode) -> 
                 assert _same({k: v[i] for k, v in vobs.items()}, obs)
                 _assert_info_matches(_slot_info(vinfo, i), info)
     assert ended >= 3
+
+
+def test_step_arrays_and_slot_infos_equal_step() -> None:
+    # the arrays API (what the SB3 adapter runs on) gives what step() gives, without the dicts
+    env_id, kw = CASES[0]
+    n, steps = 3, 60
+    acts = _actions(4, steps, n)
+    mode = AutoresetMode.SAME_STEP
+    a = AUVVectorEnv("Random", n, autoreset_mode=mode, sonar_points=True, **kw)
+    b = AUVVectorEnv("Random", n, autoreset_mode=mode, sonar_points=True, **kw)
+    _, info = a.reset(seed=9)
+    b.reset(seed=9)
+    assert all(_same(slot_view(info, i), s) for i, s in enumerate(b.slot_infos()))
+    finals = 0
+    for t in range(steps):
+        obs, rew, term, trunc, info = a.step(acts[t])
+        out = b.step_arrays(acts[t])
+        assert _same(obs, b.observation()) and _same(rew, out.reward)
+        assert _same(term, out.terminated) and _same(trunc, out.truncated)
+        assert all(_same(slot_view(info, i), s) for i, s in enumerate(b.slot_infos()))
+        assert _same(slot_view(info, 2), b.slot_infos([2])[0])
+        assert (out.final is None) == ("final_info" not in info)
+        if out.final is not None:
+            assert out.final.slots.tolist() == np.flatnonzero(term | trunc).tolist()
+            for j, i in enumerate(out.final.slots):
+                finals += 1
+                assert _same(out.final.observation(j), info["final_obs"][i])
+                assert _same(out.final.slot_info(j), slot_view(info["final_info"], i))
+    assert finals >= 3
 
 
 def test_results_do_not_depend_on_num_envs() -> None:
