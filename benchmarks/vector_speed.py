@@ -8,7 +8,7 @@ Random actions, full 240-beam sonar, autoresets included (the randomised task: e
 a new scene). Rows:
 
 - ``native``: :class:`~auvbench.envs.vector_env.AUVVectorEnv` (Gymnasium API, NEXT_STEP);
-- ``native-sb3``: :class:`~auvbench.envs.sb3_vec_env.AUVSB3VecEnv` (SB3 API, what
+- ``native-sb3``: :class:`~auvbench.agents.sb3_vec_env.AUVSB3VecEnv` (SB3 API, what
   ``--vec native`` trains on);
 - ``dummy``: SB3 ``DummyVecEnv`` of N single :class:`~auvbench.envs.auv_env.AUVEnv`.
 
@@ -38,9 +38,9 @@ from collections.abc import Callable  # noqa: E402
 import numpy as np  # noqa: E402
 
 import auvbench  # noqa: E402, F401
+from auvbench.agents.sb3_vec_env import AUVSB3VecEnv  # noqa: E402
 from auvbench.envs import _backend  # noqa: E402
 from auvbench.envs.auv_env import AUVEnv  # noqa: E402
-from auvbench.envs.sb3_vec_env import AUVSB3VecEnv  # noqa: E402
 from auvbench.envs.tasks import make_task  # noqa: E402
 from auvbench.envs.vector_env import AUVVectorEnv  # noqa: E402
 

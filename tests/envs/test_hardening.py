@@ -18,6 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import auvbench  # noqa: F401  (registers the ids)
+from auvbench.agents.sb3_vec_env import AUVSB3VecEnv
 from auvbench.envs import (
     AUVEnv,
     AUVVectorEnv,
@@ -40,7 +41,6 @@ from auvbench.envs import (
     tasks,
 )
 from auvbench.envs._validate import MAX_MAGNITUDE, FieldTypeError, Interval
-from auvbench.envs.sb3_vec_env import AUVSB3VecEnv
 from auvbench.envs.tasks import MAX_EPISODE_STEPS
 
 IDS = ["auvbench/GNRON-v0", "auvbench/UTrap-v0", "auvbench/Clutter-v0", "auvbench/Random-v0"]

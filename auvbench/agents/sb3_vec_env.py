@@ -8,7 +8,7 @@ autoreset mode, through the vector env's public arrays API (:meth:`AUVVectorEnv.
 :meth:`~AUVVectorEnv.observation`, :meth:`~AUVVectorEnv.slot_infos`); the per-env info dicts are
 the step-output schema's single-env view (:mod:`auvbench.envs.schema`). It is what
 ``auvbench train --vec native`` runs; slot i reproduces a ``DummyVecEnv`` of single
-:class:`AUVEnv` envs seeded alike (``tests/envs/test_vector_env.py``).
+:class:`AUVEnv` envs seeded alike (``tests/agents/test_sb3_vec_env.py``).
 """
 
 from __future__ import annotations
