@@ -82,8 +82,8 @@ def report(label: str, result: ReferenceResult, cpu: float) -> None:
     """Print one scene's lattices, refined and rate-limited times and seconds."""
     print(f"\n== {label}: {cpu:.3f} CPU s (margin {result.margin} m)")
     print("   lattice            time [s]   expanded      nodes   seconds")
-    for r in [*result.lattice, *([result.tube] if result.tube else [])]:
-        kind = " (tube)" if r is result.tube else ""
+    for r in [*result.lattice, *result.tubes]:
+        kind = " (tube)" if r in result.tubes else ""
         print(
             f"   {r.cell:4.2f} m, {r.stencil:3d} dirs  {r.time:9.4f}  {r.expanded:9d}"
             f"  {r.nodes:9d}  {r.seconds:7.3f}{kind}"
@@ -92,8 +92,7 @@ def report(label: str, result: ReferenceResult, cpu: float) -> None:
     print(f"   optimised (Zermelo)    {result.path_time:9.4f}")
     print(
         f"   refined (env replay)   {result.time:9.4f}   success {result.success}, "
-        f"min clearance {result.min_clearance:.3f} m, {len(result.waypoints)} waypoints, "
-        f"path margin {result.path_margin} m"
+        f"min clearance {result.min_clearance:.3f} m, {len(result.waypoints)} waypoints"
     )
     if result.rate_limited is not None:
         rl = result.rate_limited

@@ -46,7 +46,6 @@ from auvbench.baselines.potentials import (
     attenuation,
     attractive_force,
     distance_factor,
-    jit,
     max_repulsive_force,
     modified_attractive_force,
     modified_repulsive_force,
@@ -54,6 +53,7 @@ from auvbench.baselines.potentials import (
 )
 from auvbench.baselines.steering import steering_action
 from auvbench.baselines.velocity_synthesis import synthesize
+from auvbench.envs._backend import jit
 from auvbench.envs.kinematics import body_to_earth
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
 from auvbench.envs.rollout import VehicleTruth
@@ -236,7 +236,7 @@ _NO_BOXES = (np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((
 
 
 # ----------------------------------------------------------------------------------------------
-# Kernels (numba when installed; plain Python otherwise)
+# Kernels (compiled by numba, or plain Python: the one switch of auvbench.envs._backend)
 # ----------------------------------------------------------------------------------------------
 
 

@@ -12,36 +12,20 @@ A force magnitude ``f`` returned here is the component along the unit vector nam
 docstring; every force is the negative gradient of the potential of the same equation (the tests
 check this by finite differences).
 
-The functions are compiled with numba when it is installed (the ``fast`` extra) and run as plain
-Python otherwise; it is the same source either way (:func:`jit`).
+The functions are compiled by numba under the package's one JIT switch
+(:mod:`auvbench.envs._backend`: ``AUVBENCH_NUMBA=0`` or ``NUMBA_DISABLE_JIT=1`` runs them as plain
+Python); it is the same source either way (:func:`~auvbench.envs._backend.jit`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import Any, TypeVar
 
-F = TypeVar("F", bound=Callable[..., Any])
+from auvbench.envs._backend import jit, numba_enabled
 
-try:  # pragma: no cover - depends on the environment
-    import numba as _numba
-except ImportError:  # pragma: no cover
-    _numba = None
-
-#: Whether the kernels are compiled (numba installed and ``NUMBA_DISABLE_JIT`` not set).
-HAVE_NUMBA: bool = _numba is not None and not _numba.config.DISABLE_JIT
-
-
-def jit(func: F) -> F:
-    """Compile ``func`` with ``numba.njit(cache=True)`` when numba is installed, else return it.
-
-    The plain-Python original stays reachable as ``func.py_func`` under numba (tests compare the
-    two paths).
-    """
-    if _numba is None:  # pragma: no cover
-        return func
-    return _numba.njit(cache=True)(func)  # type: ignore[no-any-return]
+#: Whether the kernels run compiled: the backend of :mod:`auvbench.envs._backend` when this
+#: module was imported (a read-only snapshot for reports; ``set_backend`` is the switch).
+HAVE_NUMBA: bool = numba_enabled()
 
 
 # ----------------------------------------------------------------------------------------------

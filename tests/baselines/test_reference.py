@@ -415,8 +415,7 @@ def fake_replay(time: list[float], ok: list[bool]) -> Any:
 def test_flights_prefer_a_rate_limited_flyable_path_within_tolerance() -> None:
     from auvbench.baselines.reference.flight import RATE_TOLERANCE, Flights
 
-    flights = Flights(paths=[np.zeros((2, 3))] * 4, zermelo=[0.0] * 4, margins=[0.1] * 4)
-    flights.sources = [0] * 4
+    flights = Flights(paths=[np.zeros((2, 3))] * 4, zermelo=[0.0] * 4)
     # Point-mass times; the fastest (0) the rate-limited vehicle cannot fly.
     within = 20.0 * (1 + 0.5 * RATE_TOLERANCE)
     flights.point = [fake_replay([20.0, within, 20.0 * (1 + 2 * RATE_TOLERANCE), 19.0],
@@ -437,7 +436,6 @@ def test_rate_limited_task_gets_a_path_its_vehicle_flies() -> None:
     result = reference_time(sphere_task(max_rate=1.0), cells=(1.0, 0.5), stencils=(26, 98))
     rl = result.rate_limited
     assert rl is not None and rl["success"] and not rl["collision"]
-    assert result.path_margin is not None and result.path_margin >= result.margin
     info = replay(sphere_task(max_rate=1.0), result)
     assert info["success"] and not info["collision"]
     assert info["time"] == pytest.approx(rl["time"], abs=1e-9)
@@ -445,10 +443,9 @@ def test_rate_limited_task_gets_a_path_its_vehicle_flies() -> None:
 
 def test_records_of_the_previous_version_still_load(sphere_result: ReferenceResult) -> None:
     old = sphere_result.to_dict()
-    for key in ("tubes", "path_margin"):
-        old.pop(key)
+    old.pop("tubes")
     back = ReferenceResult.from_dict(old)
-    assert back.tubes == [] and back.path_margin is None and back.time == sphere_result.time
+    assert back.tubes == [] and back.time == sphere_result.time
 
 
 @pytest.mark.parametrize("seed", [1_000_003, 1_000_011, 7, 123_456])

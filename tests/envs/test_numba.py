@@ -1,5 +1,6 @@
 """The numba backend against the numpy reference: the same numbers, bit for bit (the meandering
-jet to 1e-15, as numpy's SIMD ``tanh`` and libm's differ in the last bit), and the switch."""
+jet to 1e-15, as numpy's SIMD ``tanh`` and libm's differ in the last bit), and the one switch
+(``AUVBENCH_NUMBA=0``, ``NUMBA_DISABLE_JIT=1``) for the environment and the baselines."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 
 import auvbench  # noqa: F401
+from auvbench.baselines import potentials as pt
 from auvbench.envs import _backend
 from auvbench.envs.current import MeanderingJet, NoCurrent, UniformCurrent
 from auvbench.envs.kinematics import (
@@ -34,8 +36,6 @@ from auvbench.envs.obstacles import (
     stack_packed,
 )
 from auvbench.envs.sonar import Sonar
-
-pytestmark = pytest.mark.skipif(not _backend.numba_available(), reason="numba not installed")
 
 
 def both(fn, *args, **kwargs):
@@ -194,7 +194,11 @@ def test_kinematics_agree_bit_for_bit() -> None:
 def test_meandering_jet_agrees_to_the_last_bit_of_tanh() -> None:
     rng = np.random.default_rng(4)
     jet = MeanderingJet(length_scale=2.0, peak_speed=1.3, y0=1.0)
-    p, t, ph = rng.uniform(-6, 6, (500, 3)), rng.uniform(0, 60, 500), rng.uniform(0, 7, 500)
+    p, t, ph = (
+        rng.uniform(-6, 6, (500, 3)),
+        rng.uniform(0, 60, 500),
+        rng.uniform(0, 7, 500),
+    )
     a, b = both(jet.velocity, p, t, ph)
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
     assert np.all(a[:, 2] == 0) and np.abs(a).max() > 0.5
@@ -248,16 +252,27 @@ def _run(code: str, **env: str) -> str:
     return out.stdout.strip()
 
 
-def test_env_var_and_missing_numba_select_numpy() -> None:
+def test_env_vars_select_the_interpreted_execution() -> None:
     probe = (
         "import auvbench, gymnasium as gym; from auvbench.envs import _backend;"
+        "from auvbench.baselines import potentials;"
         "e = gym.make('auvbench/UTrap-v0'); e.reset(seed=0); [e.step(e.action_space.sample())"
-        " for _ in range(5)]; print(_backend.get_backend(), _backend.numba_available())"
+        " for _ in range(5)]; print(_backend.get_backend(), potentials.HAVE_NUMBA)"
     )
-    assert _run(probe, AUVBENCH_NUMBA="0") == "numpy True"
-    # numba not importable: silently numpy, and set_backend("numba") says why it cannot
-    blocked = "import sys; sys.modules['numba'] = None; " + probe
-    assert _run(blocked) == "numpy False"
+    assert _run(probe) == "numba True"
+    assert _run(probe, AUVBENCH_NUMBA="0") == "numpy False"
+    assert _run(probe, NUMBA_DISABLE_JIT="1") == "numpy False"
+    # numba compiles nothing while NUMBA_DISABLE_JIT is set: the numba backend says so
     with pytest.raises(subprocess.CalledProcessError) as err:
-        _run(blocked + "; _backend.set_backend('numba')")
-    assert "needs numba" in err.value.stderr
+        _run(
+            "from auvbench.envs import _backend; _backend.set_backend('numba')",
+            NUMBA_DISABLE_JIT="1",
+        )
+    assert "NUMBA_DISABLE_JIT" in err.value.stderr
+
+
+def test_jit_code_keeps_python_errors_under_both_backends() -> None:
+    # d_xo = 0 divides by zero: ZeroDivisionError compiled as interpreted
+    for backend in _backend.BACKENDS:
+        with _backend.use_backend(backend), pytest.raises(ZeroDivisionError):
+            pt.repulsive_force(0.0, 1.0, 1.0)

@@ -6,9 +6,7 @@ turn-rate limit, also by the task's own vehicle, so that the path the reference 
 one that vehicle can fly. The choice (:meth:`Flights.pick`): the fastest point-mass success that
 the rate-limited vehicle also flies to the goal without collision, provided its point-mass time
 is within :data:`RATE_TOLERANCE` of the fastest point-mass success; where no candidate is, the
-start path of the fastest one is re-optimised with a wider clearance margin
-(:data:`RATE_MARGINS`) and flown again; where none flies even then, the fastest point-mass success
-(the rate-limited replay reports the failure).
+fastest point-mass success (its rate-limited replay then reports the failure).
 """
 
 from __future__ import annotations
@@ -19,15 +17,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from auvbench.baselines.reference.common import BoolArray, FloatArray
-from auvbench.baselines.reference.refine import Refinement, Replay, optimise_all, simulate
+from auvbench.baselines.reference.refine import Replay, simulate
 from auvbench.envs.tasks import Scene, Task
 
 #: The replay outcomes a result reports.
 OUTCOME = ("time", "success", "collision", "min_clearance")
-#: Extra clearance margins, m, tried in turn when the rate-limited vehicle flies no candidate:
-#: the fastest candidate's start path is re-optimised keeping ``margin + extra`` (capped like
-#: the margin) and flown again.
-RATE_MARGINS = (0.3, 0.6)
 #: A candidate the rate-limited vehicle flies is preferred to the fastest point-mass path only
 #: if its point-mass time is within this fraction of it (below every stated remaining error).
 RATE_TOLERANCE = 0.01
@@ -43,10 +37,6 @@ class Flights:
     paths: list[FloatArray] = field(default_factory=list)
     zermelo: list[float] = field(default_factory=list)
     """Zermelo time of each path, s."""
-    margins: list[float] = field(default_factory=list)
-    """Clearance margin each path keeps, m."""
-    sources: list[int] = field(default_factory=list)
-    """Index of each path's start path in :attr:`Refinement.starts`."""
     point: list[Replay] = field(default_factory=list)
     """Replays by the point-mass vehicle (``max_rate=None``), one batch per round."""
     rate: list[Replay] = field(default_factory=list)
@@ -58,14 +48,10 @@ class Flights:
         scene: Scene,
         paths: list[FloatArray],
         zermelo: list[float],
-        margin: float,
-        sources: list[int],
     ) -> None:
         """Fly ``paths`` (one batch per vehicle) and keep them."""
         self.paths += paths
         self.zermelo += zermelo
-        self.margins += [margin] * len(paths)
-        self.sources += sources
         point = simulate(task.replace(max_rate=None), scene, paths)
         self.point.append(point)
         if task.max_rate is not None:
@@ -112,37 +98,15 @@ class Flights:
         }
 
 
-def fly(
-    task: Task,
-    scene: Scene,
-    refined: Refinement,
-    margin: float,
-    cap: float,
-    bounds: tuple[FloatArray, FloatArray],
-    spacing: float,
-) -> tuple[Flights, int]:
-    """Fly every candidate and pick the reference's path (see the module docstring).
+def fly(task: Task, scene: Scene, paths: list[FloatArray], zermelo: list[float]) -> Flights:
+    """Fly every candidate (see the module docstring); :meth:`Flights.pick` chooses.
 
     :param task: the task (its vehicle's ``max_rate`` decides whether to check flyability).
     :param scene: the scene.
-    :param refined: the candidates of stage 2.
-    :param margin: the clearance margin they keep, m.
-    :param cap: largest margin (half the start's and the goal's clearance), m.
-    :param bounds: the domain box ``(low, high)``, m.
-    :param spacing: largest segment of the optimised polylines, m.
-    :return: the flights and the index of the chosen path.
+    :param paths: the candidates of stage 2, (W_i, 3) m.
+    :param zermelo: their Zermelo times, s.
+    :return: the flights.
     """
     flights = Flights()
-    flights.add(task, scene, refined.candidates, refined.zermelo, margin, refined.sources)
-    for extra in RATE_MARGINS if flights.rate else ():
-        wider = min(margin + extra, cap)
-        if flights.flyable().any() or wider <= max(flights.margins):
-            break
-        source = flights.sources[flights.fastest(flights.flown(flights.point))]
-        start = refined.starts[source]
-        paths, times = optimise_all(
-            scene, [start], task.speed, task.max_pitch, wider, *bounds, spacing
-        )
-        if paths:
-            flights.add(task, scene, paths, times, wider, [source])
-    return flights, flights.pick()
+    flights.add(task, scene, paths, zermelo)
+    return flights

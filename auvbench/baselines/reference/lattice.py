@@ -45,10 +45,10 @@ from auvbench.baselines.reference.common import (
     FloatArray,
     current_speed_bound,
     directional_ground_speed,
-    ground_speed,
     segment_time,
     segments_clear,
 )
+from auvbench.envs._backend import dual
 from auvbench.envs.obstacles import signed_distance
 from auvbench.envs.tasks import Scene
 
@@ -67,6 +67,8 @@ COARSE_SPACING = 1.0
 BOUND_TIME_STEP = 1.0
 #: Safety factor on the sampled current-speed bound of the heuristic.
 BOUND_SAFETY = 1.25
+#: Width of a batch of the forward search in arrival time, in buckets (see ``_Search``).
+G_WINDOW = 4.0
 
 
 @lru_cache(maxsize=8)
@@ -530,6 +532,59 @@ def search(
     return run.result()
 
 
+@dual
+def candidate_edges(
+    batch: IntArray,
+    t_u: FloatArray,
+    g: FloatArray,
+    sd: FloatArray,
+    imin: IntArray,
+    shape: IntArray,
+    origin: FloatArray,
+    cell: float,
+    offsets: IntArray,
+    flat_off: IntArray,
+    lengths: FloatArray,
+    fast: float,
+    margin: float,
+) -> tuple[IntArray, IntArray, FloatArray, FloatArray, BoolArray]:
+    """The stencil edges out of ``batch`` (departing at ``t_u``) that stay inside the lattice,
+    end on a node that keeps the margin and could still improve that node's label ``g`` (at
+    the speed bound ``fast``).
+
+    :return: ``(row in batch, end node, start (E, 3), end (E, 3), sure)`` per edge; ``sure``
+        where the ends' clearances alone prove the whole edge clear (1-Lipschitz distance:
+        ``sd(u) + sd(v) >= 2 margin + length``), the others need the exact test.
+    """
+    n_b, n_s = batch.shape[0], offsets.shape[0]
+    rows = np.empty(n_b * n_s, dtype=np.int64)
+    ends = np.empty(n_b * n_s, dtype=np.int64)
+    p0 = np.empty((n_b * n_s, 3))
+    p1 = np.empty((n_b * n_s, 3))
+    sure = np.empty(n_b * n_s, dtype=np.bool_)
+    m = 0
+    for i in range(n_b):
+        u = batch[i]
+        a, b, c = u // (shape[1] * shape[2]), (u // shape[2]) % shape[1], u % shape[2]
+        for e in range(n_s):
+            na, nb, nc = a + offsets[e, 0], b + offsets[e, 1], c + offsets[e, 2]
+            if not (0 <= na < shape[0] and 0 <= nb < shape[1] and 0 <= nc < shape[2]):
+                continue
+            v = u + flat_off[e]
+            if not (t_u[i] + lengths[e] / fast < g[v] and sd[v] >= margin):
+                continue
+            rows[m], ends[m] = i, v
+            p0[m, 0] = origin[0] + cell * (a + imin[0])
+            p0[m, 1] = origin[1] + cell * (b + imin[1])
+            p0[m, 2] = origin[2] + cell * (c + imin[2])
+            p1[m, 0] = origin[0] + cell * (na + imin[0])
+            p1[m, 1] = origin[1] + cell * (nb + imin[1])
+            p1[m, 2] = origin[2] + cell * (nc + imin[2])
+            sure[m] = sd[u] + sd[v] >= 2.0 * margin + lengths[e]
+            m += 1
+    return rows[:m], ends[:m], p0[:m], p1[:m], sure[:m]
+
+
 class _Search:
     """State of one forward search (:func:`search`): labels, parents and the open list."""
 
@@ -549,7 +604,6 @@ class _Search:
         self.offsets = stencil(size)
         norms = np.linalg.norm(self.offsets, axis=1)
         self.lengths = lat.cell * norms
-        self.units = self.offsets / norms[:, None]
         self.flat_off = self.offsets @ lat.strides
         self.fast = speed + lat.coarse.max_speed * BOUND_SAFETY
         self.bucket = float(self.lengths.min()) / self.fast if bucket is None else bucket
@@ -567,8 +621,17 @@ class _Search:
         self.expanded = 0
 
     def next_batch(self) -> IntArray | None:
-        """Take the open nodes within a bucket of the smallest ``f`` (``None``: finished); the
-        batch keeps only those whose label improved since they were last expanded."""
+        """Take the open nodes within a bucket of the smallest ``f`` and, among those, within
+        ``G_WINDOW`` buckets of the smallest arrival time (``None``: finished); the batch keeps
+        only those whose label improved since they were last expanded.
+
+        With a consistent ``h`` only a node of smaller ``f`` can improve a node, and it does so
+        by at least an edge's time (a bucket), so within a one-bucket window no node of the
+        batch could improve another. Where ``h`` is tight (still water) ``f`` barely varies
+        along a path, and the ``f`` bucket alone would hold whole paths and re-expand them edge
+        by edge (10 expansions per node on a Random-v0 scene); the window of a few buckets keeps
+        that to a few percent at a few times fewer batches than one bucket.
+        """
         if not self.open_idx.size:
             return None
         g, open_idx = self.g, self.open_idx
@@ -577,69 +640,40 @@ class _Search:
         if fmin >= self.g_goal:
             return None
         sel = f_open < fmin + self.bucket
+        g_sel = g[open_idx[sel]]
+        sel[sel] = g_sel < g_sel.min() + G_WINDOW * self.bucket
         batch = open_idx[sel]
         self.open_idx = open_idx[~sel]
         self.in_open[batch] = False
         return batch[g[batch] < self.g_exp[batch]]
 
     def expand(self, batch: IntArray) -> None:
-        """Relax every usable stencil edge out of ``batch`` and the straight edges to the goal."""
+        """Relax every usable stencil edge out of ``batch`` and the straight edges to the goal.
+
+        An edge's time is :func:`~auvbench.baselines.reference.common.segment_time` with one
+        substep: the explicit midpoint rule in time, like the env's integrator (the current at
+        the node, then at the edge's midpoint at the predicted midpoint time)."""
         lat = self.lat
         self.expanded += batch.size
         t_u = self.g[batch]
         self.g_exp[batch] = t_u
-        p_u = lat.positions(batch)
-        b_idx, e_idx, v = self._clear_edges(batch, t_u, p_u)
-        arrive, good = self._arrivals(t_u, p_u, b_idx, e_idx)
-        good &= (arrive <= self.horizon) & (arrive < self.g[v])
-        self._relax(v[good], arrive[good], batch[b_idx[good]])
+        rows, v, p0, p1, sure = candidate_edges(
+            batch, t_u, self.g, lat.sd, lat.imin, np.asarray(lat.shape, dtype=np.int64),
+            lat.origin, lat.cell, self.offsets, self.flat_off, self.lengths, self.fast, lat.margin,
+        )  # fmt: skip
+        if not sure.all():
+            k = np.flatnonzero(~sure)
+            sure[k] = segments_clear(lat.scene.packed, p0[k], p1[k], lat.margin)
+            rows, v, p0, p1 = rows[sure], v[sure], p0[sure], p1[sure]
+        t0 = t_u[rows]
+        arrive = t0 + segment_time(lat.scene.current, p0, p1, t0, self.speed, self.max_pitch, 1)
+        good = (arrive <= self.horizon) & (arrive < self.g[v])
+        self._relax(v[good], arrive[good], batch[rows[good]])
         if lat.goal_node < 0:
-            self._goal_edges(batch, t_u, p_u)
+            self._goal_edges(batch, t_u, lat.positions(batch))
         elif self.g[lat.goal_node] < self.g_goal:
             self.g_goal = float(self.g[lat.goal_node])
             self.goal_parent = int(self.parent[lat.goal_node])
-
-    def _clear_edges(
-        self, batch: IntArray, t_u: FloatArray, p_u: FloatArray
-    ) -> tuple[IntArray, IntArray, IntArray]:
-        """Stencil edges inside the lattice that could still improve their end node and keep
-        the margin: ``(row in batch, stencil index, end node)``."""
-        lat, offsets, margin, sd = self.lat, self.offsets, self.lat.margin, self.lat.sd
-        ijk = lat.coords(batch) - lat.imin
-        inside = np.ones((batch.size, offsets.shape[0]), dtype=bool)
-        for a in range(3):
-            ia = ijk[:, a, None] + offsets[None, :, a]
-            inside &= (ia >= 0) & (ia < lat.shape[a])
-        v_all = np.where(inside, batch[:, None] + self.flat_off[None, :], 0)
-        useful = inside & (t_u[:, None] + self.lengths[None, :] / self.fast < self.g[v_all])
-        b_idx, e_idx = np.nonzero(useful)
-        v = v_all[b_idx, e_idx]
-        ok = sd[v] >= margin
-        # 1-Lipschitz distance: both ends far enough from every obstacle clear the edge.
-        k = np.flatnonzero(ok)
-        k = k[sd[batch[b_idx[k]]] + sd[v[k]] < 2.0 * margin + self.lengths[e_idx[k]]]
-        if k.size:
-            ok[k] = segments_clear(lat.scene.packed, p_u[b_idx[k]], lat.positions(v[k]), margin)
-        return b_idx[ok], e_idx[ok], v[ok]
-
-    def _arrivals(
-        self, t_u: FloatArray, p_u: FloatArray, b_idx: IntArray, e_idx: IntArray
-    ) -> tuple[FloatArray, BoolArray]:
-        """Edge arrival times: the explicit midpoint rule in time, the current at the node
-        shared by its edges; ``(arrival, feasible)``."""
-        field_, speed, max_pitch = self.lat.scene.current, self.speed, self.max_pitch
-        c_u = field_.velocity(p_u, t_u)
-        ell, d = self.lengths[e_idx], self.units[e_idx]
-        along0 = (c_u @ self.units.T)[b_idx, e_idx]
-        c2 = np.einsum("ij,ij->i", c_u, c_u)[b_idx]
-        g0, f0 = ground_speed(along0, c2, c_u[b_idx, 2], d[:, 2], speed, max_pitch)
-        t0 = t_u[b_idx]
-        tm = t0 + 0.5 * ell / np.where(f0, g0, 1.0)
-        c_m = field_.velocity(p_u[b_idx] + 0.5 * ell[:, None] * d, tm)
-        along_m = np.einsum("ij,ij->i", c_m, d)
-        c2m = np.einsum("ij,ij->i", c_m, c_m)
-        gm, fm = ground_speed(along_m, c2m, c_m[:, 2], d[:, 2], speed, max_pitch)
-        return t0 + ell / np.where(fm, gm, 1.0), f0 & fm
 
     def _relax(self, v: IntArray, arrive: FloatArray, src: IntArray) -> None:
         """Lower the labels of ``v`` to ``arrive`` where better and open the improved nodes."""

@@ -38,8 +38,9 @@ class ReferenceResult:
     ``time`` is the reference ("physical limit"): the travel time of the refined path flown by
     the point-mass vehicle through the env's physics core, a feasible time and so an upper bound
     on the optimum. For a task with a turn-rate limit the path is also one the task's vehicle
-    flies without collision wherever a candidate does (``rate_limited``, ``path_margin``). The
-    lattice times at each cell size and stencil show how far the discrete search is from it.
+    flies without collision wherever a candidate within 1% does (``rate_limited``; see
+    :mod:`auvbench.baselines.reference.flight`). The lattice times at each cell size and stencil
+    show how far the discrete search is from it.
     """
 
     task: str
@@ -49,8 +50,7 @@ class ReferenceResult:
     speed: float
     """Water speed V, m/s."""
     margin: float
-    """Clearance margin of the lattices and the optimiser, m (the path keeps
-    ``path_margin``)."""
+    """Clearance margin kept from every obstacle, m."""
     time: float
     """The reference: refined path's time through the env's integrator (point mass), s."""
     success: bool
@@ -82,9 +82,6 @@ class ReferenceResult:
     """The tube lattices, coarse to fine: each at half the cell of the level before it, within
     its radius (``config["tubes"]``) of that level's path (its time bounds the full lattice's
     of that cell from above; ``nodes`` counts the tube's)."""
-    path_margin: float | None = None
-    """Clearance margin the path keeps, m: ``margin``, or more where the rate-limited vehicle
-    flew none of the candidates with it (:mod:`auvbench.baselines.reference.flight`)."""
     seconds: dict[str, float] = field(default_factory=dict)
     """Wall-clock seconds per stage."""
     config: dict[str, Any] = field(default_factory=dict)
@@ -195,8 +192,8 @@ def reference_time(
     refined = refine_path(scene, run.path, task.speed, task.max_pitch, margin, low, high, spacing)
     seconds.update(refined.seconds)
     t0 = time.perf_counter()
-    cap = float(0.5 * ends.min())
-    flights, pick = fly(task, scene, refined, margin, cap, (low, high), spacing)
+    flights = fly(task, scene, refined.candidates, refined.zermelo)
+    pick = flights.pick()
     seconds["replay"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - t_all
     ref_time = flights.point_time(pick)
@@ -220,7 +217,6 @@ def reference_time(
         lower_estimate=lower,
         remaining_error=remaining,
         rate_limited=flights.outcome(pick, flights.rate) if flights.rate else None,
-        path_margin=flights.margins[pick],
         seconds=seconds,
         config=config,
     )

@@ -159,10 +159,6 @@ class Refinement:
     optimised ones."""
     zermelo: list[float]
     """Zermelo time of each candidate (the optimiser's objective), s."""
-    starts: list[FloatArray]
-    """The optimiser's start paths (the shortcut path, and the spirals where built)."""
-    sources: list[int]
-    """Index in :attr:`starts` of each candidate's start (the shortcut path's own is 0)."""
     shortcut_time: float
     """Zermelo time of the shortcut path, s."""
     seconds: dict[str, float]
@@ -202,14 +198,9 @@ def refine_path(
         starts += [bow(relaxed, max_pitch, spacing, side) for side in (1.0, -1.0)]
     seconds = {"shortcut": time.perf_counter() - t0}
     t0 = time.perf_counter()
-    paths, times, sources = [wps], [float(wtimes[-1])], [0]
-    for i, start in enumerate(starts):
-        x, t_x = optimise_all(scene, [start], speed, max_pitch, margin, low, high, spacing)
-        paths += x
-        times += t_x
-        sources += [i] * len(x)
+    paths, times = optimise_all(scene, starts, speed, max_pitch, margin, low, high, spacing)
     seconds["optimise"] = time.perf_counter() - t0
-    return Refinement(paths, times, starts, sources, float(wtimes[-1]), seconds)
+    return Refinement([wps, *paths], [float(wtimes[-1]), *times], float(wtimes[-1]), seconds)
 
 
 # --------------------------------------------------------------------------------------------
