@@ -7,10 +7,12 @@ the paper's descriptors (Assumptions 1-2): the geometric ``centroid``, the radiu
 ``bounding_radius`` R (the largest distance from the centroid to any point of the obstacle) and
 the influence distance ``influence`` d_o of the potential field.
 
-The geometry is evaluated by module-level kernels over a :class:`PackedObstacles` scene: all
-primitives (spheres and oriented boxes) flattened into arrays, so that one call handles
-N vehicles x B beams x M primitives by broadcasting. The per-obstacle methods
-(``Sphere.raycast`` ...) delegate to the same kernels; there is no second copy of any test.
+The geometry is evaluated over a :class:`PackedObstacles` scene: all primitives (spheres and
+oriented boxes; a U-shape is its five box walls) flattened into arrays, so that one call handles
+N vehicles x B beams x M primitives. The queries here (:func:`raycast`, :func:`signed_distance`,
+:func:`closest_point`, :func:`segment_hits`) check their arguments and run the kernels of
+:mod:`auvbench.envs.geometry`, where each geometric test is written once; the per-obstacle
+methods (``Sphere.raycast`` ...) run the same kernels on the obstacle alone.
 
 Conventions shared by all queries:
 
@@ -30,11 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from auvbench.envs._backend import numba_available, numba_enabled
+from auvbench.envs import geometry
 from auvbench.envs._validate import check_fields
-
-if numba_available():
-    from auvbench.envs import _numba_kernels as _nk
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -114,7 +113,8 @@ def _directions(directions: Any, n: int) -> np.ndarray:
     return arr
 
 
-def _check_slots(packed: PackedObstacles, n: int) -> None:
+def check_slots(packed: PackedObstacles, n: int) -> None:
+    """Raise ``ValueError`` unless ``packed`` fits a query of ``n`` rows (shared, or n slots)."""
     if packed.sphere_radii.ndim == 2 and packed.sphere_radii.shape[0] != n:
         raise ValueError(
             f"per-slot obstacles hold {packed.sphere_radii.shape[0]} slots, the query has {n} rows"
@@ -181,6 +181,17 @@ class _ObstacleQueries:
         """
         return segment_hits(self.packed, p0, p1)
 
+    def closest_point(self, points: np.ndarray) -> np.ndarray:
+        """Closest point on the surface of the obstacle's nearest primitive: a sphere maps its
+        centre to the +x pole; a box pushes a point inside to the nearest face; a U-shape takes
+        its nearest wall (exact outside the walls; for a point inside a wall, the nearest face of
+        that wall, which at a joint between two walls can be a face shared with the neighbour).
+
+        :param points: query points, shape (N, 3), m
+        :return: surface points, shape (N, 3), m
+        """
+        return closest_point(self.packed, points)
+
 
 @dataclass(frozen=True)
 class Sphere(_ObstacleQueries):
@@ -216,19 +227,6 @@ class Sphere(_ObstacleQueries):
     def primitives(self) -> tuple[Sphere, ...]:
         """The primitives this obstacle is made of: ``(self,)``."""
         return (self,)
-
-    def closest_point(self, points: np.ndarray) -> np.ndarray:
-        """Closest point on the surface (the centre itself maps to the +x pole).
-
-        :param points: query points, shape (N, 3), m
-        :return: surface points, shape (N, 3), m
-        """
-        p = _points(points)
-        c = np.asarray(self.center)
-        v = p - c
-        norm = np.linalg.norm(v, axis=1, keepdims=True)
-        unit = np.divide(v, norm, out=np.tile([1.0, 0.0, 0.0], (len(p), 1)), where=norm > 0)
-        return c + self.radius * unit
 
 
 @dataclass(frozen=True)
@@ -299,29 +297,6 @@ class Cuboid(_ObstacleQueries):
     def primitives(self) -> tuple[Cuboid, ...]:
         """The primitives this obstacle is made of: ``(self,)``."""
         return (self,)
-
-    def closest_point(self, points: np.ndarray) -> np.ndarray:
-        """Closest point on the surface; points inside are pushed to the nearest face.
-
-        :param points: query points, shape (N, 3), m
-        :return: surface points, shape (N, 3), m
-        """
-        p = _points(points)
-        rot = self.rotation_matrix
-        half = np.asarray(self.half_extents)
-        c = np.asarray(self.center)
-        local = (p - c) @ rot  # row-vector form of R^T (p - c)
-        out = np.clip(local, -half, half)
-        inside = np.all(np.abs(local) <= half, axis=1)
-        if inside.any():
-            q = local[inside]
-            axis = np.argmin(half - np.abs(q), axis=1)
-            rows = np.arange(len(q))
-            side = np.where(q[rows, axis] >= 0.0, 1.0, -1.0)
-            q_out = out[inside]
-            q_out[rows, axis] = side * half[axis]
-            out[inside] = q_out
-        return c + out @ rot.T
 
 
 @dataclass(frozen=True)
@@ -443,21 +418,6 @@ class UShape(_ObstacleQueries):
         """The primitives this obstacle is made of: its walls."""
         return self.walls
 
-    def closest_point(self, points: np.ndarray) -> np.ndarray:
-        """Closest point on the surface of the nearest wall.
-
-        Exact for points outside the walls. For a point inside a wall it is the nearest face of
-        that wall, which at a joint between two walls can be a face shared with the neighbour.
-
-        :param points: query points, shape (N, 3), m
-        :return: surface points, shape (N, 3), m
-        """
-        p = _points(points)
-        sdf = np.stack([w.signed_distance(p) for w in self.walls], axis=1)
-        best = np.argmin(sdf, axis=1)
-        cps = np.stack([w.closest_point(p) for w in self.walls], axis=1)
-        return cps[np.arange(len(p)), best]
-
     def contains_in_envelope(self, points: np.ndarray) -> np.ndarray:
         """Whether each point is inside the cup's cavity (in the outer box, not in a wall).
 
@@ -577,7 +537,7 @@ class PackedObstacles:
 
     @cached_property
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """The scene in the layout of the numba kernels (:mod:`auvbench.envs._numba_kernels`).
+        """The scene in the layout of the geometry kernels (:mod:`auvbench.envs.geometry`).
 
         ``spheres (S, Ms, 4)``: centre, radius; ``boxes (S, Mb, 15)``: centre, rotation
         ``R[j, k]`` at ``3 + 3 j + k``, half extents; ``S = 1`` (shared) or N (per-slot).
@@ -654,7 +614,7 @@ def pack(obstacles: Sequence[Obstacle]) -> PackedObstacles:
         box_rows[:, 3:12].reshape(-1, 3, 3).copy(),
         box_rows[:, 12:].copy(),
     )
-    # the numba layout is these rows (what ``kernel_arrays`` would build), cached right away
+    # the kernels' layout is these rows (what ``kernel_arrays`` would build), cached right away
     sphere_rows.setflags(write=False)
     box_rows.setflags(write=False)
     packed.__dict__["kernel_arrays"] = (sphere_rows[None], box_rows[None])
@@ -715,122 +675,10 @@ def stack_packed(packs: Sequence[PackedObstacles]) -> PackedObstacles:
     return PackedObstacles._trusted(*arrays)
 
 
-def _ray_spheres(
-    centers: np.ndarray, radii: np.ndarray, o: np.ndarray, dt: np.ndarray, masked: bool = False
-) -> np.ndarray:
-    """First hit distance of each ray on any sphere, (N, B); a miss is +inf or NaN.
-
-    ``dt`` holds the directions transposed, (N, 3, B): beams on the last, contiguous axis make
-    the reduction over primitives an elementwise one. Dot products are written out as
-    ``(x0 y0 + x1 y1) + x2 y2`` (no BLAS, whose fused multiply-adds round differently), the
-    order that the numba kernel uses too. ``masked``: skip inactive spheres (radius not > 0).
-    Needs ``np.errstate``.
-    """
-    if centers.ndim == 2:
-        centers, radii = centers[None], radii[None]
-    oc = o[:, None, :] - centers  # (N, Ms, 3)
-    ox, oy, oz = oc[..., 0], oc[..., 1], oc[..., 2]
-    c = ox * ox + oy * oy + oz * oz
-    c -= radii * radii  # <= 0: origin inside or on the sphere
-    # (N, Ms, B): d . (o - centre)
-    b = ox[..., None] * dt[:, None, 0, :]
-    b += oy[..., None] * dt[:, None, 1, :]
-    b += oz[..., None] * dt[:, None, 2, :]
-    # Near root t = -b - sqrt(b^2 - c). Work with s = b + sqrt(b^2 - c) = -t: NaN when the ray
-    # misses, > 0 when the sphere is behind (b > 0), <= 0 for a hit ahead.
-    s = b * b
-    s -= c[:, :, None]
-    np.sqrt(s, out=s)
-    s += b
-    np.copyto(s, -np.inf, where=s > 0.0)
-    inside = c <= 0.0
-    if masked:
-        active = radii > 0.0
-        np.copyto(s, -np.inf, where=~active[..., None])
-        inside &= active
-    t = np.fmax.reduce(s, axis=1)  # skips NaN; all-NaN (every sphere missed) stays NaN
-    np.negative(t, out=t)
-    inside = inside.any(axis=-1)
-    if inside.any():
-        t[inside] = 0.0
-    return t
-
-
-def _ray_boxes(
-    centers: np.ndarray,
-    rotations: np.ndarray,
-    halves: np.ndarray,
-    o: np.ndarray,
-    dt: np.ndarray,
-    masked: bool = False,
-) -> np.ndarray:
-    """First hit distance of each ray on any box (slab method in the box frame), (N, B).
-
-    A miss is +inf. ``dt`` holds the directions transposed, (N, 3, B). Needs ``np.errstate``:
-    a direction component equal to 0 gives x / 0 = +-inf, and 0 / 0 = NaN when the origin lies
-    exactly on that slab's plane. np.minimum/np.maximum keep such a NaN and the fmax/fmin
-    reductions over the three axes skip it, treating the slab as unconstraining: right, since a
-    ray parallel to a slab whose origin lies on the slab's closed boundary stays inside it.
-    Products with the rotation are written out as in :func:`_ray_spheres`. ``masked``: skip
-    inactive boxes (a half extent not > 0).
-    """
-    if centers.ndim == 2:
-        centers, rotations, halves = centers[None], rotations[None], halves[None]
-    rel = o[:, None, :] - centers  # (N, Mb, 3)
-    # R^T (o - c): component k is sum_j rel_j R[j, k], (N, Mb, 3)
-    ol = rel[..., 0, None] * rotations[..., 0, :]
-    ol += rel[..., 1, None] * rotations[..., 1, :]
-    ol += rel[..., 2, None] * rotations[..., 2, :]
-    # R^T d for every box and beam, (N, Mb, 3, B)
-    dl = rotations[..., 0, :, None] * dt[:, None, None, 0, :]
-    dl += rotations[..., 1, :, None] * dt[:, None, None, 1, :]
-    dl += rotations[..., 2, :, None] * dt[:, None, None, 2, :]
-    ta = np.divide((-halves - ol)[..., None], dl)  # (N, Mb, 3, B)
-    tb = np.divide((halves - ol)[..., None], dl, out=dl)
-    tn = np.minimum(ta, tb)
-    tf = np.maximum(ta, tb, out=ta)
-    tnear = np.fmax.reduce(tn, axis=2)
-    tfar = np.fmin.reduce(tf, axis=2)
-    miss = tnear > tfar
-    miss |= tfar < 0.0
-    if masked:
-        miss |= ~np.all(halves > 0.0, axis=-1)[..., None]
-    np.maximum(tnear, 0.0, out=tnear)  # origin inside a box: range 0
-    tnear += 0.0  # a zero is +0.0 whichever operand np.maximum returned (as in the kernel)
-    np.copyto(tnear, np.inf, where=miss)
-    return tnear.min(axis=1)
-
-
-def _first_hit(packed: PackedObstacles, o: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Unclipped first-hit distance, (N, B); a miss is +inf or NaN (NaN compares False)."""
-    if numba_enabled():
-        spheres, boxes = packed.kernel_arrays
-        return _nk.raycast(spheres, boxes, o, d, np.inf)
-    return _first_hit_numpy(packed, o, d)
-
-
-def _first_hit_numpy(packed: PackedObstacles, o: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """:func:`_first_hit` on the numpy backend (the reference of the numba kernels)."""
-    t = None
-    dt = np.ascontiguousarray(d.transpose(0, 2, 1))
-    masked = packed.has_inactive
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        if packed.sphere_radii.shape[-1]:
-            t = _ray_spheres(packed.sphere_centers, packed.sphere_radii, o, dt, masked)
-        if packed.box_half_extents.shape[-2]:
-            tb = _ray_boxes(
-                packed.box_centers, packed.box_rotations, packed.box_half_extents, o, dt, masked
-            )
-            t = tb if t is None else np.fmin(t, tb, out=t)
-    if t is None:
-        return np.full(d.shape[:2], np.inf)
-    return t
-
-
 def raycast(
     packed: PackedObstacles, origins: np.ndarray, directions: np.ndarray, max_range: float
 ) -> np.ndarray:
-    """Distance along each ray to the first obstacle surface it hits (the sonar's kernel).
+    """Distance along each ray to the first obstacle surface it hits.
 
     :param packed: the scene, shared or per-slot form
     :param origins: ray origins, shape (N, 3), m
@@ -840,14 +688,10 @@ def raycast(
     """
     o = _points(origins, "origins")
     d = _directions(directions, o.shape[0])
-    _check_slots(packed, o.shape[0])
+    check_slots(packed, o.shape[0])
     if not max_range > 0.0:
         raise ValueError(f"max_range must be > 0, got {max_range}")
-    if numba_enabled():
-        spheres, boxes = packed.kernel_arrays
-        return _nk.raycast(spheres, boxes, o, d, float(max_range))
-    t = _first_hit_numpy(packed, o, d)
-    return np.fmin(t, max_range, out=t)  # fmin: a NaN miss becomes max_range
+    return geometry.first_hits(*packed.kernel_arrays, o, d, float(max_range))
 
 
 def signed_distance(packed: PackedObstacles, points: np.ndarray) -> np.ndarray:
@@ -860,40 +704,20 @@ def signed_distance(packed: PackedObstacles, points: np.ndarray) -> np.ndarray:
     :return: distances, shape (N,), m; +inf where the scene is empty
     """
     p = _points(points)
-    _check_slots(packed, p.shape[0])
-    if numba_enabled():
-        spheres, boxes = packed.kernel_arrays
-        return _nk.signed_distance(spheres, boxes, p)
-    best = np.full(p.shape[0], np.inf)
-    masked = packed.has_inactive
-    if packed.sphere_radii.shape[-1]:
-        centers, radii = packed.sphere_centers, packed.sphere_radii
-        if centers.ndim == 2:
-            centers, radii = centers[None], radii[None]
-        diff = p[:, None, :] - centers
-        x, y, z = diff[..., 0], diff[..., 1], diff[..., 2]
-        dist = np.sqrt(x * x + y * y + z * z) - radii
-        if masked:
-            np.copyto(dist, np.inf, where=~(radii > 0.0))
-        np.minimum(best, dist.min(axis=-1), out=best)
-    if packed.box_half_extents.shape[-2]:
-        centers, rots, halves = packed.box_centers, packed.box_rotations, packed.box_half_extents
-        if centers.ndim == 2:
-            centers, rots, halves = centers[None], rots[None], halves[None]
-        rel = p[:, None, :] - centers
-        local = rel[..., 0, None] * rots[..., 0, :]  # R^T (p - c), written out
-        local += rel[..., 1, None] * rots[..., 1, :]
-        local += rel[..., 2, None] * rots[..., 2, :]
-        q = np.abs(local) - halves  # (N, Mb, 3)
-        m = np.maximum(q, 0.0)
-        m0, m1, m2 = m[..., 0], m[..., 1], m[..., 2]
-        outside = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
-        inside = np.minimum(q.max(axis=-1), 0.0)
-        dist = outside + inside
-        if masked:
-            np.copyto(dist, np.inf, where=~np.all(halves > 0.0, axis=-1))
-        np.minimum(best, dist.min(axis=-1), out=best)
-    return best
+    check_slots(packed, p.shape[0])
+    return geometry.signed_distances(*packed.kernel_arrays, p)
+
+
+def closest_point(packed: PackedObstacles, points: np.ndarray) -> np.ndarray:
+    """Closest surface point of the nearest primitive (the one :func:`signed_distance` takes).
+
+    :param packed: the scene, shared or per-slot form
+    :param points: query points, shape (N, 3), m
+    :return: surface points, shape (N, 3), m; NaN where the scene is empty
+    """
+    p = _points(points)
+    check_slots(packed, p.shape[0])
+    return geometry.closest_points(*packed.kernel_arrays, p)[1]
 
 
 def segment_hits(packed: PackedObstacles, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
@@ -913,11 +737,5 @@ def segment_hits(packed: PackedObstacles, p0: np.ndarray, p1: np.ndarray) -> np.
     b = _points(p1, "p1")
     if a.shape != b.shape:
         raise ValueError(f"p0 and p1 must have the same shape, got {a.shape} and {b.shape}")
-    _check_slots(packed, a.shape[0])
-    seg = b - a
-    length = np.linalg.norm(seg, axis=1)
-    direction = np.zeros_like(seg)
-    direction[:, 0] = 1.0  # any unit vector will do for a zero-length segment
-    np.divide(seg, length[:, None], out=direction, where=length[:, None] > 0.0)
-    t = _first_hit(packed, a, direction[:, None, :])[:, 0]
-    return t <= length
+    check_slots(packed, a.shape[0])
+    return geometry.segments_hit(*packed.kernel_arrays, a, b)

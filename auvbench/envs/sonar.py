@@ -10,12 +10,9 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from auvbench.envs._backend import dual, numba_available, numba_enabled
+from auvbench.envs import geometry
 from auvbench.envs._validate import Interval, check_fields, check_positive
-from auvbench.envs.obstacles import PackedObstacles, raycast
-
-if numba_available():
-    from auvbench.envs import _numba_kernels as _nk
+from auvbench.envs.obstacles import PackedObstacles, check_slots
 
 FloatArray = NDArray[np.float64]
 
@@ -99,23 +96,17 @@ class Sonar:
 
     @cached_property
     def _body_t(self) -> FloatArray:
-        """:attr:`body_directions` transposed, (3, B), contiguous (the numba kernel's layout)."""
+        """:attr:`body_directions` transposed, (3, B), contiguous (the geometry kernels' layout)."""
         return np.ascontiguousarray(self.body_directions.T)
 
     def directions(self, rotations: FloatArray) -> FloatArray:
-        """Earth-frame unit beam directions of N sonars, ``R @ d_body``, (N, B, 3).
-
-        Written out as ``(R[k, 0] d_x + R[k, 1] d_y) + R[k, 2] d_z`` (no BLAS), the operations of
-        the numba sonar kernel, so both backends cast the same rays.
+        """Earth-frame unit beam directions of N sonars, ``R @ d_body``, (N, B, 3)
+        (:func:`~auvbench.envs.geometry.rotate_to_earth` of :attr:`body_directions`, the beam
+        rotation that :meth:`cast` and :meth:`hit_points` use too).
 
         :param rotations: (N, 3, 3) body-to-earth rotations.
         """
-        bd = self.body_directions
-        r = rotations[:, None, :, :]  # (N, 1, 3, 3)
-        dirs = r[..., 0] * bd[None, :, 0, None]
-        dirs += r[..., 1] * bd[None, :, 1, None]
-        dirs += r[..., 2] * bd[None, :, 2, None]
-        return dirs
+        return geometry.rotate_to_earth(np.asarray(rotations, dtype=float), self._body_t)
 
     @property
     def noisy(self) -> bool:
@@ -146,13 +137,11 @@ class Sonar:
     ) -> FloatArray:
         """The exact ranges of :meth:`scan` (no noise), (N, n_el, n_az) m."""
         n = positions.shape[0]
-        if numba_enabled():
-            spheres, boxes = obstacles.kernel_arrays
-            ranges = _nk.sonar_ranges(
-                spheres, boxes, positions, rotations, self._body_t, float(self.max_range)
-            )
-        else:
-            ranges = raycast(obstacles, positions, self.directions(rotations), self.max_range)
+        check_slots(obstacles, n)
+        spheres, boxes = obstacles.kernel_arrays
+        ranges = geometry.beam_hits(
+            spheres, boxes, positions, rotations, self._body_t, float(self.max_range)
+        )
         return ranges.reshape(n, *self.shape)
 
     def measure(
@@ -186,29 +175,13 @@ class Sonar:
         :param ranges: (n_el, n_az) exact ranges, m.
         :return: (K, 3), one row per beam that saw an echo within range (row-major beam order).
         """
-        return _hit_points(
+        return geometry.beam_points(
             np.asarray(position, dtype=float),
             np.asarray(rotation, dtype=float),
             np.ascontiguousarray(ranges, dtype=float).reshape(-1),
-            self.body_directions,
+            self._body_t,
             float(self.max_range),
         )
-
-
-@dual
-def _hit_points(
-    position: FloatArray, rotation: FloatArray, ranges: FloatArray, body: FloatArray, limit: float
-) -> FloatArray:
-    """``position + r R d_body`` for the beams with ``r < limit`` (the rotation written out as
-    in :meth:`Sonar.directions`)."""
-    hit = ranges < limit
-    r = ranges[hit]
-    b = body[hit]
-    out = np.empty((r.shape[0], 3))
-    for k in range(3):
-        d = rotation[k, 0] * b[:, 0] + rotation[k, 1] * b[:, 1] + rotation[k, 2] * b[:, 2]
-        out[:, k] = position[k] + r * d
-    return out
 
 
 def _grid(n: int, fov: float) -> FloatArray:

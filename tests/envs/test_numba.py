@@ -1,6 +1,12 @@
-"""The numba backend against the numpy reference: the same numbers, bit for bit (the meandering
-jet to 1e-15, as numpy's SIMD ``tanh`` and libm's differ in the last bit), and the one switch
-(``AUVBENCH_NUMBA=0``, ``NUMBA_DISABLE_JIT=1``) for the environment and the baselines."""
+"""The one JIT switch and the kernels it runs.
+
+- The geometry kernels (:mod:`auvbench.envs.geometry`), compiled, against independent numpy
+  oracles (``_oracle_geometry``): the same numbers to 1e-12.
+- Compiled against interpreted (the numba and the numpy backend run one source): bit for bit,
+  the meandering jet to 1e-15 (numpy's SIMD ``tanh`` and libm's differ in the last bit).
+- The switch: ``AUVBENCH_NUMBA=0``, ``NUMBA_DISABLE_JIT=1`` and ``set_backend`` select the
+  interpreted execution for the whole package, the environment and the baselines alike.
+"""
 
 from __future__ import annotations
 
@@ -14,6 +20,7 @@ import numpy as np
 import pytest
 
 import auvbench  # noqa: F401
+from auvbench.baselines import potential_field as pf
 from auvbench.baselines import potentials as pt
 from auvbench.envs import _backend
 from auvbench.envs.current import MeanderingJet, NoCurrent, UniformCurrent
@@ -29,6 +36,7 @@ from auvbench.envs.obstacles import (
     Cuboid,
     Sphere,
     UShape,
+    closest_point,
     pack,
     raycast,
     segment_hits,
@@ -36,6 +44,10 @@ from auvbench.envs.obstacles import (
     stack_packed,
 )
 from auvbench.envs.sonar import Sonar
+from tests.envs import _oracle_geometry as oracle
+
+#: Agreement of a kernel with its oracle (round-off of a few operations on numbers of ~10 m).
+TOL = 1e-12
 
 
 def both(fn, *args, **kwargs):
@@ -54,6 +66,16 @@ def assert_bits(a, b) -> None:
     assert np.ascontiguousarray(a).tobytes() == np.ascontiguousarray(b).tobytes(), np.max(
         np.abs(a - b)
     )
+
+
+def assert_close(a, b) -> None:
+    """Agreement to :data:`TOL` (inf equals inf, NaN equals NaN), same shape and dtype."""
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.shape == b.shape and a.dtype == b.dtype
+    if a.dtype == bool:
+        assert np.array_equal(a, b)
+    else:
+        np.testing.assert_allclose(a, b, rtol=0, atol=TOL)
 
 
 def random_obstacles(rng: np.random.Generator) -> list:
@@ -90,20 +112,59 @@ def rays(rng: np.random.Generator, obstacles: list, n: int, b: int) -> tuple:
     return o, d
 
 
+# ---------------------------------------------------------------------------------------------
+# Kernels against the numpy oracles
+# ---------------------------------------------------------------------------------------------
+
+
+def _check_queries(packed, o, d, p1) -> None:
+    """Every query of the compiled kernels against its oracle."""
+    with _backend.use_backend("numba"):
+        for limit in (3.0, 12.0, np.inf):
+            got = raycast(packed, o, d, limit)
+            assert_close(got, oracle.raycast(packed, o, d, limit))
+            assert np.all(got <= limit)
+        assert_close(signed_distance(packed, o), oracle.signed_distance(packed, o))
+        assert_close(closest_point(packed, o), oracle.closest_point(packed, o))
+        assert_close(segment_hits(packed, o, p1), oracle.segment_hits(packed, o, p1))
+        assert_close(segment_hits(packed, o, o), oracle.segment_hits(packed, o, o))  # length 0
+
+
 @pytest.mark.parametrize("seed", range(12))
-def test_raycast_signed_distance_and_segments_agree_bit_for_bit(seed: int) -> None:
+def test_kernels_agree_with_the_numpy_oracles(seed: int) -> None:
     rng = np.random.default_rng(seed)
     obstacles = random_obstacles(rng)
-    packed = pack(obstacles)
     o, d = rays(rng, obstacles, 9, 40)
-    for limit in (3.0, 12.0, np.inf):
-        a, b = both(raycast, packed, o, d, limit)
-        assert_bits(a, b)
-        assert np.all(a <= limit)
+    _check_queries(pack(obstacles), o, d, o + rng.normal(scale=4.0, size=o.shape))
+
+
+def test_oracles_see_what_the_kernels_see() -> None:
+    # the comparison above is not vacuous: hits, misses, insides, both signs of the distance
+    rng = np.random.default_rng(0)
+    obstacles = random_obstacles(rng) + [Sphere((0.0, 0.0, 0.0), 2.0)]
+    o, d = rays(rng, obstacles, 30, 40)
+    packed = pack(obstacles)
+    r = oracle.raycast(packed, o, d, 12.0)
+    assert (r == 0).any() and (r == 12.0).any() and ((r > 0) & (r < 12.0)).any()
+    sdf = oracle.signed_distance(packed, o)
+    assert (sdf < 0).any() and (sdf > 0).any()
+    hits = oracle.segment_hits(packed, o, o + 3.0)
+    assert hits.any() and not hits.all()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_and_interpreted_kernels_agree_bit_for_bit(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    obstacles = random_obstacles(rng)
+    packed = pack(obstacles)
+    o, d = rays(rng, obstacles, 9, 20)
+    for limit in (3.0, np.inf):
+        assert_bits(*both(raycast, packed, o, d, limit))
     assert_bits(*both(signed_distance, packed, o))
+    assert_bits(*both(closest_point, packed, o))
     p1 = o + rng.normal(scale=4.0, size=o.shape)
     assert_bits(*both(segment_hits, packed, o, p1))
-    assert_bits(*both(segment_hits, packed, o, o))  # zero-length segments
+    assert_bits(*both(segment_hits, packed, o, o))
 
 
 def test_misses_and_origins_inside() -> None:
@@ -115,6 +176,7 @@ def test_misses_and_origins_inside() -> None:
     assert np.all(r[0] == 7.5) and np.all(r[1:3] == 0.0)  # behind / beside; inside -> 0
     assert r[3, 1] == 4.0  # straight at the box face
     assert_bits(r, both(raycast, packed, o, d, 7.5)[1])
+    assert_close(r, oracle.raycast(packed, o, d, 7.5))
 
 
 def test_per_slot_scenes_with_padding_agree_and_match_each_scene_alone() -> None:
@@ -124,10 +186,12 @@ def test_per_slot_scenes_with_padding_agree_and_match_each_scene_alone() -> None
     stacked = stack_packed(packs)
     assert stacked.has_inactive
     o, d = rays(rng, scenes[0], len(scenes), 30)
+    _check_queries(stacked, o, d, o + 3.0)
     for fn, args in (
         (raycast, (o, d, 9.0)),
         (raycast, (o, d, np.inf)),
         (signed_distance, (o,)),
+        (closest_point, (o,)),
         (segment_hits, (o, o + 3.0)),
     ):
         a, b = both(fn, stacked, *args)
@@ -138,9 +202,9 @@ def test_per_slot_scenes_with_padding_agree_and_match_each_scene_alone() -> None
             for backend in _backend.BACKENDS:
                 with _backend.use_backend(backend):
                     assert_bits(fn(p, *rows, *rest)[0], a[i])
-    assert np.all(a[-1] == np.inf) if fn is signed_distance else True
     with _backend.use_backend("numba"):
         assert signed_distance(stacked, o)[-1] == np.inf  # empty slot: never near
+        assert np.all(np.isnan(closest_point(stacked, o)[-1]))
         assert np.all(raycast(stacked, o, d, np.inf)[-1] == np.inf)
     # replacing slots (a vector env's autoreset) equals stacking anew, padding grown as needed
     bigger = pack(random_obstacles(np.random.default_rng(99)) + [Sphere((9.0, 9, 9), 1.0)] * 6)
@@ -153,23 +217,33 @@ def test_per_slot_scenes_with_padding_agree_and_match_each_scene_alone() -> None
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_sonar_scan_agrees_bit_for_bit(seed: int) -> None:
+def test_sonar_scan_agrees_with_the_oracle_and_between_backends(seed: int) -> None:
     rng = np.random.default_rng(seed)
     sonar = Sonar()
     packs = [pack(random_obstacles(rng)) for _ in range(4)]
     pos = rng.uniform(-6, 6, (4, 3))
     rot = body_to_earth(rng.uniform(-1, 1, 4), rng.uniform(-4, 4, 4))
+    dirs = oracle.rotate_to_earth(rot, sonar.body_directions)
     for scene in (packs[0], stack_packed(packs)):
         (a, ta), (b, tb) = both(sonar.scan, scene, pos, rot)
         assert_bits(a, b) and assert_bits(ta, tb)
-    # the numpy path casts the rays of Sonar.directions; the kernel turns the beams itself
-    with _backend.use_backend("numpy"):
-        ref = raycast(packs[0], pos, sonar.directions(rot), sonar.max_range)
+        # the sonar turns its beams itself: the rays of the beam rotation's oracle
+        assert_close(a.reshape(4, -1), oracle.raycast(scene, pos, dirs, sonar.max_range))
+    assert_close(sonar.directions(rot), dirs)
+    assert_bits(*both(sonar.directions, rot))
     with _backend.use_backend("numba"):
-        assert_bits(sonar.cast(packs[0], pos, rot).reshape(4, -1), ref)
-        pts = sonar.hit_points(pos[0], rot[0], sonar.cast(packs[0], pos, rot)[0])
-    with _backend.use_backend("numpy"):
-        assert_bits(pts, sonar.hit_points(pos[0], rot[0], sonar.cast(packs[0], pos, rot)[0]))
+        # one beam rotation: the cast equals a ray-cast of Sonar.directions, bit for bit
+        ranges = sonar.cast(packs[0], pos, rot)
+        assert_bits(ranges.reshape(4, -1), raycast(packs[0], pos, sonar.directions(rot), 10.0))
+    i = int(np.argmax((ranges < sonar.max_range).sum(axis=(1, 2))))  # the most echoes
+    r = ranges[i].reshape(-1)
+    hit = r < sonar.max_range
+    assert hit.any()
+    pts, pts_py = both(sonar.hit_points, pos[i], rot[i], ranges[i])
+    assert_bits(pts, pts_py)
+    assert_close(pts, pos[i] + r[hit, None] * dirs[i, hit])
+    with _backend.use_backend("numba"):
+        assert_bits(pts, pos[i] + r[hit, None] * sonar.directions(rot[i : i + 1])[0, hit])
 
 
 def test_kinematics_agree_bit_for_bit() -> None:
@@ -194,11 +268,7 @@ def test_kinematics_agree_bit_for_bit() -> None:
 def test_meandering_jet_agrees_to_the_last_bit_of_tanh() -> None:
     rng = np.random.default_rng(4)
     jet = MeanderingJet(length_scale=2.0, peak_speed=1.3, y0=1.0)
-    p, t, ph = (
-        rng.uniform(-6, 6, (500, 3)),
-        rng.uniform(0, 60, 500),
-        rng.uniform(0, 7, 500),
-    )
+    p, t, ph = rng.uniform(-6, 6, (500, 3)), rng.uniform(0, 60, 500), rng.uniform(0, 7, 500)
     a, b = both(jet.velocity, p, t, ph)
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
     assert np.all(a[:, 2] == 0) and np.abs(a).max() > 0.5
@@ -230,6 +300,11 @@ def test_episodes_agree_between_backends() -> None:
     np.testing.assert_allclose(s1, s2, rtol=0, atol=1e-12)
 
 
+# ---------------------------------------------------------------------------------------------
+# The switch
+# ---------------------------------------------------------------------------------------------
+
+
 def test_backend_switch() -> None:
     assert _backend.get_backend() in _backend.BACKENDS
     before = _backend.get_backend()
@@ -240,39 +315,58 @@ def test_backend_switch() -> None:
         _backend.set_backend("cuda")
 
 
-def _run(code: str, **env: str) -> str:
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        check=True,
-        env={**os.environ, **env},
-        timeout=120,
-    )
-    return out.stdout.strip()
-
-
-def test_env_vars_select_the_interpreted_execution() -> None:
-    probe = (
-        "import auvbench, gymnasium as gym; from auvbench.envs import _backend;"
-        "from auvbench.baselines import potentials;"
-        "e = gym.make('auvbench/UTrap-v0'); e.reset(seed=0); [e.step(e.action_space.sample())"
-        " for _ in range(5)]; print(_backend.get_backend(), potentials.HAVE_NUMBA)"
-    )
-    assert _run(probe) == "numba True"
-    assert _run(probe, AUVBENCH_NUMBA="0") == "numpy False"
-    assert _run(probe, NUMBA_DISABLE_JIT="1") == "numpy False"
-    # numba compiles nothing while NUMBA_DISABLE_JIT is set: the numba backend says so
-    with pytest.raises(subprocess.CalledProcessError) as err:
-        _run(
-            "from auvbench.envs import _backend; _backend.set_backend('numba')",
-            NUMBA_DISABLE_JIT="1",
-        )
-    assert "NUMBA_DISABLE_JIT" in err.value.stderr
-
-
-def test_jit_code_keeps_python_errors_under_both_backends() -> None:
-    # d_xo = 0 divides by zero: ZeroDivisionError compiled as interpreted
+def test_the_switch_reaches_the_baselines_and_python_errors_stay_python_errors() -> None:
+    # a potential-field kernel under either backend: the same force
+    ob = pf.FieldObstacles.from_obstacles((Sphere((1.0, 1.0, 0.0), 1.0),), 3.0, 0.0)
+    args = (
+        0.5, -1.0, 0.2, np.array([5.0, 5.0, 0.0]), ob.spheres, ob.box_centers,
+        ob.box_rotations, ob.box_halves, ob.groups, 1, 2.0, 3.0, 0.5, True, 30.0, 1.0, 0.0,
+    )  # fmt: skip
+    a, b = both(pf.field_force, *args)
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=0)
+    # ``jit`` code keeps Python's error model compiled as interpreted: d_xo = 0 divides by 0
     for backend in _backend.BACKENDS:
         with _backend.use_backend(backend), pytest.raises(ZeroDivisionError):
             pt.repulsive_force(0.0, 1.0, 1.0)
+
+
+def _run(code: str, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, **env},
+        timeout=300,
+    )
+
+
+#: Steps an env and an MPF planner, then prints the backend and whether any of the kernels
+#: (environment and baselines) was compiled.
+PROBE = (
+    "import numpy as np, gymnasium as gym, auvbench\n"
+    "from auvbench.envs import _backend, geometry\n"
+    "from auvbench.baselines import potential_field as pf\n"
+    "from auvbench.envs.rollout import rollout\n"
+    "e = gym.make('auvbench/UTrap-v0'); e.reset(seed=0)\n"
+    "[e.step(np.zeros(2, np.float32)) for _ in range(3)]\n"
+    "rollout(auvbench.make_planner('mpf-vs'), 'UTrap', [1000000], max_steps=2)\n"
+    "kernels = [geometry.beam_hits, geometry.first_hits, geometry.signed_distances,\n"
+    "           pf.predict_path, pf.path_point]\n"
+    "print(_backend.get_backend(), [bool(k.compiled) for k in kernels])\n"
+)
+
+
+def test_one_switch_for_the_whole_package() -> None:
+    default = _run(PROBE)
+    assert default.stdout.split("\n")[0] == "numba [True, True, True, True, True]", default.stderr
+    for env in ({"AUVBENCH_NUMBA": "0"}, {"NUMBA_DISABLE_JIT": "1"}):
+        out = _run(PROBE, **env)
+        assert out.stdout.split("\n")[0] == "numpy [False, False, False, False, False]", (
+            env,
+            out.stderr,
+        )
+    # numba compiles nothing while NUMBA_DISABLE_JIT is set: the numba backend says so
+    out = _run(
+        "from auvbench.envs import _backend; _backend.set_backend('numba')", NUMBA_DISABLE_JIT="1"
+    )
+    assert out.returncode != 0 and "NUMBA_DISABLE_JIT" in out.stderr

@@ -16,6 +16,7 @@ from auvbench.envs.obstacles import (
     PackedObstacles,
     Sphere,
     UShape,
+    closest_point,
     euler_to_rotation,
     pack,
     raycast,
@@ -192,11 +193,29 @@ def test_cup_signed_distance() -> None:
     assert sdf1(cup, (2.0, 0, 0)) == pytest.approx(-0.15)  # middle of the back wall
 
 
+def test_closest_point_of_a_scene_is_that_of_its_nearest_obstacle() -> None:
+    packed = pack([Sphere((5.0, 0.0, 0.0), 1.0), Cuboid((0.0, 5.0, 0.0), (1.0, 1.0, 1.0)), cup_x()])
+    p = np.array(
+        [
+            [8.0, 0.0, 0.0],  # beyond the sphere: its far pole
+            [0.0, 9.0, 0.5],  # beyond the box's +y face
+            [0.0, 5.0, 0.2],  # inside the box: the nearest face is z = +1 (0.8 m away)
+            [-0.15, 0.0, 1.9],  # in the cup's cavity, under its top wall's inner face z = 2
+            [-0.15, 0.0, 0.0],  # the cavity centre: the back wall's inner face comes first
+        ]
+    )
+    cp = closest_point(packed, p)
+    expected = [[6, 0, 0], [0, 6, 0.5], [0, 5, 1], [-0.15, 0, 2], [1.85, 0, 0]]
+    assert cp == pytest.approx(np.array(expected, dtype=float), abs=1e-12)
+    assert np.linalg.norm(cp - p, axis=1) == pytest.approx(np.abs(signed_distance(packed, p)))
+
+
 def test_empty_scene() -> None:
     empty = pack([])
     p = np.zeros((2, 3))
     assert np.all(raycast(empty, p, np.ones((2, 5, 3)) / math.sqrt(3), 7.0) == 7.0)
     assert np.all(signed_distance(empty, p) == np.inf)
+    assert np.all(np.isnan(closest_point(empty, p)))
     assert not segment_hits(empty, p, p + 1).any()
 
 

@@ -52,6 +52,20 @@ def test_sonar_turns_with_the_body() -> None:
     assert np.allclose(np.linalg.norm(pts - [0.0, 5.0, 0.0], axis=-1), 1.0)
 
 
+def test_beams_and_hit_points_turn_with_the_body() -> None:
+    # beams at azimuth -45, 0, +45 deg (port to starboard); yawed 90 deg, forward is east (+y)
+    sonar = Sonar(n_azimuth=3, n_elevation=1, fov_azimuth=math.pi / 2, fov_elevation=0.1)
+    rot = body_to_earth(np.zeros(1), np.array([math.pi / 2]))
+    c = math.sqrt(0.5)
+    east = np.array([[c, c, 0.0], [0.0, 1.0, 0.0], [-c, c, 0.0]])
+    assert sonar.directions(rot)[0] == pytest.approx(east, abs=1e-12)
+    pitched = body_to_earth(np.array([0.3]), np.zeros(1))  # nose up: the centre beam climbs
+    assert sonar.directions(pitched)[0, 1] == pytest.approx([math.cos(0.3), 0, -math.sin(0.3)])
+    p = np.array([1.0, 2.0, 3.0])
+    pts = sonar.hit_points(p, rot[0], np.array([[2.0, sonar.max_range, 3.0]]))
+    assert pts == pytest.approx(np.array([p + 2.0 * east[0], p + 3.0 * east[2]]), abs=1e-12)
+
+
 def test_noise_and_dropout_are_seeded() -> None:
     sonar = Sonar(noise_std=0.1, dropout=0.2)
     obstacles = pack([Sphere((5.0, 0.0, 0.0), 3.0)])
