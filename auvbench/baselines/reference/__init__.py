@@ -1,9 +1,11 @@
 """The time-optimal reference planner, the "physical limit" column of every table (SPEC 6).
 
-Stage 1 (:mod:`.lattice`): a time-dependent label-setting search on a 3D lattice. Stage 2
-(:mod:`.refine`): line-of-sight shortcuts and waypoint optimisation, then a replay through the
-env's physics core. :func:`reference_time` runs both and returns a JSON-ready
-:class:`ReferenceResult`; :class:`ReferencePlanner` replays the refined path in the env.
+Stage 1 (:mod:`.lattice`): time-dependent label-setting searches on 3D lattices (exact at two
+cell sizes and two stencils, then finer lattices in tubes around the path). Stage 2
+(:mod:`.refine`, :mod:`.optimise`): line-of-sight shortcuts and waypoint optimisation; the
+candidates are flown through the env's physics core and one is chosen (:mod:`.flight`).
+:mod:`.kernels` holds the compiled kernels. :func:`reference_time` runs it all and returns a
+JSON-ready :class:`ReferenceResult`; :class:`ReferencePlanner` replays the refined path in the env.
 """
 
 from auvbench.baselines.reference.common import ground_speed

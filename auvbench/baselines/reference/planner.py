@@ -259,12 +259,14 @@ def _failed(task: Task, scene: Scene, margin: float, run: lat_mod.LatticeRun) ->
 class ReferencePlanner(Planner):
     """The time-optimal reference as a planner: it replays the refined path in the env.
 
-    At ``reset`` it computes (or takes) the reference of the episode's scene; ``predict`` aims at
-    the next waypoint with velocity synthesis against the current at the step's predicted
-    midpoint (it knows the field) and the shared steering law, exactly as
+    At ``reset`` it computes (or takes) the reference of the episode's scene; ``act`` aims at the
+    next waypoint with velocity synthesis against the current at the step's predicted midpoint
+    (it knows the field) and the shared steering law, exactly as
     :func:`~auvbench.baselines.reference.refine.simulate` does, so in the point-mass setting
     (``max_rate=None``) the env episode reproduces the reference time. With the default
-    rate-limited vehicle it follows the same path, a little later (docs/paper-notes.md).
+    rate-limited vehicle it follows the same path, a little later, in the time of
+    ``ReferenceResult.rate_limited`` (the path was chosen among those that vehicle flies, see
+    :mod:`auvbench.baselines.reference.flight`).
 
     :param result: a precomputed :class:`ReferenceResult` to replay (its start and goal must
         match the scene's), e.g. loaded from the runs folder.
