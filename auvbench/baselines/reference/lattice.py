@@ -1,30 +1,36 @@
-"""Stage 1 of the reference: time-dependent label-setting search on a 3D lattice.
+"""Stage 1 of the reference: time-dependent label-setting search on 3D lattices.
 
 Nodes sit at ``start + cell * (i, j, k)`` strictly inside the domain box; edges are the stencil's
 integer offsets (26: ``|i|, |j|, |k| <= 1``; 98: ``<= 2`` without multiples of shorter offsets).
 An edge's traversal time is integrated along it with the ground speed of velocity synthesis
-(:func:`~auvbench.baselines.reference.common.segment_time`); an edge is usable when velocity
-synthesis is feasible along it (``|c_perp| < V``, ground speed > 0, pitch within the limit) and
-its whole segment keeps the clearance margin (exact signed distances, sphere tracing near
-obstacles).
+(:func:`~auvbench.baselines.reference.common.segment_time`, one midpoint substep); an edge is
+usable when velocity synthesis is feasible along it (``|c_perp| < V``, ground speed > 0, pitch
+within the limit) and its whole segment keeps the clearance margin (exact signed distances,
+Lipschitz bisection near obstacles).
 
 The search is A* in label-correcting form: it expands, in batches, the open nodes whose
-``f = g + h`` lies within a bucket of the smallest, and re-opens any node whose arrival time
-improves, until no open node has ``f`` below the goal's label. With an admissible ``h`` (a lower
-bound of the time to go; re-opening makes consistency unnecessary) and FIFO edges (an earlier
-departure never arrives later) the result is the exact earliest arrival on the lattice graph.
-Edges are FIFO when the vehicle is faster than the current everywhere: the ground speed is then at
-least ``V - |c| > 0`` and travel along an edge is an ODE whose solutions cannot cross. Otherwise
-(``V <=`` the largest current speed) an edge can be impassable at some departure times, waiting
-would help and a vehicle at constant speed cannot wait: the search then still returns a feasible
-path (an upper bound), not necessarily the graph's best, and the result says ``fifo=False``. The
-pitch limit can also close an edge at some times only; that is the same caveat.
+``f = g + h`` lies within a bucket of the smallest (and whose arrival lies within a few buckets
+of the smallest among those), and re-opens any node whose arrival time improves, until no open
+node has ``f`` below the goal's label. With an admissible ``h`` (a lower bound of the time to
+go; re-opening makes consistency unnecessary) and FIFO edges (an earlier departure never arrives
+later) the result is the exact earliest arrival on the lattice graph. Edges are FIFO when the
+vehicle is faster than the current everywhere: the ground speed is then at least ``V - |c| > 0``
+and travel along an edge is an ODE whose solutions cannot cross. Otherwise (``V <=`` the largest
+current speed) an edge can be impassable at some departure times, waiting would help and a
+vehicle at constant speed cannot wait: the search then still returns a feasible path (an upper
+bound), not necessarily the graph's best, and the result says ``fifo=False``. The pitch limit can
+also close an edge at some times only; that is the same caveat.
 
-``h`` is a static shortest-time search backwards from the goal (numba) with every edge costed
-at its length / (V + a bound of the current speed near it over the whole horizon), which is
-never more than the edge's true time. That bound is sampled (a coarse space-time grid, dilated,
-times a safety factor), so admissibility rests on the sampling resolving the field; in a uniform
-current it is exact. Without numba, ``h`` is distance / (V + max current speed): exact, slower.
+``h`` is a static shortest-time search backwards from the goal (numba, Dial's bucket queue) with
+every edge costed at its length / (V + a bound of the current speed within the longest edge of
+its end nearer the goal, over the whole horizon), which is never more than the edge's true time.
+That bound is sampled (a coarse space-time grid, dilated, times a safety factor), so
+admissibility rests on the sampling resolving the field; in a uniform current it is exact.
+Without numba, ``h`` is distance / (V + max current speed): exact, slower.
+
+:func:`search_lattices` runs every (cell, stencil) variant of a scene with one heuristic per
+cell, then the tube lattices: finer cells limited to a tube around the path of the level before,
+whose paths stage 2 refines.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ import numpy as np
 from auvbench.baselines.base import Planner
 from auvbench.baselines.reference import lattice as lat_mod
 from auvbench.baselines.reference.common import FloatArray
-from auvbench.baselines.reference.flight import fly
+from auvbench.baselines.reference.flight import Flights, fly
 from auvbench.baselines.reference.lattice import LatticeRecord
 from auvbench.baselines.reference.refine import follow_action, refine_path
 from auvbench.envs.obstacles import signed_distance
@@ -146,10 +146,11 @@ def reference_time(
 ) -> ReferenceResult:
     """The time-optimal reference of one scene: lattice search, then refinement (SPEC 6).
 
-    A pure function of its arguments. Every (cell, stencil) lattice is searched
-    (:func:`~auvbench.baselines.reference.lattice.search_lattices`); the best path of the
-    finest cell is shortcut and optimised; the candidates are flown through the env's physics
-    core by the point-mass vehicle (``max_rate=None``) and the fastest success is the reference.
+    A pure function of its arguments. Every (cell, stencil) lattice is searched, then the tube
+    lattices (:func:`~auvbench.baselines.reference.lattice.search_lattices`); the finest path is
+    shortcut and optimised; the candidates are flown through the env's physics core and one is
+    chosen (:mod:`~auvbench.baselines.reference.flight`): its point-mass replay time is the
+    reference.
 
     :param task: the task (vehicle speed and pitch limit, dt, goal tolerance, domain box).
     :param scene: the scene (default: the paper-exact scene, ``randomize=False``).
@@ -196,6 +197,21 @@ def reference_time(
     pick = flights.pick()
     seconds["replay"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - t_all
+    result = _result(task, scene, margin, run, refined.shortcut_time, flights, pick)
+    result.seconds, result.config = seconds, config
+    return result
+
+
+def _result(
+    task: Task,
+    scene: Scene,
+    margin: float,
+    run: lat_mod.LatticeRun,
+    shortcut_time: float,
+    flights: Flights,
+    pick: int,
+) -> ReferenceResult:
+    """The result of a scene whose lattices reached the goal: path ``pick`` of ``flights``."""
     ref_time = flights.point_time(pick)
     lower, remaining = _stated_error(run, ref_time)
     return ReferenceResult(
@@ -208,7 +224,7 @@ def reference_time(
         success=math.isfinite(ref_time),
         min_clearance=float(flights.outcome(pick, flights.point)["min_clearance"]),
         path_time=flights.zermelo[pick],
-        shortcut_time=refined.shortcut_time,
+        shortcut_time=shortcut_time,
         lattice=run.records,
         tubes=run.tubes,
         waypoints=[tuple(map(float, w)) for w in flights.paths[pick]],
@@ -217,8 +233,6 @@ def reference_time(
         lower_estimate=lower,
         remaining_error=remaining,
         rate_limited=flights.outcome(pick, flights.rate) if flights.rate else None,
-        seconds=seconds,
-        config=config,
     )
 
 
