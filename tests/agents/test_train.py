@@ -325,7 +325,9 @@ def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) ->
     assert record["num_timesteps"] == 512
     # the record every run folder holds (auvbench/records.py), as evaluation folders do
     assert set(RECORD_KEYS) <= set(record) and record["versions"] == versions()
-    assert record["seconds"] >= first.seconds > 0 and record["started"] <= record["finished_at"]
+    # the record holds the session's seconds rounded to 0.01 s (a first session: nothing before)
+    assert first.seconds > 0 and record["seconds"] == round(first.seconds, 2)
+    assert record["started"] <= record["finished_at"]
     assert any((run / "tb").rglob("events.out.tfevents.*"))
     assert latest_checkpoint(run)[0] == 512
     # A crash after the last checkpoint leaves evaluations the resumed run must not duplicate.
