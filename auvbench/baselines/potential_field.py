@@ -25,6 +25,11 @@ away before it enters the cup, as in the paper's Fig. 9) and then held, decaying
 the trap's basin instead of releasing it at the basin's edge. ``docs/paper-notes.md`` lists
 every choice and why.
 
+N vehicles (:meth:`PotentialFieldPlanner.predict`) run in one compiled loop over the slots
+(:func:`plan_slots`, each slot's state in the arrays of a :class:`SlotBatch`) that calls the same
+kernels as the single-vehicle :meth:`~PotentialFieldPlanner.act`, in the same order, and then one
+steering call over the N rows; slot i acts, bit for bit, as a single planner would.
+
 Obstacles come from the scene (``obstacles="map"``: the true descriptors, the paper's setting)
 or from the sonar (``obstacles="sonar"``: the current step's hit points, each a point obstacle).
 The distance ``d_XO`` to an obstacle is the shortest distance to its surface, one repulsion per
@@ -36,7 +41,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,7 +61,7 @@ from auvbench.baselines.velocity_synthesis import synthesize
 from auvbench.envs._backend import jit
 from auvbench.envs.kinematics import body_to_earth
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
-from auvbench.envs.rollout import VehicleTruth
+from auvbench.envs.rollout import Truth, VehicleTruth
 from auvbench.envs.tasks import Scene, Task
 
 FloatArray = NDArray[np.float64]
@@ -241,6 +246,68 @@ _NO_BOXES = (np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((
 
 
 @jit
+def box_frame(
+    px: float, py: float, pz: float, box_c: FloatArray, box_r: FloatArray, j: int
+) -> tuple[float, float, float, float, float, float]:
+    """X relative to box ``j``'s centre, in the earth frame and in the box's (``R^T rel``)."""
+    rx, ry, rz = px - box_c[j, 0], py - box_c[j, 1], pz - box_c[j, 2]
+    lx = box_r[j, 0, 0] * rx + box_r[j, 1, 0] * ry + box_r[j, 2, 0] * rz
+    ly = box_r[j, 0, 1] * rx + box_r[j, 1, 1] * ry + box_r[j, 2, 1] * rz
+    lz = box_r[j, 0, 2] * rx + box_r[j, 1, 2] * ry + box_r[j, 2, 2] * rz
+    return rx, ry, rz, lx, ly, lz
+
+
+@jit
+def box_gap(lx: float, ly: float, lz: float, box_h: FloatArray, j: int) -> float:
+    """A lower bound of the distance to box ``j`` from its :func:`box_frame` coordinates: the
+    distance to its farthest slab, ``max_k (|l_k| - h_k)`` (<= 0 inside)."""
+    return max(abs(lx) - box_h[j, 0], abs(ly) - box_h[j, 1], abs(lz) - box_h[j, 2])
+
+
+@jit
+def box_offset(
+    px: float, py: float, pz: float, box_c: FloatArray, box_r: FloatArray, box_h: FloatArray, j: int
+) -> tuple[float, float, float, float]:
+    """Shortest distance from X to box ``j`` and the unit vector from its nearest surface point
+    to X (``n_OX``).
+
+    A point inside the box (which the swept collision test never lets the vehicle reach, but a
+    predicted path may) gets a tiny distance and the direction from the box's centre.
+    """
+    rx, ry, rz, lx, ly, lz = box_frame(px, py, pz, box_c, box_r, j)
+    return box_distance(rx, ry, rz, lx, ly, lz, box_r, box_h, j)
+
+
+@jit
+def box_distance(
+    rx: float,
+    ry: float,
+    rz: float,
+    lx: float,
+    ly: float,
+    lz: float,
+    box_r: FloatArray,
+    box_h: FloatArray,
+    j: int,
+) -> tuple[float, float, float, float]:
+    """:func:`box_offset` from X's :func:`box_frame` coordinates."""
+    # the local coordinates clamped to the box; the remainder, rotated back, is X - nearest point
+    ex, ey, ez = 0.0, 0.0, 0.0
+    for k in range(3):
+        loc = lx if k == 0 else (ly if k == 1 else lz)
+        h = box_h[j, k]
+        out = loc - h if loc > h else (loc + h if loc < -h else 0.0)
+        ex += box_r[j, 0, k] * out
+        ey += box_r[j, 1, k] * out
+        ez += box_r[j, 2, k] * out
+    dist = math.sqrt(ex * ex + ey * ey + ez * ez)
+    if dist < 1e-9:
+        norm = math.sqrt(rx * rx + ry * ry + rz * rz) + 1e-300
+        return 1e-9, rx / norm, ry / norm, rz / norm
+    return dist, ex / dist, ey / dist, ez / dist
+
+
+@jit
 def nearest_box_group(
     px: float,
     py: float,
@@ -252,33 +319,120 @@ def nearest_box_group(
     end: int,
 ) -> tuple[float, float, float, float]:
     """Shortest distance from X to boxes ``first..end-1`` and the unit vector from the nearest
-    surface point to X (``n_OX``).
-
-    A point inside a box (which the swept collision test never lets the vehicle reach, but a
-    predicted path may) gets a tiny distance and the direction from that box's centre.
-    """
+    surface point to X (``n_OX``): the nearest of their :func:`box_offset`."""
     best, bx, by, bz = math.inf, 1.0, 0.0, 0.0
     for j in range(first, end):
-        rx, ry, rz = px - box_c[j, 0], py - box_c[j, 1], pz - box_c[j, 2]
-        r = box_r[j]
-        # local = R^T rel, clamped to the box; the remainder, rotated back, is X - nearest point
-        ex, ey, ez = 0.0, 0.0, 0.0
-        for k in range(3):
-            loc = r[0, k] * rx + r[1, k] * ry + r[2, k] * rz
-            h = box_h[j, k]
-            out = loc - h if loc > h else (loc + h if loc < -h else 0.0)
-            ex += r[0, k] * out
-            ey += r[1, k] * out
-            ez += r[2, k] * out
-        dist = math.sqrt(ex * ex + ey * ey + ez * ez)
-        if dist < 1e-9:
-            norm = math.sqrt(rx * rx + ry * ry + rz * rz) + 1e-300
-            ex, ey, ez, dist = rx / norm, ry / norm, rz / norm, 1e-9
-        else:
-            ex, ey, ez = ex / dist, ey / dist, ez / dist
+        dist, ex, ey, ez = box_offset(px, py, pz, box_c, box_r, box_h, j)
         if dist < best:
             best, bx, by, bz = dist, ex, ey, ez
     return best, bx, by, bz
+
+
+@jit
+def goal_attraction(
+    px: float,
+    py: float,
+    pz: float,
+    goal: FloatArray,
+    model: int,
+    l1: float,
+    use_m: bool,
+    cos_phi: float,
+    sin_phi: float,
+) -> tuple[float, float, float, float, float, float, float]:
+    """The attraction at X: eq. (5) of eq. (3) (``model`` 0, APF), or eq. (16) (eq. 14 when
+    ``use_m`` is False) rotated about z by the angle whose cosine and sine are given (eq. 12).
+
+    :return: ``(|d_XG|, n_XG (3), force (3))``; all zero at the goal itself.
+    """
+    gx, gy, gz = goal[0] - px, goal[1] - py, goal[2] - pz
+    r = math.sqrt(gx * gx + gy * gy + gz * gz)
+    if r == 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    nx, ny, nz = gx / r, gy / r, gz / r
+    if model == _APF:
+        fa = attractive_force(r, l1)
+        return r, nx, ny, nz, fa * nx, fa * ny, fa * nz
+    fa = modified_attractive_force(r, l1, distance_factor(r) if use_m else 1.0)
+    ax, ay = fa * nx, fa * ny
+    return r, nx, ny, nz, cos_phi * ax - sin_phi * ay, sin_phi * ax + cos_phi * ay, fa * nz
+
+
+@jit
+def sphere_repulsion(
+    px: float,
+    py: float,
+    pz: float,
+    spheres: FloatArray,
+    i: int,
+    r: float,
+    model: int,
+    l2: float,
+    a: float,
+) -> tuple[bool, float, float, float, float]:
+    """The repulsion of ball ``i`` at X: eq. (5) of eq. (4) (APF) or ``F_rep1 + F_rep2`` of eq.
+    (10) (MPF) within its d_o.
+
+    :param r: ``|d_XG|``, m.
+    :return: ``(within d_o, F along n_OX as (x, y, z), F_rep2's coefficient along n_XG)``; the
+        coefficient is 0 for the APF.
+    """
+    ox, oy, oz = px - spheres[i, 0], py - spheres[i, 1], pz - spheres[i, 2]
+    dc = math.sqrt(ox * ox + oy * oy + oz * oz)
+    d = dc - spheres[i, 3]
+    d_o = spheres[i, 4]
+    if d >= d_o:
+        return False, 0.0, 0.0, 0.0, 0.0
+    if d < 1e-9:
+        d = 1e-9
+    if dc == 0.0:
+        ox, oy, oz, dc = 1.0, 0.0, 0.0, 1.0
+    ux, uy, uz = ox / dc, oy / dc, oz / dc
+    if model == _APF:
+        c, cg = repulsive_force(d, l2, d_o), 0.0
+    else:
+        c, cg = modified_repulsive_force(d, r, l2, d_o, a)
+    return True, c * ux, c * uy, c * uz, cg
+
+
+@jit
+def group_repulsion(
+    px: float,
+    py: float,
+    pz: float,
+    groups: FloatArray,
+    g: int,
+    d: float,
+    ux: float,
+    uy: float,
+    uz: float,
+    r: float,
+    model: int,
+    l2: float,
+    a: float,
+    u_repmax: float,
+) -> tuple[bool, float, float, float, float]:
+    """The repulsion of box group ``g`` at X, given the distance ``d`` and direction ``n_OX`` to
+    its nearest box (:func:`nearest_box_group`): as :func:`sphere_repulsion`, and the MPF's
+    ``F_rep3`` (eq. 10) inside the inner radius of an open obstacle (eq. 8, third case).
+
+    :return: ``(acts, F along n_OX as (x, y, z), F_rep2's coefficient along n_XG)``; the
+        coefficient is 0 for the APF and in the inner regime.
+    """
+    d_o = groups[g, 5]
+    r_in = groups[g, 6]
+    if model == _MPF and r_in > 0.0:
+        cx, cy, cz = px - groups[g, 2], py - groups[g, 3], pz - groups[g, 4]
+        if cx * cx + cy * cy + cz * cz < r_in * r_in:
+            c = max_repulsive_force(d, u_repmax)
+            return True, c * ux, c * uy, c * uz, 0.0
+    if d >= d_o:
+        return False, 0.0, 0.0, 0.0, 0.0
+    if model == _APF:
+        c, cg = repulsive_force(d, l2, d_o), 0.0
+    else:
+        c, cg = modified_repulsive_force(d, r, l2, d_o, a)
+    return True, c * ux, c * uy, c * uz, cg
 
 
 @jit
@@ -306,68 +460,32 @@ def field_force(
     ``model`` 0 (APF): eq. (3)-(5). ``model`` 1 (MPF): attraction of eq. (16) (``M = 1`` when
     ``use_m`` is False: eq. 14) rotated about z by the angle whose cosine and sine are given
     (``F(X)`` of eq. 12); repulsion of eq. (10), ``F_rep1 + F_rep2`` within d_o, ``F_rep3``
-    inside the inner radius of an open obstacle (eq. 8, third case).
+    inside the inner radius of an open obstacle (eq. 8, third case). The terms are
+    :func:`goal_attraction`, :func:`sphere_repulsion` and :func:`group_repulsion`, summed in
+    the order of the obstacles (:func:`predict_path` sums them in the same order).
 
     :param goal: (3,) goal G, m.
     :return: the force (x, y, z); (0, 0, 0) at the goal itself.
     """
-    gx, gy, gz = goal[0] - px, goal[1] - py, goal[2] - pz
-    r = math.sqrt(gx * gx + gy * gy + gz * gz)
+    r, nx, ny, nz, fx, fy, fz = goal_attraction(
+        px, py, pz, goal, model, l1, use_m, cos_phi, sin_phi
+    )
     if r == 0.0:
         return 0.0, 0.0, 0.0
-    nx, ny, nz = gx / r, gy / r, gz / r
-    if model == _APF:
-        fa = attractive_force(r, l1)
-        fx, fy, fz = fa * nx, fa * ny, fa * nz
-    else:
-        fa = modified_attractive_force(r, l1, distance_factor(r) if use_m else 1.0)
-        ax, ay = fa * nx, fa * ny
-        fx, fy, fz = cos_phi * ax - sin_phi * ay, sin_phi * ax + cos_phi * ay, fa * nz
-    goal_pull = 0.0  # sum of the F_rep2 components along n_XG
+    goal_pull = 0.0  # sum of the F_rep2 components along n_XG (stays +0.0 for the APF)
     for i in range(spheres.shape[0]):
-        ox, oy, oz = px - spheres[i, 0], py - spheres[i, 1], pz - spheres[i, 2]
-        dc = math.sqrt(ox * ox + oy * oy + oz * oz)
-        d = dc - spheres[i, 3]
-        d_o = spheres[i, 4]
-        if d >= d_o:
-            continue
-        if d < 1e-9:
-            d = 1e-9
-        if dc == 0.0:
-            ox, oy, oz, dc = 1.0, 0.0, 0.0, 1.0
-        ux, uy, uz = ox / dc, oy / dc, oz / dc
-        if model == _APF:
-            c = repulsive_force(d, l2, d_o)
-        else:
-            c, cg = modified_repulsive_force(d, r, l2, d_o, a)
-            goal_pull += cg
-        fx += c * ux
-        fy += c * uy
-        fz += c * uz
+        hit, ax, ay, az, cg = sphere_repulsion(px, py, pz, spheres, i, r, model, l2, a)
+        if hit:
+            fx, fy, fz, goal_pull = fx + ax, fy + ay, fz + az, goal_pull + cg
     for g in range(groups.shape[0]):
         d, ux, uy, uz = nearest_box_group(
             px, py, pz, box_c, box_r, box_h, int(groups[g, 0]), int(groups[g, 1])
         )
-        d_o = groups[g, 5]
-        r_in = groups[g, 6]
-        if model == _MPF and r_in > 0.0:
-            cx, cy, cz = px - groups[g, 2], py - groups[g, 3], pz - groups[g, 4]
-            if cx * cx + cy * cy + cz * cz < r_in * r_in:
-                c = max_repulsive_force(d, u_repmax)
-                fx += c * ux
-                fy += c * uy
-                fz += c * uz
-                continue
-        if d >= d_o:
-            continue
-        if model == _APF:
-            c = repulsive_force(d, l2, d_o)
-        else:
-            c, cg = modified_repulsive_force(d, r, l2, d_o, a)
-            goal_pull += cg
-        fx += c * ux
-        fy += c * uy
-        fz += c * uz
+        hit, ax, ay, az, cg = group_repulsion(
+            px, py, pz, groups, g, d, ux, uy, uz, r, model, l2, a, u_repmax
+        )
+        if hit:
+            fx, fy, fz, goal_pull = fx + ax, fy + ay, fz + az, goal_pull + cg
     return fx + goal_pull * nx, fy + goal_pull * ny, fz + goal_pull * nz
 
 
@@ -387,6 +505,73 @@ def cycle_force(ax: float, ay: float, az: float, bx: float, by: float, bz: float
         t = min(max(t, 0.0), 1.0)
     qx, qy, qz = ax + t * dx, ay + t * dy, az + t * dz
     return math.sqrt(qx * qx + qy * qy + qz * qz)
+
+
+#: Slack of the bounds by which :func:`predict_path` skips obstacles, m per path step: far
+#: above the rounding of coordinates up to the env's bound of 1e6 m (about 1e-10 m per
+#: operation).
+REACH_SLACK = 1e-6
+#: Relative slack of the same bounds: box distances are computed with rotations orthonormal
+#: to 1e-9 (``obstacles._ROTATION_TOL``), so they are 1-Lipschitz and norm-preserving to ~3e-9.
+REACH_SLACK_REL = 1e-8
+
+
+@jit
+def reach_slack(n_steps: int, step: float) -> float:
+    """The slack of the skipping bounds for a path of ``n_steps`` steps of ``step`` metres."""
+    return REACH_SLACK * (1.0 + n_steps) + REACH_SLACK_REL * n_steps * step
+
+
+@jit
+def _first_step(gap: float, step: float, n_steps: int) -> int:
+    """The first path point (index) that may lie ``gap`` metres closer to an obstacle than X:
+    ``floor(gap / step)`` (point k is within ``k * step`` of X), 0 for ``gap <= 0`` (or NaN),
+    ``n_steps`` (none of the path's points) beyond the path."""
+    if not gap > 0.0:
+        return 0
+    k = gap / step
+    return n_steps if k >= n_steps else int(k)
+
+
+@jit
+def first_steps(
+    px: float,
+    py: float,
+    pz: float,
+    n_steps: int,
+    step: float,
+    spheres: FloatArray,
+    box_c: FloatArray,
+    box_r: FloatArray,
+    box_h: FloatArray,
+    groups: FloatArray,
+    model: int,
+    first_s: NDArray[np.int64],
+    first_g: NDArray[np.int64],
+) -> None:
+    """For a path of ``n_steps`` steps of ``step`` metres from X: the first point at which each
+    obstacle can act (``first_s`` per ball, ``first_g`` per box group; ``n_steps``: at none).
+
+    Point k of the path lies within ``k * step`` of X and distances are 1-Lipschitz, so an
+    obstacle farther from X than its reach (d_o; for an open obstacle in the MPF also the inner
+    radius around its centroid) plus ``k * step`` (plus :func:`reach_slack`) exerts no force at
+    the first k points: :func:`predict_path` skips it there, which changes no sum.
+    """
+    slack = reach_slack(n_steps, step)
+    for i in range(spheres.shape[0]):
+        ox, oy, oz = px - spheres[i, 0], py - spheres[i, 1], pz - spheres[i, 2]
+        gap = math.sqrt(ox * ox + oy * oy + oz * oz) - spheres[i, 3] - spheres[i, 4] - slack
+        first_s[i] = _first_step(gap, step, n_steps)
+    for g in range(groups.shape[0]):
+        d, _, _, _ = nearest_box_group(
+            px, py, pz, box_c, box_r, box_h, int(groups[g, 0]), int(groups[g, 1])
+        )
+        k = _first_step(d - groups[g, 5] - slack, step, n_steps)
+        if model == _MPF and groups[g, 6] > 0.0:
+            cx, cy, cz = px - groups[g, 2], py - groups[g, 3], pz - groups[g, 4]
+            gap = math.sqrt(cx * cx + cy * cy + cz * cz) - groups[g, 6] - slack
+            k = min(k, _first_step(gap, step, n_steps))
+        first_g[g] = k
 
 
 @jit
@@ -414,19 +599,65 @@ def predict_path(
     ``step`` metres along the total force, written to ``out[1:]``; a step that can reach the
     goal ends on it (the path stops there).
 
+    The force is :func:`field_force`'s sum, written out here (its terms are the same kernels,
+    in the same order, so the two agree bit for bit: ``tests/baselines/test_potentials.py``):
+    compiled, a call of a function that loops over arrays costs numba's reference counting
+    of them on every call, which was most of a step's time. Obstacles that cannot reach the
+    path's first points are skipped there (:func:`first_steps`; they would add nothing).
+
     :param out: (n_steps + 1, 3), ``out[0]`` the start X.
     :param judge: also return H judged over the path (:func:`cycle_force` of each pair of
         consecutive forces, smallest over the path).
     :return: ``(number of points written, reached the goal, H or inf)``.
     """
+    first_s = np.empty(spheres.shape[0], dtype=np.int64)
+    first_g = np.empty(groups.shape[0], dtype=np.int64)
+    slack, shrink = reach_slack(n_steps, step), 1.0 - REACH_SLACK_REL
+    first_steps(out[0, 0], out[0, 1], out[0, 2], n_steps, step, spheres, box_c, box_r, box_h,
+                groups, model, first_s, first_g)  # fmt: skip
     h = math.inf
     qx, qy, qz = 0.0, 0.0, 0.0
     for k in range(n_steps):
         px, py, pz = out[k, 0], out[k, 1], out[k, 2]
-        fx, fy, fz = field_force(
-            px, py, pz, goal, spheres, box_c, box_r, box_h, groups,
-            model, l1, l2, a, use_m, u_repmax, cos_phi, sin_phi,
-        )  # fmt: skip
+        # field_force(px, py, pz, ...), without the obstacles that cannot act yet
+        r, nx, ny, nz, fx, fy, fz = goal_attraction(
+            px, py, pz, goal, model, l1, use_m, cos_phi, sin_phi
+        )
+        if r == 0.0:
+            fx, fy, fz = 0.0, 0.0, 0.0
+        else:
+            goal_pull = 0.0
+            for i in range(spheres.shape[0]):
+                if k < first_s[i]:
+                    continue
+                hit, ax, ay, az, cg = sphere_repulsion(px, py, pz, spheres, i, r, model, l2, a)
+                if hit:
+                    fx, fy, fz, goal_pull = fx + ax, fy + ay, fz + az, goal_pull + cg
+            for g in range(groups.shape[0]):
+                if k < first_g[g]:
+                    continue
+                # nearest_box_group(...); outside the inner regime (group_repulsion's test)
+                # the group acts only if its nearest box lies within d_o, so a box whose slab
+                # bound lies beyond d_o is skipped
+                inner = False
+                if model == _MPF and groups[g, 6] > 0.0:
+                    cx, cy, cz = px - groups[g, 2], py - groups[g, 3], pz - groups[g, 4]
+                    inner = cx * cx + cy * cy + cz * cz < groups[g, 6] * groups[g, 6]
+                reach = groups[g, 5] + slack
+                d, ux, uy, uz = math.inf, 1.0, 0.0, 0.0
+                for j in range(int(groups[g, 0]), int(groups[g, 1])):
+                    rx, ry, rz, lx, ly, lz = box_frame(px, py, pz, box_c, box_r, j)
+                    if not inner and box_gap(lx, ly, lz, box_h, j) * shrink > reach:
+                        continue
+                    dist, ex, ey, ez = box_distance(rx, ry, rz, lx, ly, lz, box_r, box_h, j)
+                    if dist < d:
+                        d, ux, uy, uz = dist, ex, ey, ez
+                hit, ax, ay, az, cg = group_repulsion(
+                    px, py, pz, groups, g, d, ux, uy, uz, r, model, l2, a, u_repmax
+                )
+                if hit:
+                    fx, fy, fz, goal_pull = fx + ax, fy + ay, fz + az, goal_pull + cg
+            fx, fy, fz = fx + goal_pull * nx, fy + goal_pull * ny, fz + goal_pull * nz
         fn = math.sqrt(fx * fx + fy * fy + fz * fz)
         if judge:
             hk = fn if k == 0 else cycle_force(qx, qy, qz, fx, fy, fz)
@@ -507,8 +738,145 @@ def path_point(path: FloatArray, n: int, length: float) -> tuple[float, float, f
 
 
 # ----------------------------------------------------------------------------------------------
+# N vehicles in one compiled loop
+# ----------------------------------------------------------------------------------------------
+
+#: Columns of the per-slot settings of :func:`plan_slots` (:class:`SlotBatch.settings`).
+SETTINGS = ("l1", "l2", "a", "m", "u_repmax", "step", "lookahead", "hold", "radius", "speed")
+_L1, _L2, _A, _M, _UREP, _STEP, _LOOK, _HOLD, _RADIUS, _SPEED = range(len(SETTINGS))
+
+
+@jit
+def plan_slots(
+    states: FloatArray,
+    currents: FloatArray,
+    goals: FloatArray,
+    spheres: FloatArray,
+    box_c: FloatArray,
+    box_r: FloatArray,
+    box_h: FloatArray,
+    groups: FloatArray,
+    sizes: NDArray[np.int64],
+    settings: FloatArray,
+    max_pitch: FloatArray,
+    model: int,
+    use_m: bool,
+    rotation: bool,
+    synthesis: bool,
+    theta: FloatArray,
+    b: FloatArray,
+    holding: NDArray[np.bool_],
+    infeasible: NDArray[np.int64],
+    paths: FloatArray,
+    turns: FloatArray,
+    directions: FloatArray,
+    targets: FloatArray,
+    stagnation: FloatArray,
+    angles: FloatArray,
+    feasible: NDArray[np.bool_],
+) -> None:
+    """One step of N potential-field planners: :meth:`PotentialFieldPlanner.act` for each slot,
+    with the same kernels in the same order (so slot i gives what a single planner gives, bit
+    for bit), up to the direction handed to the steering law.
+
+    :param states: (N, 5) true states.
+    :param currents: (N, 3) currents at the vehicles, m/s.
+    :param goals: (N, 3) goals, m.
+    :param spheres: (N, Ms, 6), ``box_c`` (N, Mb, 3), ``box_r`` (N, Mb, 3, 3), ``box_h``
+        (N, Mb, 3), ``groups`` (N, Mg, 7): each slot's :class:`FieldObstacles`, padded.
+    :param sizes: (N, 5) per slot: its numbers of spheres, boxes and groups (the rows of the
+        padded arrays that are its own), ``n_look`` and ``n_judge`` (path steps).
+    :param settings: (N, len(SETTINGS)) per slot, the columns :data:`SETTINGS` (``radius`` NaN:
+        no turn-rate limit, no approach guard).
+    :param max_pitch: (N,) pitch limits, rad.
+    :param model: ``_APF`` or ``_MPF``; ``use_m``, ``rotation``, ``synthesis``: the planner's
+        switches (shared by the slots).
+    :param theta: (N,) the random angles.
+    :param b: (N,) the held attenuation B, updated in place.
+    :param holding: (N,) the approach guard's flag, updated in place (this step's).
+    :param infeasible: (N,) infeasible velocity-synthesis steps so far, updated in place.
+    :param paths: (N, L, 3) and ``turns`` (N, L, 3), scratch for the predicted paths
+        (``L >= max(n_look, n_judge) + 1``).
+    :param directions: (N, 3) written: the water-relative direction for the steering law.
+    :param targets: (N, 3) written: the points steered to.
+    :param stagnation: (N,) written: H judged on the predicted path (inf without rotation).
+    :param angles: (N,) written: the rotation angle B theta, rad.
+    :param feasible: (N,) written: this step's velocity synthesis was feasible.
+    """
+    for i in range(states.shape[0]):
+        x = states[i]
+        goal = goals[i]
+        s = settings[i]
+        ns, nb, ng = sizes[i, 0], sizes[i, 1], sizes[i, 2]
+        n_look, n_judge = sizes[i, 3], sizes[i, 4]
+        sp, bc, br, bh = spheres[i, :ns], box_c[i, :nb], box_r[i, :nb], box_h[i, :nb]
+        gr = groups[i, :ng]
+        path = paths[i]
+        path[0, 0], path[0, 1], path[0, 2] = x[0], x[1], x[2]
+        if rotation:
+            n, _, h = predict_path(
+                path, n_judge, s[_STEP], True, goal, sp, bc, br, bh, gr,
+                model, s[_L1], s[_L2], s[_A], use_m, s[_UREP], 1.0, 0.0,
+            )  # fmt: skip
+            att = 0.0 if math.isinf(h) else attenuation(h, s[_M])
+            b[i] = max(att, b[i] * s[_HOLD])
+        else:
+            n, _, h = predict_path(
+                path, n_look, s[_STEP], False, goal, sp, bc, br, bh, gr,
+                model, s[_L1], s[_L2], s[_A], use_m, s[_UREP], 1.0, 0.0,
+            )  # fmt: skip
+        angle = b[i] * theta[i]
+        if angle != 0.0 and abs(angle) > 1e-9:
+            path = turns[i]
+            path[0, 0], path[0, 1], path[0, 2] = x[0], x[1], x[2]
+            n, _, _ = predict_path(
+                path, n_look, s[_STEP], False, goal, sp, bc, br, bh, gr,
+                model, s[_L1], s[_L2], s[_A], use_m, s[_UREP], math.cos(angle), math.sin(angle),
+            )  # fmt: skip
+        tx, ty, tz = path_point(path, n, s[_LOOK])
+        hold = False
+        dx, dy, dz = 0.0, 0.0, 0.0
+        radius = s[_RADIUS]
+        if not math.isnan(radius) and tx == goal[0] and ty == goal[1] and tz == goal[2]:
+            hold, dx, dy, dz = approach_guard(x, goal, radius, max_pitch[i], holding[i])
+        holding[i] = hold
+        if not hold:
+            dx, dy, dz = tx - x[0], ty - x[1], tz - x[2]
+            norm = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if norm == 0.0:  # no force anywhere (an empty field): keep the present heading
+                ct = math.cos(x[3])
+                dx, dy, dz, norm = math.cos(x[4]) * ct, math.sin(x[4]) * ct, -math.sin(x[3]), 1.0
+            dx, dy, dz = dx / norm, dy / norm, dz / norm
+        ok = True
+        if synthesis:
+            c = currents[i]
+            dx, dy, dz, ok = synthesize(dx, dy, dz, c[0], c[1], c[2], s[_SPEED])
+            if not ok:
+                infeasible[i] += 1
+        feasible[i] = ok
+        directions[i, 0], directions[i, 1], directions[i, 2] = dx, dy, dz
+        targets[i, 0], targets[i, 1], targets[i, 2] = tx, ty, tz
+        stagnation[i], angles[i] = h, angle
+
+
+# ----------------------------------------------------------------------------------------------
 # Planners
 # ----------------------------------------------------------------------------------------------
+
+
+class _TaskSettings(NamedTuple):
+    """What a :class:`PotentialFieldPlanner` derives from its task (:meth:`reset`)."""
+
+    params: FieldParams
+    speed: float
+    step: float
+    max_change: float
+    max_pitch: float
+    lookahead: float
+    radius: float | None
+    n_look: int
+    n_judge: int
+    hold: float
 
 
 class PotentialFieldPlanner(Planner):
@@ -528,7 +896,10 @@ class PotentialFieldPlanner(Planner):
     step's velocity synthesis), ``vs_infeasible_steps`` (count so far), ``attenuation`` (the held
     B), ``stagnation`` (H judged on the predicted path; inf without rotation), ``rotation`` (the
     angle B theta, rad), ``target`` (the point steered to) and ``holding`` (the approach guard).
-    :meth:`record` reports the episode's ``vs_infeasible_steps``.
+    :meth:`record` reports the episode's ``vs_infeasible_steps``. For N vehicles,
+    :meth:`predict` steps every slot in one compiled loop (:func:`plan_slots`) and
+    ``slot_planner(i)`` is slot i's planner, ``last`` included; :attr:`vectorised` ``= False``
+    runs the per-slot reference path instead (the same actions, bit for bit).
     """
 
     name = "potential-field"
@@ -557,6 +928,12 @@ class PotentialFieldPlanner(Planner):
         self.params: FieldParams | None = None
         self.theta = 0.0
         self.last: dict[str, Any] = {}
+        #: :meth:`predict` runs the N slots in one compiled loop (:func:`plan_slots`); ``False``:
+        #: the per-slot reference path of :meth:`Planner.predict` (copies calling :meth:`act`),
+        #: which gives the same actions bit for bit (``tests/baselines/test_planners.py``).
+        self.vectorised = True
+        self._batch: SlotBatch | None = None
+        self._settings_cache: dict[str, tuple[Task, _TaskSettings]] = {}
 
     def __repr__(self) -> str:
         flags = []
@@ -576,49 +953,129 @@ class PotentialFieldPlanner(Planner):
             mode); ``None`` uses the task's own start/goal and obstacles (its paper-exact form).
         """
         super().reset(task, seed, scene)
-        p = resolve_params(self.model, task.name, self.overrides)
-        self.params = p
+        s = self._task_settings(task)
+        p = self.params = s.params
         obstacles = task.obstacles if scene is None else scene.obstacles
         self._goal = np.asarray(task.goal if scene is None else scene.goal, dtype=float)
         self._map = FieldObstacles.from_obstacles(obstacles, p.d_o, p.R)
         self._sonar_d_o = p.d_o if p.d_o is not None else _sonar_influence(obstacles)
-        self._speed = float(task.speed)
-        self._step = task.speed * task.dt
-        self._max_change = task.vehicle.max_change(task.dt)
-        self._max_pitch = float(task.max_pitch)
-        if p.lookahead is not None:
-            look = p.lookahead
-        elif task.max_rate is None:
-            look = self._step
-        else:
-            look = task.speed / task.max_rate
-        self._lookahead = float(look)
-        self._radius = None if task.max_rate is None else task.speed / task.max_rate
+        self._speed, self._step, self._max_change, self._max_pitch = s[1:5]
+        self._lookahead, self._radius, self._n_look, self._n_judge, self._hold = s[5:]
         self._holding = False
-        self._n_look = max(1, math.ceil(look / self._step - 1e-9))
-        self._n_judge = max(self._n_look, math.ceil(p.horizon / self._step - 1e-9))
         self._path = np.zeros((max(self._n_look, self._n_judge) + 1, 3))
         self._turn = np.zeros((self._n_look + 1, 3))
         sign = 1.0 if self.np_random.random() < 0.5 else -1.0
         self.theta = sign * float(self.np_random.uniform(p.theta_min, p.theta_max))
-        self._hold = math.exp(-self._step / p.escape_length)
         self._b = 0.0
         self._infeasible = 0
         self.last = {}
         _warm_up(self._map)
 
+    def _task_settings(self, task: Task) -> _TaskSettings:
+        """What :meth:`reset` derives from the task alone, kept for the task last seen (shared
+        by the slot copies: an episode start costs only its scene and theta)."""
+        cached = self._settings_cache.get("task")
+        if cached is not None and cached[0] is task:
+            return cached[1]  # type: ignore[no-any-return]
+        p = resolve_params(self.model, task.name, self.overrides)
+        step = task.speed * task.dt
+        if p.lookahead is not None:
+            look = p.lookahead
+        elif task.max_rate is None:
+            look = step
+        else:
+            look = task.speed / task.max_rate
+        n_look = max(1, math.ceil(look / step - 1e-9))
+        settings = _TaskSettings(
+            params=p,
+            speed=float(task.speed),
+            step=step,
+            max_change=task.vehicle.max_change(task.dt),
+            max_pitch=float(task.max_pitch),
+            lookahead=float(look),
+            radius=None if task.max_rate is None else task.speed / task.max_rate,
+            n_look=n_look,
+            n_judge=max(n_look, math.ceil(p.horizon / step - 1e-9)),
+            hold=math.exp(-step / p.escape_length),
+        )
+        self._settings_cache["task"] = (task, settings)
+        return settings
+
     def _obstacle_arrays(self, truth: VehicleTruth) -> FieldObstacles:
         if self.obstacles == "map":
             return self._map
-        state = truth.state
-        rotation = body_to_earth(state[3:4], state[4:5])[0]
-        points = self.task.sonar.hit_points(state[:3], rotation, truth.sonar_ranges)
+        points = self._hit_points(truth.state, truth.sonar_ranges)
         return FieldObstacles.from_points(points, self._sonar_d_o)
+
+    def _hit_points(self, state: FloatArray, ranges: FloatArray) -> FloatArray:
+        """Sonar mode: the (K, 3) earth-frame hit points of the exact scan ``ranges`` taken from
+        ``state``."""
+        rotation = body_to_earth(state[3:4], state[4:5])[0]
+        return self.task.sonar.hit_points(state[:3], rotation, ranges)
 
     def record(self) -> dict[str, Any]:
         """``{"vs_infeasible_steps": steps of this episode where velocity synthesis was
         infeasible}``."""
         return {"vs_infeasible_steps": self._infeasible}
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+        truth: Truth | None = None,
+    ) -> tuple[np.ndarray, Any]:
+        """The actions of N vehicles, :meth:`Planner.predict` vectorised: one compiled loop over
+        the slots (:func:`plan_slots`, the kernels :meth:`act` calls, in its order), then one
+        :func:`~auvbench.baselines.steering.steering_action` over the N rows. Slots whose episode
+        starts (``episode_start``, or a slot's first call) are reset from ``truth.scenes[i]`` and
+        ``truth.seeds[i]`` as :meth:`Planner.predict` resets its copies, so every slot acts, bit
+        for bit, as a single planner would. In sonar mode the hit points are taken per slot.
+
+        Arguments, return value and errors as :meth:`Planner.predict`.
+        """
+        if not self.vectorised:
+            self._batch = None  # the per-slot copies of Planner.predict hold the state
+        if truth is None or not self.vectorised:  # (no truth: Planner.predict raises)
+            return super().predict(observation, state, episode_start, deterministic, truth)
+        n = len(truth)
+        batched = np.ndim(observation["sonar"]) == len(truth.task.sonar.shape) + 1
+        if batched and len(observation["sonar"]) != n:
+            raise ValueError(f"observation has {len(observation['sonar'])} rows, truth has {n}")
+        batch = self._batch
+        if batch is None or batch.n != n:
+            batch = self._batch = SlotBatch(n)
+        batch.take_back()
+        starts = ~batch.started
+        if episode_start is not None:
+            starts |= np.asarray(episode_start, dtype=bool).reshape(n)
+        for i in np.flatnonzero(starts).tolist():
+            planner = self._spawn()
+            seed = int(truth.seeds[i])
+            planner.reset(truth.task, seed=seed if seed >= 0 else None, scene=truth.scenes[i])
+            batch.start(i, planner)
+        if self.obstacles == "sonar":
+            batch.scan(truth)
+        batch.step(self, truth.state, truth.current)
+        actions = steering_action(
+            truth.state, batch.directions, batch.max_change, batch.max_pitch
+        ).astype(np.float32)
+        return (actions if batched else actions[0]), None
+
+    def slot_planner(self, slot: int = 0) -> Planner | None:
+        """The single-vehicle planner of ``slot``, with the slot's present state (``theta``,
+        the held B, ``last``, ...); changes made to it are taken back at the next
+        :meth:`predict`. ``None`` before the slot's first call."""
+        if self._batch is None:
+            return super().slot_planner(slot)
+        return self._batch.planner(slot) if slot < self._batch.n else None
+
+    def _spawn(self) -> Planner:
+        clone = super()._spawn()
+        assert isinstance(clone, PotentialFieldPlanner)
+        clone._batch = None
+        return clone
 
     def act(self, observation: dict[str, np.ndarray], truth: VehicleTruth) -> np.ndarray:
         """The action for the present step, from the true state (``truth.state``,
@@ -682,6 +1139,150 @@ class PotentialFieldPlanner(Planner):
             "holding": hold,
         }
         return action[0].astype(np.float32)
+
+
+class SlotBatch:
+    """The per-slot state of N potential-field planners as the arrays of :func:`plan_slots`.
+
+    A slot is started from a single-vehicle planner reset exactly as :meth:`Planner.predict`
+    resets its copies (:meth:`start`): its goal, obstacles (padded to the largest slot), settings,
+    theta, B, approach-guard flag and infeasible count are copied in, and from then on they live
+    here. :meth:`planner` copies them back into that planner (``slot_planner(i)``, with ``last``);
+    what a caller changes there is taken back before the next step (:meth:`take_back`).
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.planners: list[PotentialFieldPlanner | None] = [None] * n
+        self.goals = np.zeros((n, 3))
+        self.spheres = np.zeros((n, 0, SPHERE_COLUMNS))
+        self.box_c = np.zeros((n, 0, 3))
+        self.box_r = np.zeros((n, 0, 3, 3))
+        self.box_h = np.zeros((n, 0, 3))
+        self.groups = np.zeros((n, 0, GROUP_COLUMNS))
+        self.sizes = np.zeros((n, 5), dtype=np.int64)
+        self.settings = np.zeros((n, len(SETTINGS)))
+        self.max_pitch = np.zeros(n)
+        self.max_change = np.zeros(n)
+        self.theta = np.zeros(n)
+        self.b = np.zeros(n)
+        self.holding = np.zeros(n, dtype=bool)
+        self.infeasible = np.zeros(n, dtype=np.int64)
+        self.paths = np.zeros((n, 1, 3))
+        self.turns = np.zeros((n, 1, 3))
+        self.directions = np.zeros((n, 3))
+        self.targets = np.zeros((n, 3))
+        self.stagnation = np.full(n, math.inf)
+        self.angles = np.zeros(n)
+        self.feasible = np.ones(n, dtype=bool)
+        self.started = np.zeros(n, dtype=bool)
+        self.stepped = np.zeros(n, dtype=bool)
+        self.lent: set[int] = set()  # slots whose planner was handed out by planner()
+
+    def start(self, i: int, planner: PotentialFieldPlanner) -> None:
+        """Start slot ``i`` from ``planner``, just reset (map-mode obstacles from its scene)."""
+        p = planner.params
+        assert p is not None
+        if planner.obstacles == "map":
+            obs = planner._map
+            ns, nb, ng = len(obs.spheres), len(obs.box_centers), len(obs.groups)
+            self.spheres = _room(self.spheres, ns)
+            self.box_c, self.box_r = _room(self.box_c, nb), _room(self.box_r, nb)
+            self.box_h, self.groups = _room(self.box_h, nb), _room(self.groups, ng)
+            self.spheres[i, :ns] = obs.spheres
+            self.box_c[i, :nb] = obs.box_centers
+            self.box_r[i, :nb] = obs.box_rotations
+            self.box_h[i, :nb] = obs.box_halves
+            self.groups[i, :ng] = obs.groups
+        else:  # filled from each step's scan (scan)
+            ns = nb = ng = 0
+        self.planners[i] = planner
+        self.goals[i] = planner._goal
+        self.sizes[i] = ns, nb, ng, planner._n_look, planner._n_judge
+        radius = math.nan if planner._radius is None else planner._radius
+        self.settings[i] = (
+            p.l1, p.l2, p.a, p.m, p.u_repmax, planner._step, planner._lookahead, planner._hold,
+            radius, planner._speed,
+        )  # fmt: skip
+        self.max_pitch[i], self.max_change[i] = planner._max_pitch, planner._max_change
+        self.theta[i], self.b[i] = planner.theta, planner._b
+        self.holding[i], self.infeasible[i] = planner._holding, planner._infeasible
+        length = max(planner._n_look, planner._n_judge) + 1
+        self.paths, self.turns = _room(self.paths, length), _room(self.turns, length)
+        self.started[i], self.stepped[i] = True, False
+        self.lent.discard(i)
+
+    def scan(self, truth: Truth) -> None:
+        """Sonar mode: each slot's obstacles are the hit points of its present exact scan (per
+        slot, through :meth:`PotentialFieldPlanner._hit_points`)."""
+        points = []
+        for i, planner in enumerate(self.planners):
+            assert planner is not None
+            points.append(planner._hit_points(truth.state[i], truth.sonar_ranges[i]))
+        self.spheres = _room(self.spheres, max(len(pts) for pts in points))
+        for i, pts in enumerate(points):
+            k = len(pts)
+            rows = self.spheres[i, :k]
+            rows[:, :3] = pts
+            rows[:, 3] = 0.0
+            rows[:, 4] = self.planners[i]._sonar_d_o  # type: ignore[union-attr]
+            rows[:, 5] = 0.0
+            self.sizes[i, :3] = k, 0, 0
+
+    def step(
+        self, planner: PotentialFieldPlanner, states: FloatArray, currents: FloatArray
+    ) -> None:
+        """One step of every slot (:func:`plan_slots`) with ``planner``'s switches."""
+        plan_slots(
+            np.ascontiguousarray(states, dtype=float), np.ascontiguousarray(currents, dtype=float),
+            self.goals, self.spheres, self.box_c, self.box_r, self.box_h, self.groups,
+            self.sizes, self.settings, self.max_pitch,
+            _MPF if planner.model == "mpf" else _APF, planner.distance_factor, planner.rotation,
+            planner.velocity_synthesis, self.theta, self.b, self.holding, self.infeasible,
+            self.paths, self.turns, self.directions, self.targets, self.stagnation, self.angles,
+            self.feasible,
+        )  # fmt: skip
+        self.stepped[:] = True
+
+    def planner(self, i: int) -> PotentialFieldPlanner | None:
+        """Slot ``i``'s planner with the slot's present state written back (``None`` before its
+        first step)."""
+        planner = self.planners[i]
+        if planner is None or i in self.lent:  # lent since the last step: it holds the state
+            return planner
+        planner.theta, planner._b = float(self.theta[i]), float(self.b[i])
+        planner._holding, planner._infeasible = bool(self.holding[i]), int(self.infeasible[i])
+        if self.stepped[i]:
+            planner.last = {
+                "vs_feasible": bool(self.feasible[i]),
+                "vs_infeasible_steps": planner._infeasible,
+                "attenuation": planner._b,
+                "stagnation": float(self.stagnation[i]),
+                "rotation": float(self.angles[i]),
+                "target": tuple(float(v) for v in self.targets[i]),
+                "holding": planner._holding,
+            }
+        self.lent.add(i)
+        return planner
+
+    def take_back(self) -> None:
+        """Read back the state of the planners :meth:`planner` handed out (a caller may have
+        changed it, or stepped it with ``act``)."""
+        for i in self.lent:
+            planner = self.planners[i]
+            assert planner is not None
+            self.theta[i], self.b[i] = planner.theta, planner._b
+            self.holding[i], self.infeasible[i] = planner._holding, planner._infeasible
+        self.lent.clear()
+
+
+def _room(a: np.ndarray, rows: int) -> np.ndarray:
+    """``a`` (N, M, ...) with at least ``rows`` rows per slot (grown with zeros, kept as is)."""
+    if a.shape[1] >= rows:
+        return a
+    out = np.zeros((a.shape[0], rows, *a.shape[2:]), dtype=a.dtype)
+    out[:, : a.shape[1]] = a
+    return out
 
 
 _WARM = False

@@ -9,9 +9,12 @@ import sys
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.vector import AutoresetMode
 
 import auvbench  # noqa: F401
 from auvbench.baselines import APF, MPF, PAPER_PARAMS, FieldParams, Planner
+from auvbench.baselines.steering import steering_action
+from auvbench.envs import AUVVectorEnv
 from auvbench.envs.rollout import VehicleTruth, rollout
 from auvbench.envs.tasks import EVAL_SEEDS, make_task
 from auvbench.experiments.registry import PLANNERS, make_planner
@@ -152,3 +155,86 @@ def test_apf_and_mpf_are_planners() -> None:
         p.predict({})
     with pytest.raises(ValueError, match="reset"):
         MPF().act({}, None)  # type: ignore[arg-type]
+
+
+def _reference(name: str, **kw) -> Planner:
+    """The per-slot reference path: copies of the single-vehicle planner calling act()."""
+    planner = make_planner(name, **kw)
+    planner.vectorised = False
+    return planner
+
+
+@pytest.mark.parametrize("name", SCRIPTED)
+def test_vectorised_predict_equals_the_per_slot_reference(name: str) -> None:
+    # The compiled loop over the slots (PotentialFieldPlanner.predict) against Planner.predict's
+    # copies calling act(): the same episodes, records and last step, bit for bit; 3 vehicles
+    # over 5 seeds, so slots start again mid-rollout (and two idle at the end).
+    cases = [("GNRON", {}), ("UTrap", {}), ("Clutter", {}), ("Random", {}),
+             ("UTrap", {"max_rate": None})]  # fmt: skip
+    if name in ("apf", "mpf-vs"):
+        cases += [("UTrap", {"obstacles": "sonar"}), ("Random", {"obstacles": "sonar"})]
+    for task, kw in cases:
+        mode = {"obstacles": kw.pop("obstacles")} if "obstacles" in kw else {}
+        fast, ref = make_planner(name, **mode), _reference(name, **mode)
+        a = rollout(fast, task, EVAL_SEEDS[:5], num_envs=3, max_steps=300, **kw)
+        b = rollout(ref, task, EVAL_SEEDS[:5], num_envs=3, max_steps=300, **kw)
+        for x, y in zip(a, b, strict=True):
+            assert np.array_equal(x.positions, y.positions), (task, kw, mode, x.seed)
+            assert np.array_equal(x.attitudes, y.attitudes) and x.record == y.record
+        for i in range(3):
+            p, q = fast.slot_planner(i), ref.slot_planner(i)
+            assert p.last == q.last and p.theta == q.theta and p.record() == q.record()
+
+
+def test_slot_planner_edits_carry_into_the_batch() -> None:
+    # slot_planner(i) is the slot's planner with its present state; what a caller does with it
+    # (here: one extra act() on slot 1 and a new B on slot 2) carries into the next step.
+    venv = AUVVectorEnv("UTrap", 3, autoreset_mode=AutoresetMode.DISABLED)
+    obs, _ = venv.reset(seed=list(EVAL_SEEDS[:3]))
+    fast, ref = make_planner("mpf-vs"), _reference("mpf-vs")
+    starts = np.ones(3, dtype=bool)
+    for k in range(80):
+        truth = venv.truth()
+        a, _ = fast.predict(obs, None, starts, truth=truth)
+        b, _ = ref.predict(obs, None, starts, truth=truth)
+        assert np.array_equal(a, b), k
+        if k == 40:
+            for planner in (fast, ref):
+                planner.slot_planner(1).act({key: v[1] for key, v in obs.items()}, truth.slot(1))
+                planner.slot_planner(2)._b = 0.75
+        for i in range(3):
+            assert fast.slot_planner(i).last == ref.slot_planner(i).last
+        obs, _, terminated, truncated, _ = venv.step(a)
+        assert not (terminated | truncated).any()
+        starts[:] = False
+    assert fast.episode_record(1) == ref.episode_record(1)
+    assert fast.slot_planner(3) is None and fast.episode_record(5) == {}
+
+
+def test_one_vehicle_observation_gives_one_action() -> None:
+    env = gym.make("auvbench/Clutter-v0")
+    obs, _ = env.reset(seed=EVAL_SEEDS[2])
+    truth = env.unwrapped.truth()
+    fast, ref = make_planner("mpf-vs"), _reference("mpf-vs")
+    a, state = fast.predict(obs, truth=truth)
+    assert a.shape == (2,) and a.dtype == np.float32 and state is None
+    assert np.array_equal(a, ref.predict(obs, truth=truth)[0])
+    batched = {k: np.stack([v, v]) for k, v in obs.items()}
+    with pytest.raises(ValueError, match="rows"):
+        fast.predict(batched, truth=truth)
+
+
+def test_steering_action_is_rowwise() -> None:
+    # N rows at once (and per-row limits) give what each row gives alone, bit for bit.
+    rng = np.random.default_rng(7)
+    state = rng.normal(size=(40, 5)) * [10, 10, 10, 0.5, 4]
+    direction = rng.normal(size=(40, 3))
+    direction[::4, 2] = 0.0
+    change, pitch = rng.uniform(0.05, 0.2, 40), rng.uniform(0.5, 1.2, 40)
+    rows = steering_action(state, direction, change, pitch)
+    assert rows.shape == (40, 2) and np.all(np.abs(rows) <= 1.0)
+    for i in range(40):
+        one = steering_action(state[i], direction[i], float(change[i]), float(pitch[i]))
+        assert np.array_equal(one[0], rows[i])
+    shared = steering_action(state, direction, 0.1, 1.0)
+    assert np.array_equal(shared, steering_action(state, direction, np.full(40, 0.1), 1.0))

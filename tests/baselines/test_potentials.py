@@ -11,9 +11,16 @@ from auvbench.baselines.potential_field import (
     _APF,
     _MPF,
     FieldObstacles,
+    box_frame,
+    box_gap,
+    box_offset,
     cycle_force,
     field_force,
+    first_steps,
+    group_repulsion,
     nearest_box_group,
+    predict_path,
+    sphere_repulsion,
 )
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
 
@@ -280,3 +287,89 @@ def test_inner_regime_of_an_open_obstacle_uses_the_maximum_repulsion() -> None:
             c_ox, c_xg = pt.modified_repulsive_force(d, r, 3.0, 3.0, 0.5)
             rep = c_ox * n_ox + c_xg * n_xg
         assert np.allclose(total, att + rep, atol=1e-9)
+
+
+def _clutter() -> tuple[FieldObstacles, np.ndarray]:
+    """Balls, a rotated box and an open cup (each its own influence, inner radius 1) and a
+    goal: every kind of term of the field."""
+    obstacles = (
+        Sphere((2.0, 1.0, 0.0), 0.8, influence=3.0),
+        Sphere((-2.5, 2.0, 1.0), 1.2, influence=2.0),
+        Sphere((0.5, -3.0, -1.0), 0.5, influence=4.0),
+        Cuboid.from_euler((-1.0, -1.0, 2.5), (0.6, 1.0, 0.4), yaw=0.5, pitch=0.3, influence=2.5),
+        UShape(center=(4.0, -2.0, 1.0), opening=(-1.0, 0.3, 0.2), influence=3.0),
+    )
+    return FieldObstacles.from_obstacles(obstacles, None, 1.0), np.array([6.0, 5.0, -2.0])
+
+
+@pytest.mark.parametrize(("model", "use_m", "angle"), [(_APF, True, 0.0), (_MPF, True, 0.0),
+                                                      (_MPF, False, 2.4)])  # fmt: skip
+def test_predict_path_steps_along_field_force_bit_for_bit(
+    model: int, use_m: bool, angle: float
+) -> None:
+    # predict_path writes field_force's sum out (and skips obstacles that cannot reach the
+    # path yet, first_steps): each point must be the last one plus a step along field_force
+    # there, to the bit, and H the smallest cycle_force.
+    arrays, goal = _clutter()
+    c, s = math.cos(angle), math.sin(angle)
+    kern = (goal, arrays.spheres, arrays.box_centers, arrays.box_rotations, arrays.box_halves,
+            arrays.groups, model, 2.0, 3.0, 0.5, use_m, 30.0, c, s)  # fmt: skip
+    step, reached_goal = 0.15, 0
+    for _ in range(60):
+        path = np.zeros((61, 3))
+        path[0] = RNG.uniform(-9, 9, 3)
+        n, reached, h = predict_path(path, 60, step, True, *kern)
+        assert n == 61 or reached
+        reached_goal += reached
+        forces = [field_force(*path[k], *kern) for k in range(n - 1)]  # one per step
+        for k in range(n - 1):
+            fx, fy, fz = forces[k]
+            if reached and k == n - 2:
+                assert np.array_equal(path[k + 1], goal)
+                continue
+            fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+            px, py, pz = path[k]
+            expected = (px + step * fx / fn, py + step * fy / fn, pz + step * fz / fn)
+            assert tuple(path[k + 1]) == expected, k
+        cycles = [math.sqrt(sum(v * v for v in forces[0]))]
+        cycles += [cycle_force(*forces[k - 1], *forces[k]) for k in range(1, len(forces))]
+        assert h == min(cycles)
+    assert reached_goal > 0 or angle != 0.0  # some paths end on the goal
+
+
+def test_first_steps_bounds_where_an_obstacle_can_act() -> None:
+    # Obstacle i cannot act at a point within first * step of X (any point, not only the path's):
+    # the bound predict_path relies on to skip it there.
+    arrays, goal = _clutter()
+    boxes = (arrays.box_centers, arrays.box_rotations, arrays.box_halves)
+    step, n_steps = 0.15, 50
+    first_s = np.empty(len(arrays.spheres), dtype=np.int64)
+    first_g = np.empty(len(arrays.groups), dtype=np.int64)
+    skipped = 0
+    for _ in range(200):
+        x = RNG.uniform(-15, 15, 3)
+        first_steps(*x, n_steps, step, arrays.spheres, *boxes, arrays.groups, _MPF, first_s,
+                    first_g)  # fmt: skip
+        assert ((0 <= first_s) & (first_s <= n_steps)).all()
+        assert ((0 <= first_g) & (first_g <= n_steps)).all()
+        skipped += int(first_s.sum() + first_g.sum())
+        for _ in range(10):
+            u = RNG.normal(size=3)
+            p = x + u / np.linalg.norm(u) * RNG.uniform(0, 1) * step * n_steps
+            k = np.linalg.norm(p - x) / step  # p could be path point ceil(k) or later
+            r = float(np.linalg.norm(goal - p))
+            for i in np.flatnonzero(first_s > k):
+                assert not sphere_repulsion(*p, arrays.spheres, i, r, _MPF, 3.0, 0.5)[0]
+            for g in range(len(arrays.groups)):
+                first, end = arrays.groups[g, :2].astype(int)
+                d, ux, uy, uz = nearest_box_group(*p, *boxes, first, end)
+                hit = group_repulsion(*p, arrays.groups, g, d, ux, uy, uz, r, _MPF, 3.0, 0.5, 30.0)
+                inner = np.linalg.norm(p - arrays.groups[g, 2:5]) < arrays.groups[g, 6]
+                assert not (first_g[g] > k and (hit[0] or inner))
+    # the slab bound of box_gap is a lower bound of box_offset's distance
+    for x in RNG.uniform(-8, 8, (500, 3)):
+        for j in range(len(arrays.box_centers)):
+            _, _, _, *local = box_frame(*x, arrays.box_centers, arrays.box_rotations, j)
+            gap = box_gap(*local, arrays.box_halves, j)
+            assert gap <= box_offset(*x, *boxes, j)[0] + 1e-12
+    assert skipped > 0
