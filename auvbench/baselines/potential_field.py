@@ -62,7 +62,7 @@ from auvbench.envs._backend import jit
 from auvbench.envs.kinematics import body_to_earth
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
 from auvbench.envs.rollout import Truth, VehicleTruth
-from auvbench.envs.tasks import Scene, Task
+from auvbench.envs.tasks import PAPER_PLANNER_PARAMS, Scene, Task
 
 FloatArray = NDArray[np.float64]
 
@@ -133,33 +133,45 @@ class FieldParams:
             raise ValueError("FieldParams needs 0 <= theta_min <= theta_max <= pi")
 
 
-#: The paper's parameters per task (Sec. 4; SPEC section 4 table). Other tasks use the
-#: :class:`FieldParams` defaults with each obstacle's own influence distance.
+#: The paper's parameters per model and task (Sec. 4; SPEC section 4 table), a view of the
+#: tasks' own data (:data:`auvbench.envs.tasks.PAPER_PLANNER_PARAMS`, what ``gnron()``,
+#: ``utrap()`` and ``clutter()`` carry as ``Task.planner_params``). The planner reads the task's
+#: field, never a task name.
 PAPER_PARAMS: dict[str, dict[str, dict[str, float]]] = {
-    "apf": {
-        "GNRON": {"l1": 2.0, "l2": 3.0, "d_o": 3.0, "m": 2.0, "R": 0.5},
-        "UTrap": {"l1": 0.01, "l2": 5.0, "d_o": 5.0, "m": 2.0, "R": 1.0},
-        "Clutter": {"l1": 2.8, "l2": 2.8, "d_o": 6.0, "m": 2.0},
-    },
-    "mpf": {
-        "GNRON": {"l1": 2.0, "l2": 3.0, "a": 0.5, "d_o": 3.0, "m": 2.0, "R": 0.5},
-        "UTrap": {"l1": 2.0, "l2": 3.0, "a": 0.5, "d_o": 3.0, "m": 2.0, "R": 1.0},
-        "Clutter": {"l1": 2.8, "l2": 2.8, "a": 1.5, "d_o": 6.0, "m": 2.0},
-    },
+    model: {task: dict(table[model]) for task, table in PAPER_PLANNER_PARAMS.items()}
+    for model in MODELS
 }
+#: What a task without an entry for the model gets: the defaults, each obstacle's own d_o.
 _OTHER_TASKS: dict[str, float | None] = {"d_o": None}
 
 
-def resolve_params(model: str, task_name: str, overrides: dict[str, Any]) -> FieldParams:
-    """The parameters of ``model`` on ``task_name``: the paper's values, then ``overrides``.
+def resolve_params(model: str, task: Task | None, overrides: dict[str, Any]) -> FieldParams:
+    """The parameters of ``model`` on ``task``: the task's ``planner_params[model]`` (the
+    paper's table for the paper tasks; without an entry the :class:`FieldParams` defaults with
+    each obstacle's own influence distance), then ``overrides``.
 
-    :raises TypeError: an unknown parameter name.
+    :param model: ``"apf"`` or ``"mpf"``.
+    :param task: the task (``None``: check ``overrides`` alone).
+    :param overrides: the planner's keyword parameters.
+    :raises TypeError: an unknown parameter name, in ``overrides`` or in the task's entry (named
+        ``<task>.planner_params['<model>']``).
+    :raises ValueError: a value outside its bounds (the task's entry named likewise).
     """
     known = {f.name for f in dataclasses.fields(FieldParams)}
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise TypeError(f"unknown planner parameter(s) {unknown}; valid: {sorted(known)}")
-    base = PAPER_PARAMS[model].get(task_name, _OTHER_TASKS)
+    if task is None or model not in task.planner_params:
+        return FieldParams(**{**_OTHER_TASKS, **overrides})
+    base = dict(task.planner_params[model])
+    where = f"{task.name}.planner_params[{model!r}]"
+    unknown = sorted(set(base) - known)
+    if unknown:
+        raise TypeError(f"{where}: unknown planner parameter(s) {unknown}; valid: {sorted(known)}")
+    try:
+        FieldParams(**base)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
     return FieldParams(**{**base, **overrides})
 
 
@@ -889,8 +901,9 @@ class PotentialFieldPlanner(Planner):
     :param distance_factor: MPF only: multiply the attraction by M(X) (eq. 15-16).
     :param velocity_synthesis: turn the desired ground direction into a water heading with
         eq. (6)-(7); without it the vehicle heads along the desired direction and drifts.
-    :param params: :class:`FieldParams` fields overriding the paper's per-task values
-        (:data:`PAPER_PARAMS`); an unknown name raises ``TypeError``.
+    :param params: :class:`FieldParams` fields overriding the task's own values
+        (``task.planner_params``, the paper's table for the paper tasks:
+        :data:`PAPER_PARAMS`); an unknown name raises ``TypeError``.
 
     After each :meth:`act`, :attr:`last` holds what the planner did: ``vs_feasible`` (this
     step's velocity synthesis), ``vs_infeasible_steps`` (count so far), ``attenuation`` (the held
@@ -918,7 +931,7 @@ class PotentialFieldPlanner(Planner):
             raise ValueError(f"model must be one of {MODELS}, got {model!r}")
         if obstacles not in PERCEPTION:
             raise ValueError(f"obstacles must be one of {PERCEPTION}, got {obstacles!r}")
-        resolve_params(model, "", params)  # fail early on an unknown or invalid parameter
+        resolve_params(model, None, params)  # fail early on an unknown or invalid parameter
         self.model = model
         self.obstacles = obstacles
         self.rotation = bool(rotation) and model == "mpf"
@@ -977,7 +990,7 @@ class PotentialFieldPlanner(Planner):
         cached = self._settings_cache.get("task")
         if cached is not None and cached[0] is task:
             return cached[1]  # type: ignore[no-any-return]
-        p = resolve_params(self.model, task.name, self.overrides)
+        p = resolve_params(self.model, task, self.overrides)
         step = task.speed * task.dt
         if p.lookahead is not None:
             look = p.lookahead

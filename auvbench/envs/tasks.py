@@ -10,14 +10,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from auvbench.envs._validate import FieldTypeError, Interval, check_fields, check_positive
+from auvbench.envs._validate import (
+    FieldTypeError,
+    Interval,
+    check_fields,
+    check_positive,
+    check_real,
+)
 from auvbench.envs.current import CurrentField, MeanderingJet
 from auvbench.envs.kinematics import Vehicle
 from auvbench.envs.obstacles import (
@@ -65,6 +73,99 @@ START_GOAL_DRAWS = 1000
 #: apart (estimated on construction): a scene then misses it in all ``START_GOAL_DRAWS`` draws
 #: with probability below 0.98 ** 1000 ~ 2e-9.
 MIN_DISTANCE_ACCEPTANCE = 0.02
+
+
+#: The potential-field models whose parameters a task may carry in ``Task.planner_params``
+#: (``auvbench.baselines.potential_field.MODELS``: ``"apf"`` for ``apf``/``apf-vs``, ``"mpf"``
+#: for ``mpf-vs`` and its ablations; a test keeps the two equal).
+PLANNER_MODELS: tuple[str, ...] = ("apf", "mpf")
+
+#: The paper's planner parameters per task and model (Sec. 4; SPEC section 4 table), the
+#: ``planner_params`` of :func:`gnron`, :func:`utrap` and :func:`clutter`.
+PAPER_PLANNER_PARAMS: dict[str, dict[str, dict[str, float]]] = {
+    "GNRON": {
+        "apf": {"l1": 2.0, "l2": 3.0, "d_o": 3.0, "m": 2.0, "R": 0.5},
+        "mpf": {"l1": 2.0, "l2": 3.0, "a": 0.5, "d_o": 3.0, "m": 2.0, "R": 0.5},
+    },
+    "UTrap": {
+        "apf": {"l1": 0.01, "l2": 5.0, "d_o": 5.0, "m": 2.0, "R": 1.0},
+        "mpf": {"l1": 2.0, "l2": 3.0, "a": 0.5, "d_o": 3.0, "m": 2.0, "R": 1.0},
+    },
+    "Clutter": {
+        "apf": {"l1": 2.8, "l2": 2.8, "d_o": 6.0, "m": 2.0},
+        "mpf": {"l1": 2.8, "l2": 2.8, "a": 1.5, "d_o": 6.0, "m": 2.0},
+    },
+}
+
+
+class PlannerParams(Mapping[str, Mapping[str, "float | None"]]):
+    """Planner parameters carried by a task: ``{model: {parameter: value}}``, frozen and hashable.
+
+    Plain data (the envs layer does not know the planners): each model is one of
+    :data:`PLANNER_MODELS`, each parameter a name (the planner checks it: an unknown name raises
+    ``TypeError`` naming ``<task>.planner_params[<model>]`` at its reset) with a finite real
+    value or ``None`` (e.g. ``d_o: None``, each obstacle's own influence distance). Built from
+    any mapping of mappings; compares equal to the equivalent plain dict.
+    """
+
+    __slots__ = ("_data", "_hash")
+
+    def __init__(self, data: Any = None, owner: str = "Task.planner_params") -> None:
+        """:param data: a mapping ``{model: {name: value}}`` (``None``: empty).
+        :param owner: the field's name in messages.
+        :raises FieldTypeError: not a mapping, a key not a str, a value neither a real nor None.
+        :raises ValueError: an unknown model, a non-finite value.
+        """
+        data = {} if data is None else data
+        if not isinstance(data, Mapping):
+            raise FieldTypeError(
+                f"{owner}: must be a mapping {{model: {{parameter: value}}}}, got "
+                f"{type(data).__name__} {data!r:.60}"
+            )
+        frozen: dict[str, Mapping[str, float | None]] = {}
+        for model, params in data.items():
+            if model not in PLANNER_MODELS:
+                raise ValueError(
+                    f"{owner}: unknown model {model!r}; valid: {', '.join(PLANNER_MODELS)}"
+                )
+            where = f"{owner}[{model!r}]"
+            if not isinstance(params, Mapping):
+                raise FieldTypeError(
+                    f"{where}: must be a mapping {{parameter: value}}, got "
+                    f"{type(params).__name__} {params!r:.60}"
+                )
+            values: dict[str, float | None] = {}
+            for name, value in params.items():
+                if not isinstance(name, str):
+                    raise FieldTypeError(f"{where}: parameter names must be str, got {name!r}")
+                values[name] = None if value is None else check_real(f"{where}[{name!r}]", value)
+            frozen[model] = MappingProxyType(values)
+        self._data = frozen
+        self._hash = hash(tuple((m, tuple(sorted(p.items()))) for m, p in sorted(frozen.items())))
+
+    def __getitem__(self, model: str) -> Mapping[str, float | None]:
+        return self._data[model]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Mapping):
+            return NotImplemented
+        return self.to_dict() == {k: dict(v) for k, v in other.items()}
+
+    def __repr__(self) -> str:
+        return f"PlannerParams({self.to_dict()!r})"
+
+    def to_dict(self) -> dict[str, dict[str, float | None]]:
+        """The parameters as plain nested dicts (JSON / YAML data)."""
+        return {model: dict(params) for model, params in self._data.items()}
 
 
 @dataclass(frozen=True)
@@ -214,9 +315,21 @@ class Task:
     [0, pi]."""
     obstacle_jitter: float = 0.2
     """Half-width of the uniform obstacle-centre jitter per axis, m."""
+    planner_params: PlannerParams = field(default_factory=PlannerParams)
+    """Parameters of the scripted planners on this task, ``{model: {parameter: value}}``
+    (:class:`PlannerParams`; any mapping is accepted and frozen): ``"apf"`` for ``apf`` and
+    ``apf-vs``, ``"mpf"`` for ``mpf-vs`` and its ablations, parameter names those of
+    ``auvbench.baselines.potential_field.FieldParams``. The paper tasks carry the paper's table
+    (:data:`PAPER_PLANNER_PARAMS`); a model without an entry uses the ``FieldParams`` defaults
+    with each obstacle's own ``influence`` as d_o. ``make_planner(name, **params)`` overrides
+    both."""
 
     def __post_init__(self) -> None:
-        check_fields(self, self.name if isinstance(self.name, str) else type(self).__name__)
+        owner = self.name if isinstance(self.name, str) else type(self).__name__
+        if not isinstance(self.planner_params, PlannerParams):
+            params = PlannerParams(self.planner_params, f"{owner}.planner_params")
+            object.__setattr__(self, "planner_params", params)
+        check_fields(self, owner)
         n = self.name
         for name in ("start", "goal", "domain_low", "domain_high"):
             object.__setattr__(self, name, _floats(getattr(self, name)))
@@ -510,7 +623,11 @@ def _direction(src: tuple[float, float, float], dst: tuple[float, float, float])
 
 def gnron() -> Task:
     """Goal next to an obstacle (paper Sec. 4.A, Fig. 6-7): one sphere beside G."""
-    return Task(name="GNRON", obstacles=(Sphere((19.5, 19.5, 14.0), 0.5, influence=3.0),))
+    return Task(
+        name="GNRON",
+        obstacles=(Sphere((19.5, 19.5, 14.0), 0.5, influence=3.0),),
+        planner_params=PAPER_PLANNER_PARAMS["GNRON"],
+    )
 
 
 def utrap() -> Task:
@@ -526,7 +643,7 @@ def utrap() -> Task:
         wall=0.3,
         influence=3.0,
     )
-    return Task(name="UTrap", obstacles=(cup,))
+    return Task(name="UTrap", obstacles=(cup,), planner_params=PAPER_PLANNER_PARAMS["UTrap"])
 
 
 #: The paper's clutter scene (Sec. 4.C): 12 centres printed with (6, 2, 5) twice and 11 radii;
@@ -549,7 +666,7 @@ CLUTTER_SPHERES: tuple[tuple[tuple[float, float, float], float], ...] = (
 def clutter() -> Task:
     """Cluttered field, the paper's "rotation unreachable" scene (Sec. 4.C, Fig. 10-11)."""
     spheres = tuple(Sphere(c, r, influence=6.0) for c, r in CLUTTER_SPHERES)
-    return Task(name="Clutter", obstacles=spheres)
+    return Task(name="Clutter", obstacles=spheres, planner_params=PAPER_PLANNER_PARAMS["Clutter"])
 
 
 #: Task factories by name; each Gymnasium id ``auvbench/<name>-v0`` builds one of these.
