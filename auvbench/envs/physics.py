@@ -383,7 +383,7 @@ class Batch:
         self._sensed = (pos, self.time.copy())
         sonar = self.task.sonar
         true_ranges = sonar.cast(self.packed, pos, self.rotation)
-        if not sonar.noisy:
+        if sonar.exact:
             measured = true_ranges
         elif rows is None:
             measured = sonar.measure(true_ranges, self.rngs)
@@ -414,7 +414,7 @@ class Batch:
         measured = sonar.measure(true_ranges, [self.rngs[i] for i in rows])
         self.true_ranges = self.true_ranges.copy()
         self.true_ranges[rows] = true_ranges
-        if sonar.noisy:
+        if not sonar.exact:
             self.ranges = self.ranges.copy()
             self.ranges[rows] = measured
         else:
@@ -488,12 +488,14 @@ class Batch:
     def truth(self, seeds: NDArray[np.int64] | None = None) -> Truth:
         """The privileged state of every slot now (copies; ``seeds``: each episode's reset
         seed, -1 if unknown; default :attr:`episode_seed`)."""
+        exact = self.true_ranges.copy()
         return Truth(
             task=self.task,
             state=self.state.copy(),
             current=self.current_here.copy(),
             time=self.time.copy(),
-            sonar_ranges=self.true_ranges.copy(),
+            sonar_ranges=exact,
+            measured_ranges=exact if self.ranges is self.true_ranges else self.ranges.copy(),
             scenes=tuple(self.scenes),
             seeds=np.asarray(self.episode_seed if seeds is None else seeds, dtype=np.int64).copy(),
         )

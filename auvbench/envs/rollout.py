@@ -12,8 +12,8 @@ and ``episode_start`` (N,) marking the slots whose episode starts with this obse
 model (PPO, SAC, TD3, A2C, sb3-contrib's RecurrentPPO) and any object with such a ``predict``
 work without subclassing. A policy whose attribute ``uses_truth`` is true (the scripted
 planners) is also given ``truth=`` a :class:`Truth`: the privileged state that the paper's
-planners read (true pose, current at the vehicle, exact sonar ranges, the scene and the episode
-seed), typed and documented here rather than passed in a free ``info`` dict.
+planners read (true pose, current at the vehicle, exact and measured sonar ranges, the scene and
+the episode seed), typed and documented here rather than passed in a free ``info`` dict.
 
 N vehicles run in one :class:`~auvbench.envs.vector_env.AUVVectorEnv` (``autoreset_mode``
 ``DISABLED``): each slot plays the seeds given to it in turn, and slot i of a vector env equals
@@ -62,6 +62,14 @@ class VehicleTruth:
     """The episode's scene (start, goal, obstacles, current field)."""
     seed: int
     """The episode's reset seed (-1 if the env was reset without one)."""
+    measured_ranges: FloatArray | None = None
+    """Sonar ranges as measured (the task's noise, dropout or blanking, the observation's
+    ``sonar`` times ``max_range``), m, shape ``task.sonar.shape``: what a planner that perceives
+    through the sonar reads. Given as None (a truth built by hand), it is ``sonar_ranges``."""
+
+    def __post_init__(self) -> None:
+        if self.measured_ranges is None:
+            object.__setattr__(self, "measured_ranges", self.sonar_ranges)
 
 
 @dataclass(frozen=True)
@@ -86,6 +94,10 @@ class Truth:
     """The N episodes' scenes."""
     seeds: NDArray[np.int64]
     """(N,) the episodes' reset seeds (-1 where reset without one)."""
+    measured_ranges: FloatArray
+    """(N, n_elevation, n_azimuth) sonar ranges as measured (with the task's noise, dropout or
+    blanking; the observation's ``sonar`` times ``max_range`` before float32 rounding), m; the
+    same array as :attr:`sonar_ranges` when the sonar is exact."""
 
     def __len__(self) -> int:
         return len(self.scenes)
@@ -100,6 +112,7 @@ class Truth:
             sonar_ranges=self.sonar_ranges[i],
             scene=self.scenes[i],
             seed=int(self.seeds[i]),
+            measured_ranges=self.measured_ranges[i],
         )
 
 

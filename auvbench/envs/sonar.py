@@ -30,6 +30,25 @@ class Sonar:
     Beams form a grid of ``n_elevation`` rows (top row first, i.e. most nose-up) by
     ``n_azimuth`` columns (port to starboard); the outermost beams lie on the edges of the field
     of view. A beam that hits nothing within ``max_range`` reads ``max_range``.
+
+    Measurement model (:meth:`measure`), applied per beam and step to the exact range r of a
+    beam; R = ``max_range``, noise and dropout drawn from the vehicle's own generator
+    (``env.np_random``; one per slot in the vector env):
+
+    1. range noise: a beam with an echo (r < R) reads ``clip(r + e, 0, R)``, e ~ N(0,
+       ``noise_std``²) in m; a beam without one keeps R (no false echoes). A noisy
+       range pushed to R reads as no echo.
+    2. dropout: with probability ``dropout`` the beam reads R (the echo is lost).
+    3. ``blank=True``: every beam reads R (the probe "the agent with its sonar blanked"); nothing
+       is drawn.
+
+    The draws are one ``normal`` array (when ``noise_std > 0``) then one ``random`` array (when
+    ``dropout > 0``) of the scan's shape per vehicle, for every beam whether or not it hit, so
+    the generator advances by the same amount whatever the scene. With the defaults (no noise,
+    no dropout, no blanking) the measured ranges are the exact ones and the generator is not
+    touched. The exact ranges stay available (``info["sonar_ranges"]``, ``Truth.sonar_ranges``)
+    for the hit points and metrics; the measured ones are the observation's ``sonar`` (/ R) and
+    ``Truth.measured_ranges``.
     """
 
     n_azimuth: int = 24
@@ -45,7 +64,10 @@ class Sonar:
     noise_std: float = 0.0
     """Standard deviation of Gaussian range noise, m (0: exact ranges)."""
     dropout: float = 0.0
-    """Probability that a beam returns no echo (reads ``max_range``), per beam and step."""
+    """Probability that a beam returns no echo (reads ``max_range``), per beam and step, in
+    [0, 1]."""
+    blank: bool = False
+    """Every beam reads ``max_range`` (the sonar sees nothing); for the blanked-sonar probe."""
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -64,8 +86,8 @@ class Sonar:
             raise ValueError("Sonar.fov_azimuth must be < 2 pi and Sonar.fov_elevation < pi")
         MAX_RANGE_BOUNDS.check("Sonar.max_range", self.max_range)
         check_positive("Sonar.noise_std", self.noise_std, allow_zero=True)
-        if not 0.0 <= float(self.dropout) < 1.0:
-            raise ValueError(f"Sonar.dropout must be in [0, 1), got {self.dropout!r}")
+        if not 0.0 <= float(self.dropout) <= 1.0:
+            raise ValueError(f"Sonar.dropout must be in [0, 1], got {self.dropout!r}")
 
     @property
     def n_beams(self) -> int:
@@ -110,8 +132,13 @@ class Sonar:
 
     @property
     def noisy(self) -> bool:
-        """Whether range noise or dropout is on (the scan then draws from the generators)."""
-        return self.noise_std != 0.0 or self.dropout != 0.0
+        """Whether the scan draws from the generators: range noise or dropout on, not blanked."""
+        return not self.blank and (self.noise_std != 0.0 or self.dropout != 0.0)
+
+    @property
+    def exact(self) -> bool:
+        """Whether the measured ranges are the exact ones (no noise, dropout or blanking)."""
+        return not self.blank and not self.noisy
 
     def scan(
         self,
@@ -148,8 +175,15 @@ class Sonar:
         self, true_ranges: FloatArray, rngs: Sequence[np.random.Generator] | None
     ) -> FloatArray:
         """The measured ranges of :meth:`scan`: ``true_ranges`` with the configured noise and
-        dropout, drawn from ``rngs[i]`` for vehicle i (``true_ranges`` itself when both are off).
+        dropout, drawn from ``rngs[i]`` for vehicle i (``true_ranges`` itself when :attr:`exact`;
+        every beam at ``max_range`` when :attr:`blank`); the model is in the class docstring.
+
+        :param true_ranges: (N, n_el, n_az) exact ranges, m.
+        :param rngs: one generator per vehicle (read only when :attr:`noisy`).
+        :raises ValueError: noise or dropout on and not one generator per vehicle.
         """
+        if self.blank:
+            return np.full_like(true_ranges, float(self.max_range))
         if not self.noisy:
             return true_ranges
         n = true_ranges.shape[0]
