@@ -1,6 +1,8 @@
 """The committed agents: a finished run exported to ``models/<task>/seed<k>/``
-(:func:`export_agent`), and every committed agent trained, resumed or kept
-(:func:`train_committed_agents`).
+(:func:`export_agent`), the training job that trains, resumes or skips a run and exports it
+(:func:`run_train_job`, run by :mod:`auvbench.runner` on a local pool or Ray), and every
+committed agent trained, resumed or kept (:func:`committed_agent_jobs`,
+:func:`train_committed_agents`).
 
 An exported agent folder holds the run's safe agent (:data:`AGENT_FILES`), ``curve.json`` (the
 learning curve, evaluation seeds), ``validation_curve.json`` (the checkpoint choice) and
@@ -10,25 +12,36 @@ learning curve, evaluation seeds), ``validation_curve.json`` (the checkpoint cho
 
 from __future__ import annotations
 
+import functools
 import shutil
+import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
-from auvbench.agents.config import load_config
 from auvbench.agents.curves import CURVE_FILE, curve_json, read_curve
 from auvbench.agents.run_folder import (
     AGENT_DIR,
     EVAL_DIR,
     RUN_FILE,
     VALIDATION_DIR,
-    run_dir_for,
     run_status,
     short_name,
 )
 from auvbench.agents.safe_io import MANIFEST_FILE, read_json, verify
-from auvbench.agents.training import train
+from auvbench.agents.train_job import (
+    check_spec,
+    exported,
+    lock_path,
+    monitor_steps,
+    train_dir,
+    train_done,
+    train_run,
+    train_spec,
+)
 from auvbench.envs.tasks import TRAIN_SEEDS
 from auvbench.records import write_json_atomic
+from auvbench.runner import Job, file_lock, run_graph
 
 #: Safe-format files copied from a run's ``agent/`` folder into ``models/<task>/seed<k>/``.
 AGENT_FILES = ("policy.pt", "agent.json", "vecnormalize.npz", MANIFEST_FILE)
@@ -94,6 +107,98 @@ def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
     return dest
 
 
+def run_train_job(spec: dict[str, Any], runs_dir: str, command: Sequence[str]) -> str:
+    """The training job: train, resume or skip the run of ``spec``
+    (:func:`~auvbench.agents.train_job.train_run`), then export it where the spec asks; returns
+    its folder. Holds the run's lock throughout, so a second process with the same job waits,
+    then finds it done. Pure function of the spec: the same spec trains the same agent, bit for
+    bit, in any process.
+
+    :param spec: a :func:`~auvbench.agents.train_job.train_spec`.
+    :param runs_dir: the runs folder.
+    :param command: the command line to record in the run folder.
+    """
+    with file_lock(lock_path(runs_dir, spec)):
+        run_dir = train_run(spec, runs_dir, command)
+        if spec["export"] is not None and not exported(run_dir, Path(spec["export"])):
+            export_agent(run_dir, spec["export"])
+    return str(run_dir)
+
+
+def train_job(spec: dict[str, Any], runs_dir: str | Path, command: Sequence[str]) -> Job:
+    """The runner's job of a training spec (:func:`run_train_job` in a worker; its progress
+    counts the steps of the run's finished training episodes)."""
+    run_dir = train_dir(runs_dir, spec)
+    return Job(
+        key=str(run_dir),
+        fn=run_train_job,
+        args=(spec, str(runs_dir), list(command)),
+        steps=functools.partial(monitor_steps, run_dir),
+        kind="train",
+    )
+
+
+def committed_agent_jobs(
+    models: Path,
+    tasks: Sequence[str],
+    quick: bool = False,
+    *,
+    runs: str | Path | None = None,
+    seeds: Sequence[int] = TRAIN_SEEDS,
+    hyperparams: str | Path | None = None,
+    vec: str = "dummy",
+    retrain: bool = False,
+    command: Sequence[str] | None = None,
+) -> tuple[dict[tuple[str, int], Job], dict[str, dict[int, Path]]]:
+    """The training jobs of the committed agents (the arguments of
+    :func:`train_committed_agents`), for :func:`auvbench.runner.run_graph`.
+
+    Every (task, seed) gets a job that trains, resumes or re-exports it, except a committed agent
+    with no run folder (kept without ``retrain``; its checksums are verified) and a finished run
+    already exported (reused). Each decision is printed, one line per agent.
+
+    :return: ``(jobs, agents)``: the jobs by ``(task, seed)``, and task -> seed -> the agent
+        folder that every agent will be in once the jobs have run.
+    :raises ConfigError: invalid settings; :class:`~auvbench.agents.train_job.TrainConflictError`:
+        a run folder holds a run of other settings (before any job runs).
+    """
+    if runs is None:
+        runs = Path("runs") / ("agents-quick" if quick else "agents")
+    runs, models = Path(runs), Path(models)
+    command = list(sys.argv if command is None else command)
+    jobs: dict[tuple[str, int], Job] = {}
+    agents: dict[str, dict[int, Path]] = {}
+    for name in tasks:
+        short = short_name(name)
+        for seed in seeds:
+            dest = models / short / f"seed{seed}"
+            spec = train_spec(
+                short, seed, quick=quick, hyperparams=hyperparams, vec=vec, export=dest
+            )
+            cfg = check_spec(runs, spec)
+            run_dir = train_dir(runs, spec)
+            status = run_status(run_dir, cfg.total_timesteps)
+            agents.setdefault(short, {})[seed] = dest
+            if status == "new" and not retrain and (dest / MANIFEST_FILE).is_file():
+                verify(dest)  # a committed agent: keep it (its checksums must hold)
+                print(f"{short} seed {seed}: committed agent kept ({dest})", flush=True)
+            elif train_done(runs, spec, cfg):
+                print(f"{short} seed {seed}: reused, finished earlier ({run_dir})", flush=True)
+            else:
+                print(f"{short} seed {seed}: {STATUS_WORDS[status]} ({run_dir})", flush=True)
+                jobs[short, seed] = train_job(spec, runs, command)
+    return jobs, agents
+
+
+#: How :func:`committed_agent_jobs` says what a job will do, by run status.
+STATUS_WORDS = {
+    "new": "to train",
+    "resume": "to resume from its latest checkpoint",
+    "stale": "to train again (interrupted before its first checkpoint)",
+    "finished": "to export",
+}
+
+
 def train_committed_agents(
     models: Path,
     tasks: Sequence[str],
@@ -105,15 +210,19 @@ def train_committed_agents(
     vec: str = "dummy",
     verbose: int = 0,
     retrain: bool = False,
+    jobs: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    progress: bool = True,
 ) -> dict[str, dict[int, Path]]:
     """Train the committed agents (every seed of ``TRAIN_SEEDS`` for each task) and export them.
 
     Each run trains in ``<runs>/<task>__ppo__<seed>/`` with the task's settings from the
     hyperparameter file; a finished run is skipped, an interrupted one resumes from its latest
     checkpoint (one started but without a checkpoint starts again). Every agent is then exported
-    by :func:`export_agent` to ``models/<task>/seed<k>/`` (safe format + ``curve.json``). Runs
-    are trained one after the other in this process (one torch thread); train different tasks
-    in different processes to use more cores.
+    by :func:`export_agent` to ``models/<task>/seed<k>/`` (safe format + ``curve.json``). The
+    runs are jobs of :mod:`auvbench.runner`: ``jobs`` worker processes side by side (or a Ray
+    cluster), one torch thread each; the same seed gives the same agent whichever backend.
 
     :param models: folder of the committed agents.
     :param tasks: task names (``"GNRON"`` or ``"auvbench/GNRON-v0"``).
@@ -124,41 +233,20 @@ def train_committed_agents(
     :param hyperparams: a hyperparameter YAML file instead of the packaged one.
     :param vec: ``"dummy"``, ``"subproc"`` or ``"native"`` (see
         :func:`~auvbench.agents.training.train`).
-    :param verbose: SB3 verbosity.
+    :param verbose: unused (the runs train silently; the progress line shows them); kept for
+        callers of the earlier signature.
     :param retrain: train even where ``models/<task>/seed<k>/`` already holds an agent (by
         default a committed agent with no run folder beside it is kept as it is).
+    :param jobs: worker processes of the local backend (1: one run after the other, here).
+    :param backend: ``"local"`` or ``"ray"``.
+    :param ray_address: Ray cluster address (None: a Ray started on this machine).
+    :param progress: show the progress line.
     :return: task -> seed -> exported agent folder.
     """
-    if runs is None:
-        runs = Path("runs") / ("agents-quick" if quick else "agents")
-    runs, models = Path(runs), Path(models)
-    out: dict[str, dict[int, Path]] = {}
-    for name in tasks:
-        short = short_name(name)
-        cfg = load_config(short, hyperparams, quick=quick)
-        for seed in seeds:
-            run_dir = run_dir_for(runs, short, seed)
-            dest = models / short / f"seed{seed}"
-            status = run_status(run_dir, cfg.total_timesteps)
-            if status == "new" and not retrain and (dest / MANIFEST_FILE).is_file():
-                verify(dest)  # a committed agent: keep it (its checksums must hold)
-                print(f"{short} seed {seed}: committed ({dest})", flush=True)
-                out.setdefault(short, {})[seed] = dest
-                continue
-            print(f"{short} seed {seed}: {status} ({run_dir})", flush=True)
-            if status == "stale":
-                shutil.rmtree(run_dir)  # nothing to resume from: start again
-                status = "new"
-            if status != "finished":
-                train(
-                    short,
-                    seed,
-                    config=None if status == "resume" else cfg,
-                    timesteps=cfg.total_timesteps if status == "resume" else None,
-                    out=runs,
-                    vec=vec,
-                    resume=status == "resume",
-                    verbose=verbose,
-                )
-            out.setdefault(short, {})[seed] = export_agent(run_dir, dest)
-    return out
+    del verbose
+    todo, agents = committed_agent_jobs(
+        models, tasks, quick, runs=runs, seeds=seeds, hyperparams=hyperparams, vec=vec,
+        retrain=retrain,
+    )  # fmt: skip
+    run_graph(list(todo.values()), backend, jobs, ray_address, progress, label="training")
+    return agents
