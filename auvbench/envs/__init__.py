@@ -2,10 +2,12 @@
 
 from auvbench.envs._backend import get_backend, set_backend, use_backend
 from auvbench.envs.auv_env import AUVEnv
-from auvbench.envs.current import MeanderingJet, NoCurrent, UniformCurrent
+from auvbench.envs.current import DoubleGyre, MeanderingJet, NoCurrent, UniformCurrent
+from auvbench.envs.current_regimes import REGIMES
 from auvbench.envs.kinematics import Vehicle
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
 from auvbench.envs.sonar import Sonar
+from auvbench.envs.splits import FAMILY_TASKS, FamilyTask, family_task, scene_hash, split_seeds
 from auvbench.envs.tasks import (
     EVAL_SEEDS,
     TASKS,
@@ -24,9 +26,13 @@ __all__ = [
     "AUVEnv",
     "AUVVectorEnv",
     "Cuboid",
+    "DoubleGyre",
+    "FAMILY_TASKS",
+    "FamilyTask",
     "EVAL_SEEDS",
     "MeanderingJet",
     "NoCurrent",
+    "REGIMES",
     "RandomTask",
     "RewardWeights",
     "Scene",
@@ -40,20 +46,24 @@ __all__ = [
     "UShape",
     "UniformCurrent",
     "Vehicle",
+    "family_task",
     "get_backend",
     "make_task",
     "register_envs",
+    "scene_hash",
     "set_backend",
+    "split_seeds",
     "use_backend",
 ]
 
 
 def register_envs() -> None:
-    """Register every task as ``auvbench/<name>-v0`` (idempotent), with the natively batched
-    :class:`~auvbench.envs.vector_env.AUVVectorEnv` as its ``vector_entry_point``."""
+    """Register every task, the family tasks included, as ``auvbench/<name>-v0`` (idempotent),
+    with the natively batched :class:`~auvbench.envs.vector_env.AUVVectorEnv` as its
+    ``vector_entry_point``."""
     import gymnasium as gym
 
-    for name in TASKS:
+    for name in (*TASKS, *FAMILY_TASKS):
         env_id = f"auvbench/{name}-v0"
         if env_id in gym.registry:
             continue

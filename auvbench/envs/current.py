@@ -1,4 +1,5 @@
-"""Ocean current fields: the paper's time-varying meandering jet, still water and a uniform flow.
+"""Ocean current fields: the paper's time-varying meandering jet, the time-dependent double gyre,
+still water and a uniform flow.
 
 Every field is a frozen dataclass with one batched method,
 ``velocity(positions: (N, 3), t: float | (N,)) -> (N, 3)`` in m/s, earth frame (x north, y east,
@@ -281,3 +282,133 @@ def _per_point(value: ArrayLike, n: int) -> FloatArray:
     if arr.shape == (n,):
         return np.ascontiguousarray(arr)
     return np.full(n, arr) if arr.ndim == 0 else np.ascontiguousarray(np.broadcast_to(arr, (n,)))
+
+
+@runtime_checkable
+class PhasedField(Protocol):
+    """A field whose scenes may differ in a ``phase`` only (the jet, the double gyre): a vector
+    env's slots then share the field and pass their phases per point."""
+
+    phase: float
+
+    def same_but_phase(self, other: object) -> bool:
+        """Whether ``other`` is this field up to its ``phase``."""
+        ...
+
+
+@dual
+def gyre_velocity(
+    positions: FloatArray,
+    t: FloatArray,
+    phase: FloatArray,
+    eps: float,
+    omega: float,
+    x0: float,
+    y0: float,
+    length_scale: float,
+    peak_speed: float,
+) -> FloatArray:
+    """Current velocity of the time-dependent double gyre from its analytic stream function.
+
+    Shadden, Lekien and Marsden (2005), scaled: with ``x' = (x - x0) / L``, ``y' = (y - y0) / L``,
+    ``a = eps sin(omega t + phase)``, ``f = a x'^2 + (1 - 2a) x'`` and the stream function
+    ``psi = (U L / pi) sin(pi f) sin(pi y')`` (m^2/s), the velocity is
+    ``u = -d psi/dy = -U sin(pi f) cos(pi y')`` and
+    ``v = d psi/dx = U cos(pi f) sin(pi y') df/dx'`` with ``df/dx' = 2 a x' + 1 - 2a``.
+
+    The one implementation of the formula, for both backends (numba compiles this source).
+
+    :param positions: (N, 3) points, m.
+    :param t: (N,) times, s.
+    :param phase: (N,) phases of the oscillation, rad.
+    :param eps: amplitude of the oscillation of the dividing line (Shadden: 0.25).
+    :param omega: angular frequency, rad/s.
+    :param x0: x of the gyres' corner, m.  :param y0: y of that corner, m.
+    :param length_scale: L, m (one gyre is L x L; the pair spans 2L in x).
+    :param peak_speed: U, m/s.
+    :return: (N, 3) velocity, m/s (vertical component 0).
+    """
+    xs = (positions[:, 0] - x0) / length_scale
+    ys = (positions[:, 1] - y0) / length_scale
+    a = eps * np.sin(omega * t + phase)
+    f = a * xs * xs + (1.0 - 2.0 * a) * xs
+    dfdx = 2.0 * a * xs + 1.0 - 2.0 * a
+    out = np.zeros((positions.shape[0], 3))
+    out[:, 0] = -peak_speed * np.sin(np.pi * f) * np.cos(np.pi * ys)
+    out[:, 1] = peak_speed * np.cos(np.pi * f) * np.sin(np.pi * ys) * dfdx
+    return out
+
+
+@dataclass(frozen=True)
+class DoubleGyre:
+    """The time-dependent double gyre (Shadden et al. 2005), the usual second benchmark flow of
+    ocean path planning, with analytic velocities (:func:`gyre_velocity`).
+
+    Two counter-rotating gyres fill ``[x0, x0 + 2L] x [y0, y0 + L]``; the line between them
+    sways by ``eps`` (in units of L) with period ``2 pi / omega``. The formula continues
+    beyond that rectangle (the next gyre row in y, growing speeds in x outside ``[0, 2L]``), so
+    a task keeps its domain within about ``[x0 - L/2, x0 + 5L/2]`` in x.
+    """
+
+    eps: float = 0.25
+    """Oscillation of the dividing line, units of L (Shadden: 0.25)."""
+    omega: float = 2.0 * math.pi / 20.0
+    """Angular frequency, rad/s (Shadden: 2 pi / 10 in units of time; here a 20 s period)."""
+    phase: float = 0.0
+    """Phase of the oscillation, rad (drawn per scene by the task families)."""
+    x0: float = 0.0
+    """x of the gyres' corner, m."""
+    y0: float = 0.0
+    """y of the gyres' corner, m."""
+    length_scale: float = 1.0
+    """L, m: one gyre is L x L."""
+    peak_speed: float = 1.0
+    """U, m/s: the speed on the gyres' edges at ``eps = 0`` (up to ``(1 + 2 eps) U`` in v)."""
+
+    def __post_init__(self) -> None:
+        check_fields(self)  # every field a finite real number
+        check_positive("DoubleGyre.length_scale", self.length_scale)
+        check_positive("DoubleGyre.eps", self.eps, allow_zero=True)
+        CURRENT_SPEED_BOUNDS.check("DoubleGyre.peak_speed", self.peak_speed)
+
+    def stream_function(self, positions: FloatArray, t: ArrayLike) -> FloatArray:
+        """Stream function psi (m^2/s) at ``positions`` (N, 3): ``u = -dpsi/dy``,
+        ``v = dpsi/dx``.
+
+        :param positions: (N, 3) points, m.
+        :param t: time, s (scalar or (N,)).
+        :return: (N,) psi.
+        """
+        p = np.asarray(positions, dtype=float)
+        xs = (p[:, 0] - self.x0) / self.length_scale
+        ys = (p[:, 1] - self.y0) / self.length_scale
+        a = self.eps * np.sin(self.omega * np.asarray(t, dtype=float) + self.phase)
+        f = a * xs * xs + (1.0 - 2.0 * a) * xs
+        scale = self.peak_speed * self.length_scale / math.pi
+        return scale * np.sin(math.pi * f) * np.sin(math.pi * ys)
+
+    def velocity(
+        self, positions: FloatArray, t: ArrayLike, phase: ArrayLike | None = None
+    ) -> FloatArray:
+        """Current velocity from the analytic gradient of the stream function, vectorised.
+
+        :param positions: (N, 3) points, m.
+        :param t: time, s (scalar or (N,)).
+        :param phase: optional per-point phase (N,) overriding ``self.phase`` (vector envs).
+        :return: (N, 3) velocity, m/s (vertical component 0).
+        """
+        p = np.asarray(positions, dtype=float)
+        n = p.shape[0]
+        t = _per_point(t, n)
+        phase = _per_point(self.phase if phase is None else phase, n)
+        return gyre_velocity(p, t, phase, *self._params)
+
+    def same_but_phase(self, other: object) -> bool:
+        """Whether ``other`` is this field up to its ``phase``."""
+        return isinstance(other, DoubleGyre) and other._params == self._params
+
+    @cached_property
+    def _params(self) -> tuple[float, ...]:
+        """The scalar arguments of :func:`gyre_velocity` after ``phase``, as floats."""
+        names = ("eps", "omega", "x0", "y0", "length_scale", "peak_speed")
+        return tuple(float(getattr(self, n)) for n in names)

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from auvbench.envs import schema
 from auvbench.envs._backend import dual
 from auvbench.envs._validate import check_action
-from auvbench.envs.current import CurrentField, MeanderingJet
+from auvbench.envs.current import CurrentField, PhasedField
 from auvbench.envs.kinematics import _segment_point, body_to_earth, integrate
 from auvbench.envs.obstacles import PackedObstacles, raycast, signed_distance, stack_packed
 from auvbench.envs.reward import REWARD_TERMS, reward_weights, step_reward
@@ -356,10 +356,10 @@ class Batch:
         fresh = self.field is None or len(slots) == self.n
         if fresh:
             self.field = scenes[int(slots[0])].current
-            self.phase = np.zeros(self.n) if isinstance(self.field, MeanderingJet) else None
+            self.phase = np.zeros(self.n) if isinstance(self.field, PhasedField) else None
         news = [scenes[i] for i in slots] if not fresh else scenes
         idx = slots if not fresh else np.arange(self.n)
-        if isinstance(self.field, MeanderingJet):
+        if isinstance(self.field, PhasedField):
             for s in news:
                 if not self.field.same_but_phase(s.current):
                     raise ValueError("all slots of a batch need the same current up to its phase")

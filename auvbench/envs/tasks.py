@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MappingProxyType
@@ -671,6 +671,9 @@ def clutter() -> Task:
 
 #: Task factories by name; each Gymnasium id ``auvbench/<name>-v0`` builds one of these.
 TASKS = {"GNRON": gnron, "UTrap": utrap, "Clutter": clutter, "Random": RandomTask}
+#: Further task factories by name, registered by the modules that define them (the task
+#: families, :data:`auvbench.envs.splits.FAMILY_TASKS`); :func:`make_task` knows them too.
+EXTRA_TASKS: dict[str, Callable[[], Task]] = {}
 
 
 def make_task(name: str, **overrides: Any) -> Task:
@@ -683,9 +686,10 @@ def make_task(name: str, **overrides: Any) -> Task:
     if not isinstance(name, str):
         raise FieldTypeError(f"task name: must be a str, got {type(name).__name__} {name!r:.60}")
     short = name.removeprefix("auvbench/").removesuffix("-v0")
-    if short not in TASKS:
-        raise KeyError(f"unknown task {name!r}; known: {sorted(TASKS)}")
-    task = TASKS[short]()
+    factory = TASKS.get(short) or EXTRA_TASKS.get(short)
+    if factory is None:
+        raise KeyError(f"unknown task {name!r}; known: {sorted(TASKS) + sorted(EXTRA_TASKS)}")
+    task = factory()
     return task.replace(**overrides) if overrides else task
 
 

@@ -1,0 +1,467 @@
+"""Task families: seeded generators of whole scenes, one family per paper task, with levels.
+
+A family draws start, goal, initial heading and obstacles over the whole area
+(:data:`~auvbench.envs.current_regimes.AREA_LOW` to ``AREA_HIGH``, 30 x 30 x 20 m) from one
+scene seed; the parameters of each family and level are data (a frozen dataclass). Levels are
+defined by these parameters only, never by any method's outcome. ``ood`` is a fourth parameter
+set per family whose ranges lie outside the union of the three training levels (its scenes form
+the out-of-distribution test split, :mod:`auvbench.envs.splits`).
+
+Every route crosses the line ``y = 0`` (start and goal lie on opposite sides of it, at least
+:data:`CROSSING` m away), where the jets of the current regimes flow; the geometry of a seed is
+the same in every current regime (the current's phase is drawn after it).
+
+Every scene is valid: start and goal inside the area and at least :data:`START_CLEARANCE` m from
+every obstacle (the goal of a GNRON scene at its stated clearance from the target obstacle and
+at least that far from every other one), obstacles inside the domain box, and the obstacles
+pairwise apart by a positive gap (bounding spheres; the walls of a cup form one obstacle), so
+the free space, the complement of disjoint convex bodies and open cups, is connected: the goal
+is reachable by a path in principle (the tests check it on a grid).
+
+GNRON family (goal next to an obstacle):
+
+| level | clearance of the goal, m | target size, m | side angle, deg | other obstacles |
+|---|---|---|---|---|
+| easy | 0.6-1.0 | 0.5-1.0 | 0-90 | 0 |
+| medium | 0.3-0.6 | 0.5-1.5 | 0-180 | 0-3 |
+| hard | 0.1-0.3 | 0.5-2.0 | 60-180 | 2-5 |
+| ood | 0.05-0.1 | 2.0-3.0 | 120-180 | 3-6 |
+
+The target is a sphere (radius in the size range) or, with probability 0.4, an oriented cuboid
+(largest half extent in the size range); the side angle is between the approach (start to goal)
+and the direction from the goal to the target: 0 puts the target beyond the goal, 180 between
+start and goal (the paper's GNRON scene: 153 deg, clearance 0.72 m, radius 0.5 m).
+
+U-trap family (cups of the paper's size 4 x 4 x 4 m, wall 0.3 m, scaled):
+
+| level | cups | scale | mouth angle, deg | steep routes |
+|---|---|---|---|---|
+| easy | 1 | 0.5-1.0 | 0-15 | 0 |
+| medium | 1 | 1.0-2.5 | 0-40 | 25% |
+| hard | 2 | 1.0-2.0 | 0-45 | 25% |
+| ood | 1 | 2.5-3.0 | 45-60 | 50% |
+
+The mouth angle is between the cup's opening direction and the direction back along the route
+(0: the mouth faces the approach); the cavity's centre lies on the straight route at 30-70% of
+its length (one cup) or at 20-40% and 60-80% (two cups). A steep route descends or climbs at
+40-55 deg (the pitch limit is 60 deg): the vertical approach.
+
+Clutter family (spheres and cuboids in a cylinder of radius 8 m round the route):
+
+| level | density, per 1000 m^3 | smallest gap, m | cuboid share |
+|---|---|---|---|
+| easy | 0.4-0.8 | 6.0 | 0 |
+| medium | 1.2-1.8 | 4.5 | 0.3 |
+| hard | 2.2-2.8 | 3.0 | 0.5 |
+| ood | 3.0-3.5 | 2.5 | 0.5 |
+
+The count is the density times the cylinder's volume, rounded; the gap between any two
+obstacles' bounding spheres is at least the level's smallest gap (3 m is the vehicle's turning
+diameter, 2 speed / max_rate). Spheres have radii 0.5-1.5 m, cuboids half extents 0.3-1.0 m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from auvbench.envs._validate import check_fields
+from auvbench.envs.current_regimes import AREA_HIGH, AREA_LOW, CurrentRegime
+from auvbench.envs.obstacles import Cuboid, Obstacle, Sphere, UShape, euler_to_rotation
+from auvbench.envs.tasks import Scene, heading_towards
+
+FloatArray = np.ndarray
+
+#: Family names (each crossed with :data:`LEVELS` and the current regimes).
+FAMILIES: tuple[str, ...] = ("GNRON", "UTrap", "Clutter")
+#: Difficulty levels of the training, validation and test splits.
+LEVELS: tuple[str, ...] = ("easy", "medium", "hard")
+#: The out-of-distribution parameter set of each family (test split only).
+OOD_LEVEL = "ood"
+#: Half-width of the band round ``y = 0`` that start and goal stay out of, m (routes cross it).
+CROSSING = 5.0
+#: Smallest distance from start (and, except the GNRON goal, goal) to any obstacle, m: the
+#: vehicle's turning diameter, so a start heading away from the goal can still turn.
+START_CLEARANCE = 3.0
+#: Margin of start and goal from the faces of the area, m.
+AREA_MARGIN = 1.0
+#: Half-width of the initial heading's draw round the bearing of the goal, rad.
+HEADING_SPREAD = math.pi / 2
+#: Half-width of the initial pitch's draw round the elevation of the goal, rad.
+PITCH_SPREAD = 0.25
+#: Largest initial pitch, rad (below the vehicle's 60 deg limit).
+MAX_START_PITCH = math.radians(55.0)
+#: Draws of a scene's layout before a generator gives up (never reached for the shipped levels).
+MAX_DRAWS = 2000
+#: The paper's cup: inner width, height and depth, m (tasks.utrap), and wall thickness, m.
+PAPER_CUP = 4.0
+PAPER_WALL = 0.3
+
+
+def _check_range(owner: str, name: str, value: tuple[float, float], low: float = 0.0) -> None:
+    """Raise ``ValueError`` naming ``owner.name`` unless ``low <= value[0] <= value[1]``."""
+    if not low <= value[0] <= value[1]:
+        raise ValueError(f"{owner}.{name} must be a range {low} <= low <= high, got {value}")
+
+
+@dataclass(frozen=True)
+class GNRONParams:
+    """Parameters of the GNRON family at one level."""
+
+    clearance: tuple[float, float]
+    """Range of the goal's distance from the target obstacle's surface, m."""
+    target_size: tuple[float, float]
+    """Range of the target's radius (sphere) or largest half extent (cuboid), m."""
+    side_angle: tuple[float, float]
+    """Range of the angle between the approach and the goal-to-target direction, deg."""
+    others: tuple[int, int]
+    """Range [low, high] (inclusive) of the number of other obstacles."""
+    cuboid_probability: float = 0.4
+    """Probability that the target (and each other obstacle) is a cuboid."""
+    other_gap: float = 3.0
+    """Smallest gap between the bounding spheres of any two obstacles, m."""
+    min_distance: float = 15.0
+    """Smallest start-goal distance, m."""
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        for name in ("clearance", "target_size", "side_angle", "others"):
+            _check_range("GNRONParams", name, getattr(self, name))
+        if self.side_angle[1] > 180.0:
+            raise ValueError(f"GNRONParams.side_angle must lie in [0, 180], {self.side_angle}")
+
+
+@dataclass(frozen=True)
+class UTrapParams:
+    """Parameters of the U-trap family at one level."""
+
+    cups: int
+    """Number of cups (1 or 2)."""
+    scale: tuple[float, float]
+    """Range of the cup's size as a multiple of the paper's 4 m cavity."""
+    mouth_angle: tuple[float, float]
+    """Range of the angle between the opening and the direction back along the route, deg."""
+    steep_probability: float
+    """Probability of a steep route (40-55 deg elevation, the vertical approach)."""
+    min_distance: float = 18.0
+    """Smallest start-goal distance, m."""
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.cups not in (1, 2):
+            raise ValueError(f"UTrapParams.cups must be 1 or 2, got {self.cups!r}")
+        _check_range("UTrapParams", "scale", self.scale, 0.1)
+        _check_range("UTrapParams", "mouth_angle", self.mouth_angle)
+        if not 0.0 <= self.steep_probability <= 1.0:
+            raise ValueError("UTrapParams.steep_probability must be in [0, 1]")
+
+
+@dataclass(frozen=True)
+class ClutterParams:
+    """Parameters of the Clutter family at one level."""
+
+    density: tuple[float, float]
+    """Range of obstacles per 1000 m^3 of the cylinder round the route."""
+    min_gap: float
+    """Smallest gap between the bounding spheres of any two obstacles, m."""
+    cuboid_fraction: float
+    """Probability that an obstacle is a cuboid."""
+    corridor_radius: float = 8.0
+    """Radius of the cylinder round the straight route that holds the obstacles, m."""
+    sphere_radius: tuple[float, float] = (0.5, 1.5)
+    """Range of sphere radii, m."""
+    half_extent: tuple[float, float] = (0.3, 1.0)
+    """Range of cuboid half extents, m."""
+    min_distance: float = 25.0
+    """Smallest start-goal distance, m."""
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        for name in ("density", "sphere_radius", "half_extent"):
+            _check_range("ClutterParams", name, getattr(self, name))
+        if not self.min_gap > 0.0:
+            raise ValueError(f"ClutterParams.min_gap must be > 0, got {self.min_gap!r}")
+
+    def count(self, density: float, length: float) -> int:
+        """Obstacles of a scene: ``density`` per 1000 m^3 of the cylinder of ``length`` m."""
+        return round(density * math.pi * self.corridor_radius**2 * length / 1000.0)
+
+
+FamilyParams = GNRONParams | UTrapParams | ClutterParams
+
+#: Parameters by family and level (the three levels and :data:`OOD_LEVEL`).
+PARAMS: dict[str, dict[str, Any]] = {
+    "GNRON": {
+        "easy": GNRONParams((0.6, 1.0), (0.5, 1.0), (0.0, 90.0), (0, 0)),
+        "medium": GNRONParams((0.3, 0.6), (0.5, 1.5), (0.0, 180.0), (0, 3)),
+        "hard": GNRONParams((0.1, 0.3), (0.5, 2.0), (60.0, 180.0), (2, 5)),
+        "ood": GNRONParams((0.05, 0.1), (2.0, 3.0), (120.0, 180.0), (3, 6)),
+    },
+    "UTrap": {
+        "easy": UTrapParams(1, (0.5, 1.0), (0.0, 15.0), 0.0),
+        "medium": UTrapParams(1, (1.0, 2.5), (0.0, 40.0), 0.25),
+        "hard": UTrapParams(2, (1.0, 2.0), (0.0, 45.0), 0.25, min_distance=26.0),
+        "ood": UTrapParams(1, (2.5, 3.0), (45.0, 60.0), 0.5),
+    },
+    "Clutter": {
+        "easy": ClutterParams((0.4, 0.8), 6.0, 0.0),
+        "medium": ClutterParams((1.2, 1.8), 4.5, 0.3),
+        "hard": ClutterParams((2.2, 2.8), 3.0, 0.5),
+        "ood": ClutterParams((3.0, 3.5), 2.5, 0.5),
+    },
+}
+
+
+def family_params(family: str, level: str) -> FamilyParams:
+    """The parameters of ``family`` at ``level``.
+
+    :raises ValueError: an unknown family or level (naming it).
+    """
+    if family not in PARAMS:
+        raise ValueError(f"family: unknown task family {family!r}; known: {list(FAMILIES)}")
+    if level not in PARAMS[family]:
+        raise ValueError(f"level: unknown level {level!r}; known: {[*LEVELS, OOD_LEVEL]}")
+    return PARAMS[family][level]
+
+
+# --------------------------------------------------------------------------------------------
+# Shared draws
+# --------------------------------------------------------------------------------------------
+
+
+def _unit(v: FloatArray) -> FloatArray:
+    return v / np.linalg.norm(v)
+
+
+def rotate_away(axis: FloatArray, angle: float, rng: np.random.Generator) -> FloatArray:
+    """A unit vector at ``angle`` (rad) from the unit vector ``axis``, about a random
+    perpendicular direction."""
+    helper = rng.normal(size=3)
+    perp = _unit(helper - (helper @ axis) * axis)
+    return math.cos(angle) * axis + math.sin(angle) * perp
+
+
+def draw_angle(rng: np.random.Generator, degrees: tuple[float, float]) -> float:
+    """An angle (rad) in ``degrees`` drawn uniformly on the sphere (uniform in its cosine)."""
+    lo, hi = (math.cos(math.radians(d)) for d in degrees)
+    return math.acos(float(np.clip(rng.uniform(hi, lo), -1.0, 1.0)))
+
+
+def draw_route(
+    rng: np.random.Generator, min_distance: float, steep: bool = False
+) -> tuple[FloatArray, FloatArray]:
+    """Start and goal over the area, on opposite sides of ``y = 0`` (at least
+    :data:`CROSSING` m from it), ``min_distance`` m apart or more; a steep route descends or
+    climbs at 40-55 deg.
+
+    :param rng: the scene's generator.
+    :param min_distance: smallest start-goal distance, m.
+    :param steep: draw a steep route.
+    """
+    lo = np.asarray(AREA_LOW) + AREA_MARGIN
+    hi = np.asarray(AREA_HIGH) - AREA_MARGIN
+    for _ in range(MAX_DRAWS):
+        a, b = rng.uniform(lo, hi), rng.uniform(lo, hi)
+        a[1] = rng.uniform(lo[1], -CROSSING)
+        b[1] = rng.uniform(CROSSING, hi[1])
+        if rng.random() < 0.5:
+            a, b = b, a
+        if steep:
+            a[2], b[2] = rng.uniform(lo[2], lo[2] + 3.0), rng.uniform(hi[2] - 3.0, hi[2])
+            if rng.random() < 0.5:
+                a[2], b[2] = b[2], a[2]
+        d = b - a
+        elevation = math.degrees(math.atan2(abs(d[2]), math.hypot(d[0], d[1])))
+        if np.linalg.norm(d) >= min_distance and (not steep or 40.0 <= elevation <= 55.0):
+            return a, b
+    raise RuntimeError(f"no route {min_distance} m long (steep={steep}) in {MAX_DRAWS} draws")
+
+
+def draw_attitude(rng: np.random.Generator, start: FloatArray, goal: FloatArray) -> tuple:
+    """Initial pitch and heading (rad): round the goal's elevation (+-:data:`PITCH_SPREAD`,
+    clipped to :data:`MAX_START_PITCH`) and bearing (+-:data:`HEADING_SPREAD`)."""
+    theta, psi = heading_towards(start, goal)
+    theta = float(
+        np.clip(theta + rng.uniform(-1, 1) * PITCH_SPREAD, -MAX_START_PITCH, MAX_START_PITCH)
+    )
+    psi = float(psi + rng.uniform(-1, 1) * HEADING_SPREAD)
+    return theta, psi
+
+
+def draw_primitive(
+    rng: np.random.Generator,
+    center: FloatArray,
+    cuboid: bool,
+    size: tuple[float, float],
+    cube_size: tuple[float, float] | None = None,
+) -> Sphere | Cuboid:
+    """A sphere of radius in ``size`` or an oriented cuboid with half extents in ``cube_size``
+    (default: up to ``size``; the largest half extent in ``size``), centred at ``center``."""
+    if not cuboid:
+        return Sphere(tuple(center), float(rng.uniform(*size)))
+    if cube_size is None:
+        largest = float(rng.uniform(*size))
+        halves = np.array([largest, *rng.uniform(min(0.3, largest), largest, 2)])
+    else:
+        halves = rng.uniform(*cube_size, 3)
+    rot = euler_to_rotation(*rng.uniform(-math.pi, math.pi, 3))
+    return Cuboid(tuple(center), tuple(halves), tuple(map(tuple, rot)))
+
+
+def bounding_gap(a: Obstacle, b: Obstacle) -> float:
+    """Gap between the bounding spheres of two obstacles, m (a lower bound of their distance)."""
+    dist = float(np.linalg.norm(np.asarray(a.centroid) - np.asarray(b.centroid)))
+    return dist - a.bounding_radius - b.bounding_radius
+
+
+def inside_domain(ob: Obstacle, low: FloatArray, high: FloatArray) -> bool:
+    """Whether the obstacle's bounding sphere lies inside the box ``low``-``high``."""
+    c, r = np.asarray(ob.centroid), ob.bounding_radius
+    return bool(np.all(c - r > low) and np.all(c + r < high))
+
+
+def clearance(ob: Obstacle, point: FloatArray) -> float:
+    """Signed distance from ``point`` to the obstacle's surface, m."""
+    return float(ob.signed_distance(np.asarray(point, dtype=float)[None])[0])
+
+
+def fits(ob: Obstacle, placed: list[Obstacle], gap: float, points: tuple, room: tuple) -> bool:
+    """Whether ``ob`` keeps ``gap`` from every placed obstacle (bounding spheres),
+    :data:`START_CLEARANCE` from every point and lies inside the box ``room``."""
+    return (
+        inside_domain(ob, *room)
+        and all(clearance(ob, p) >= START_CLEARANCE for p in points)
+        and all(bounding_gap(ob, other) >= gap for other in placed)
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# The generators
+# --------------------------------------------------------------------------------------------
+
+
+def _gnron(p: GNRONParams, rng: np.random.Generator, room: tuple) -> tuple:
+    """Start, goal and obstacles of a GNRON-family scene."""
+    for _ in range(MAX_DRAWS):
+        start, goal = draw_route(rng, p.min_distance)
+        approach = _unit(goal - start)
+        gap = float(rng.uniform(*p.clearance))
+        side = rotate_away(approach, draw_angle(rng, p.side_angle), rng)
+        target = draw_primitive(rng, goal, rng.random() < p.cuboid_probability, p.target_size)
+        target = _at_clearance(target, goal, side, gap)
+        if not (inside_domain(target, *room) and clearance(target, start) >= START_CLEARANCE):
+            continue
+        placed: list[Obstacle] = [target]
+        n_others = int(rng.integers(p.others[0], p.others[1] + 1))
+        for _ in range(50 * n_others):
+            if len(placed) > n_others:
+                break
+            center = start + rng.uniform(0.15, 0.85) * (goal - start) + rng.normal(0, 3.0, 3)
+            ob = draw_primitive(rng, center, rng.random() < p.cuboid_probability, (0.5, 2.0))
+            if fits(ob, placed, p.other_gap, (start, goal), room):
+                placed.append(ob)
+        if len(placed) == n_others + 1:
+            return start, goal, tuple(placed)
+    raise RuntimeError(f"GNRON family: no scene in {MAX_DRAWS} draws of {p}")
+
+
+def _at_clearance(target: Sphere | Cuboid, goal: FloatArray, side: FloatArray, gap: float):
+    """``target`` moved along ``side`` from the goal until the goal is ``gap`` m from its
+    surface (exact for a sphere; bisection for a cuboid, whose distance from the goal grows
+    monotonically along the ray once the goal is outside)."""
+    if isinstance(target, Sphere):
+        return Sphere(tuple(goal + side * (target.radius + gap)), target.radius)
+    lo, hi = 0.0, target.bounding_radius + gap + 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        moved = Cuboid(tuple(goal + side * mid), target.half_extents, target.rotation)
+        lo, hi = (mid, hi) if clearance(moved, goal) < gap else (lo, mid)
+    return Cuboid(tuple(goal + side * hi), target.half_extents, target.rotation)
+
+
+def _utrap(p: UTrapParams, rng: np.random.Generator, room: tuple) -> tuple:
+    """Start, goal and cups of a U-trap-family scene."""
+    spots = [(0.3, 0.7)] if p.cups == 1 else [(0.2, 0.4), (0.6, 0.8)]
+    for _ in range(MAX_DRAWS):
+        start, goal = draw_route(rng, p.min_distance, steep=rng.random() < p.steep_probability)
+        back = _unit(start - goal)
+        placed: list[Obstacle] = []
+        for spot in spots:
+            scale = float(rng.uniform(*p.scale))
+            dims = PAPER_CUP * scale * rng.uniform(0.9, 1.1, 3)
+            opening = rotate_away(back, draw_angle(rng, p.mouth_angle), rng)
+            cavity = start + rng.uniform(*spot) * (goal - start)
+            # the cavity's centre is wall/2 behind the outer box's centre along the opening
+            cup = UShape(
+                center=tuple(cavity - 0.5 * PAPER_WALL * opening),
+                opening=tuple(opening),
+                inner_width=float(dims[0]),
+                inner_height=float(dims[1]),
+                inner_depth=float(dims[2]),
+                wall=PAPER_WALL,
+            )
+            if not fits(cup, placed, 1.0, (start, goal), room):
+                break
+            placed.append(cup)
+        if len(placed) == p.cups:
+            return start, goal, tuple(placed)
+    raise RuntimeError(f"U-trap family: no scene in {MAX_DRAWS} draws of {p}")
+
+
+def _clutter(p: ClutterParams, rng: np.random.Generator, room: tuple) -> tuple:
+    """Start, goal and obstacles of a Clutter-family scene."""
+    for _ in range(MAX_DRAWS):
+        start, goal = draw_route(rng, p.min_distance)
+        line = goal - start
+        axis = _unit(line)
+        n = p.count(float(rng.uniform(*p.density)), float(np.linalg.norm(line)))
+        u = _unit(np.cross(axis, rotate_away(axis, math.pi / 2, rng)))
+        v = np.cross(axis, u)
+        placed: list[Obstacle] = []
+        for _ in range(200 * n):
+            if len(placed) == n:
+                break
+            r = p.corridor_radius * math.sqrt(rng.random())
+            phi = rng.uniform(0.0, 2.0 * math.pi)
+            center = start + rng.random() * line + r * (math.cos(phi) * u + math.sin(phi) * v)
+            cuboid = rng.random() < p.cuboid_fraction
+            ob = draw_primitive(rng, center, cuboid, p.sphere_radius, p.half_extent)
+            if fits(ob, placed, p.min_gap, (start, goal), room):
+                placed.append(ob)
+        if len(placed) == n:
+            return start, goal, tuple(placed)
+    raise RuntimeError(f"Clutter family: no scene in {MAX_DRAWS} draws of {p}")
+
+
+_GENERATORS = {"GNRON": _gnron, "UTrap": _utrap, "Clutter": _clutter}
+
+
+def generate_scene(
+    family: str,
+    level: str,
+    current: CurrentRegime,
+    scene_seed: int,
+    domain: tuple[tuple[float, float, float], tuple[float, float, float]],
+) -> Scene:
+    """The scene of ``scene_seed`` in ``family`` at ``level`` under the current regime.
+
+    The geometry is drawn first, from ``np.random.default_rng(scene_seed)``, then the initial
+    attitude and the current's phase: the same seed gives the same geometry in every regime.
+
+    :param family: one of :data:`FAMILIES`.
+    :param level: one of :data:`LEVELS` or :data:`OOD_LEVEL`.
+    :param current: the current regime.
+    :param scene_seed: seed of the scene (>= 0).
+    :param domain: the task's domain box (obstacles stay inside it).
+    :return: a validated scene.
+    """
+    params = family_params(family, level)
+    rng = np.random.default_rng(int(scene_seed))
+    room = (np.asarray(domain[0], dtype=float), np.asarray(domain[1], dtype=float))
+    start, goal, obstacles = _GENERATORS[family](params, rng, room)
+    theta0, psi0 = draw_attitude(rng, start, goal)
+    field = current.scene_field(rng)
+    return Scene(tuple(start), tuple(goal), theta0, psi0, obstacles, field)
