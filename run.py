@@ -7,8 +7,8 @@
 
 It creates (or reuses) the virtual environment ``.venv`` beside this file, installs the CPU build
 of torch first (a bare ``torch`` requirement would pull a multi-GB CUDA build), then the package
-with its test, ray and rliable extras (so the backend and cross-check tests run), and reinstalls
-only when ``pyproject.toml`` changed. Standard library only.
+with its test, ray, rliable and video extras (so the backend, cross-check and video tests run),
+and reinstalls only when ``pyproject.toml`` changed. Standard library only.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def setup() -> None:
         return
     pip = [PY, "-m", "pip", "install", "--disable-pip-version-check", "-q"]
     _run(*pip, TORCH)
-    _run(*pip, "-e", f"{ROOT}[test,ray,rliable]")
+    _run(*pip, "-e", f"{ROOT}[test,ray,rliable,video]")
     stamp.write_text(digest)
 
 

@@ -95,20 +95,29 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     * v0: initial release.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    #: ``render_fps`` is real time at the default ``dt`` of 0.1 s (an instance with another
+    #: ``dt`` sets its own), read by ``gymnasium.wrappers.RecordVideo``.
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
     def __init__(
         self, task: Task | str = "GNRON", render_mode: str | None = None, **overrides: Any
     ) -> None:
         """:param task: a :class:`Task` or a registered task name.
-        :param render_mode: ``None`` or ``"rgb_array"``.
+        :param render_mode: ``None``, ``"rgb_array"`` (``render()`` returns a 640 x 480 frame:
+            the 3D scene, the path so far, the vehicle, its sonar echoes, the current) or
+            ``"human"`` (the same frame in a matplotlib window, drawn after every reset and
+            step at ``render_fps``).
         :param overrides: task fields to replace.
         """
         task = resolve_task(task, overrides)
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(
+                f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}"
+            )
         self.task = task
         self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / task.dt))}
+        self._renderer: Any = None  # a SceneRenderer of the present scene, made on first render
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.observation_space = physics.observation_space(task)
         self.scene: Scene | None = None
@@ -138,6 +147,8 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._ended = None
         self._path = [self._core.state[0, :3].copy()]
         obs = self._core.observation(0)
+        if self.render_mode == "human":
+            self.render()
         return obs, self._core.info(0)
 
     def truth(self) -> Truth:
@@ -173,6 +184,8 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         if terminated or truncated:
             self._ended = "terminated" if terminated else "truncated"
+        if self.render_mode == "human":
+            self.render()
         return (
             self._core.observation(0),
             float(result.reward[0]),
@@ -199,14 +212,28 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return np.asarray(self._path)
 
     def render(self) -> np.ndarray | None:
-        """An RGB picture of obstacles, the path so far and current arrows."""
-        if self.render_mode != "rgb_array" or self.scene is None:
+        """The frame of the present state (see ``render_mode``): an (480, 640, 3) uint8 array
+        in ``"rgb_array"`` mode, ``None`` (the window is drawn) in ``"human"`` mode or without
+        a render mode or before the first reset. The figure of a scene is built once and reused
+        (only the moving parts are redrawn), so a frame takes milliseconds."""
+        if self.render_mode is None or self.scene is None or self._core is None:
             return None
-        from auvbench.envs.render import render_rgb
+        from auvbench.envs.render import SceneRenderer
 
-        t = 0.0 if self._core is None else float(self._core.time[0])
-        return render_rgb(self.task, self.scene, {"AUV": self.path}, t=t)
+        if self._renderer is None or self._renderer.scene is not self.scene:
+            self.close()
+            self._renderer = SceneRenderer(
+                self.task, self.scene, window=self.render_mode == "human"
+            )
+        t = float(self._core.time[0])
+        attitude = self._core.state[0, 3:]
+        if self.render_mode == "human":
+            self._renderer.show(self.path, attitude, t, self.metadata["render_fps"])
+            return None
+        return self._renderer.frame(self.path, attitude, t)
 
     def close(self) -> None:
-        """Nothing to release (figures are closed after each render)."""
-        return None
+        """Close the render figure (and its window), if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,4 +1,4 @@
-"""The ``auvbench`` command line: demo, plan, train, evaluate, reproduce, plot.
+"""The ``auvbench`` command line: demo, plan, train, evaluate, reproduce, plot, video.
 
 One module per command (``auvbench/experiments/cli/<command>.py``, each with ``add_parser`` and
 ``run``); what they share is in :mod:`.common`. Errors are one line on stderr and exit status 2,
@@ -14,7 +14,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from auvbench.experiments.cli import demo, evaluate, plan, plot, reproduce, train
+from auvbench.experiments.cli import demo, evaluate, plan, plot, reproduce, train, video
 from auvbench.experiments.cli.common import (
     CliError,
     Formatter,
@@ -27,7 +27,7 @@ from auvbench.experiments.cli.common import (
 )
 
 #: The subcommands, in ``--help`` order.
-COMMANDS = (demo, plan, train, evaluate, reproduce, plot)
+COMMANDS = (demo, plan, train, evaluate, reproduce, plot, video)
 
 __all__ = [
     "COMMANDS",
