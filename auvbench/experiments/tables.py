@@ -1,4 +1,24 @@
-"""Comparison tables built only from run folders (episodes.csv files), as CSV and Markdown."""
+"""Comparison tables built only from run folders (episodes.csv files), as CSV and Markdown.
+
+Uncertainty follows :mod:`auvbench.experiments.stats` (rliable's run-level statistics). What a
+cell's interval resamples depends on how many runs it has (:func:`interval_kind`):
+
+- **two or more runs** (the training seeds of an agent): ``[a, b]`` is the 95% percentile
+  bootstrap over runs. Success is the mean of the runs' success rates, resampled run by run; a
+  per-episode metric (an IQM of travel times, clearances, ...) is the IQM of the cell's pooled
+  episodes, and each resample draws whole runs (a run's episodes stay together). So a seed that
+  fails shows: three runs at 100%, 100% and 7% give 69% [7, 100].
+- **one run on several scenes** (a scripted planner: its random parts are drawn from each
+  episode's seed, so the planner has one run): there is no run-level interval. The table shows
+  the interval over that run's episodes instead, marked ``†`` (Wilson for rates, a percentile
+  bootstrap for IQMs): it measures scene sampling only and is narrower than a run-level interval
+  of the same method would be.
+- **one run of one episode** (a paper-exact scripted cell): deterministic, printed without an
+  interval and labelled ``det.``.
+
+Each cell's bootstrap draws from its own generator, seeded from the table seed and the cell's
+(task, method) names, so a cell's interval does not depend on which other cells the table holds.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +26,7 @@ import csv
 import io
 import json
 import math
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,9 +36,16 @@ import numpy as np
 
 from auvbench.experiments.runs import RunDataError, is_complete, read_episodes
 from auvbench.experiments.stats import (
+    NO_INTERVAL,
+    OVER_EPISODES,
+    OVER_RUNS,
+    Estimate,
+    aggregate_mean,
+    bootstrap_runs,
+    episode_bootstrap,
     iqm,
-    probability_of_improvement_ci,
-    stratified_bootstrap,
+    pooled_statistic_over_runs,
+    probability_of_improvement_runs,
     wilson_interval,
 )
 
@@ -113,6 +141,7 @@ def attach_reference(cells: dict[tuple[str, str], Cell], reference: str = "refer
 
 
 def _values(cell: Cell, column: str, which: str) -> list[np.ndarray]:
+    """The finite values of ``column`` per run (``which``: "all" episodes or "success" only)."""
     out = []
     for seed in sorted(cell.runs):
         eps = [e for e in cell.runs[seed] if which == "all" or e["success"]]
@@ -121,18 +150,74 @@ def _values(cell: Cell, column: str, which: str) -> list[np.ndarray]:
     return out
 
 
-def _ci(est: float, lo: float, hi: float, digits: int) -> str:
-    if math.isnan(est):
-        return "-"
-    return f"{est:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+def run_scores(cell: Cell, column: str = "success") -> np.ndarray:
+    """Each run's score: its mean of ``column`` over its episodes (rliable's run score), in run
+    seed order."""
+    return np.array(
+        [np.mean([float(e[column]) for e in cell.runs[s]]) for s in sorted(cell.runs)], dtype=float
+    )
+
+
+def score_columns(
+    cells: dict[tuple[str, str], Cell], method: str, tasks: Sequence[str], column: str = "success"
+) -> list[np.ndarray]:
+    """A method's run scores per task (the input of the aggregates in
+    :mod:`auvbench.experiments.stats`, e.g. ``aggregate_estimates(score_columns(...))``).
+
+    :raises KeyError: a task without runs of ``method`` (named).
+    """
+    missing = [t for t in tasks if (t, method) not in cells]
+    if missing:
+        raise KeyError(f"no runs of {method!r} on task {missing[0]!r}")
+    return [run_scores(cells[(t, method)], column) for t in tasks]
+
+
+def interval_kind(cell: Cell) -> str:
+    """What a cell's intervals resample: ``"runs"`` (two or more runs), ``"episodes"`` (one run
+    on several scenes: scene sampling) or ``"none"`` (one run of one episode: deterministic)."""
+    if len(cell.runs) >= 2:
+        return OVER_RUNS
+    return OVER_EPISODES if len(cell.episodes) >= 2 else NO_INTERVAL
+
+
+def cell_generator(seed: int, *names: str) -> np.random.Generator:
+    """The generator of one cell's bootstraps: from the table seed and the cell's names (a stable
+    CRC-32 each), so a cell's intervals never depend on the other cells of the table."""
+    return np.random.default_rng([seed, *(zlib.crc32(n.encode()) for n in names)])
+
+
+def _rate(cell: Cell, column: str, kind: str, rng: np.random.Generator) -> Estimate:
+    """A rate (mean of a 0/1 column) with the interval of ``kind``."""
+    scores = run_scores(cell, column)
+    if kind == OVER_RUNS:
+        return bootstrap_runs([scores], aggregate_mean, rng)
+    eps = cell.episodes
+    k = sum(bool(e[column]) for e in eps)
+    if kind == OVER_EPISODES:
+        return Estimate(float(scores.mean()), *wilson_interval(k, len(eps)), OVER_EPISODES)
+    return Estimate(float(scores.mean()))
+
+
+def _continuous(values: list[np.ndarray], kind: str, rng: np.random.Generator) -> Estimate:
+    """IQM of the pooled episodes with the interval of ``kind``."""
+    if kind == OVER_RUNS:
+        return pooled_statistic_over_runs(values, iqm, rng)
+    pooled = np.concatenate(values) if values else np.empty(0)
+    if kind == OVER_EPISODES:
+        return episode_bootstrap(pooled, iqm, rng)
+    return Estimate(float(iqm(pooled)) if len(pooled) else math.nan)
 
 
 def summarise(cell: Cell, seed: int = 0) -> dict[str, Any]:
-    """Statistics of one cell: success rates with Wilson intervals, IQMs with bootstrap CIs."""
+    """Statistics of one cell (see the module docstring for what the intervals resample).
+
+    :param seed: the table seed; the cell's generator is :func:`cell_generator` of it.
+    :return: rates and IQMs as :class:`~auvbench.experiments.stats.Estimate`, plus counts.
+    """
     eps = cell.episodes
     n = len(eps)
-    k = sum(e["success"] for e in eps)
-    k_near = sum(e["success_near"] for e in eps)
+    kind = interval_kind(cell)
+    rng = cell_generator(seed, cell.task, cell.method)
     ratios = [e["time_ratio"] for e in eps if not math.isnan(e["time_ratio"])]
     row: dict[str, Any] = {
         "time_ratio_min": min(ratios) if ratios else math.nan,
@@ -140,19 +225,79 @@ def summarise(cell: Cell, seed: int = 0) -> dict[str, Any]:
         "method": cell.method,
         "n_seeds": len(cell.runs),
         "n_episodes": n,
-        "success": k / n,
-        "success_ci": wilson_interval(k, n),
-        "success_near": k_near / n,
-        "success_near_ci": wilson_interval(k_near, n),
+        "interval": kind,
+        "success": _rate(cell, "success", kind, rng),
+        "success_near": _rate(cell, "success_near", kind, rng),
         "collision": sum(e["collision"] for e in eps) / n,
     }
     for column, which, _, _ in CONTINUOUS:
-        row[column] = stratified_bootstrap(_values(cell, column, which), iqm, seed=seed)
+        row[column] = _continuous(_values(cell, column, which), kind, rng)
     return row
 
 
-def _pct(p: float, ci: tuple[float, float]) -> str:
-    return f"{100 * p:.0f}% [{100 * ci[0]:.0f}, {100 * ci[1]:.0f}]"
+#: Marks of the interval kinds in the Markdown tables.
+MARKS = {OVER_RUNS: "", OVER_EPISODES: "†", NO_INTERVAL: " det."}
+#: The per-task tables' "interval" column.
+KIND_LABELS = {OVER_RUNS: "runs", OVER_EPISODES: "episodes†", NO_INTERVAL: "det."}
+
+
+def _fmt(est: Estimate, digits: int, percent: bool = False) -> str:
+    """``value [low, high]``, or ``value`` alone without an interval; ``-`` for no value."""
+    if math.isnan(est.value):
+        return "-"
+    scale, unit, digits = (100.0, "%", 0) if percent else (1.0, "", digits)
+    text = f"{scale * est.value:.{digits}f}{unit}"
+    if est.has_interval:
+        text += f" [{scale * est.low:.{digits}f}, {scale * est.high:.{digits}f}]"
+    return text
+
+
+def _legend(stats: dict[tuple[str, str], dict[str, Any]]) -> str:
+    ns = sorted({(s["n_seeds"], s["n_episodes"]) for s in stats.values()})
+    kinds = {s["interval"] for s in stats.values()}
+    text = (
+        "Cells: n_runs x n_episodes per run = "
+        + ", ".join(f"{a} x {b // a}" for a, b in ns)
+        + ". A run is one training seed of an agent; a scripted planner is one run (its random"
+        " parts are drawn from each episode's seed). Success (at the task tolerance) is the mean"
+        " of the runs' success rates; other figures are IQMs of the cell's episodes (successful"
+        " ones for times and ratios)."
+    )
+    if OVER_RUNS in kinds:
+        text += (
+            " [a, b]: 95% percentile bootstrap over runs (whole runs resampled, as rliable does;"
+            " never the episodes inside a run)."
+        )
+    if OVER_EPISODES in kinds:
+        text += (
+            " [a, b]†: a single run on many scenes has no run-level interval; its 95% interval"
+            " is over its episodes (Wilson for rates, a percentile bootstrap for IQMs), scene"
+            " sampling only."
+        )
+    if NO_INTERVAL in kinds:
+        text += " det.: a deterministic cell (one run, one episode), no interval."
+    return text
+
+
+def _improvement_line(
+    cells: dict[tuple[str, str], Cell], task: str, learned: str, present: Sequence[str], seed: int
+) -> str:
+    """The probability that a run of ``learned`` beats a run of each other method on success."""
+    x = [run_scores(cells[(task, learned)])]
+    parts = []
+    for m in present:
+        if m == learned:
+            continue
+        rng = cell_generator(seed, task, learned, m)
+        est = probability_of_improvement_runs(x, [run_scores(cells[(task, m)])], rng)
+        interval = f" [{est.low:.2f}, {est.high:.2f}]" if est.has_interval else ""
+        parts.append(f"{m}: {est.value:.2f}{interval}")
+    if not parts:
+        return ""
+    return (
+        f"P(improvement) of {learned} over, run against run on success rate (95% interval over"
+        " runs where a method has two or more): " + "; ".join(parts)
+    )
 
 
 def build_tables(
@@ -161,6 +306,7 @@ def build_tables(
     methods: Sequence[str],
     title: str,
     learned: str = "ppo",
+    seed: int = 0,
 ) -> tuple[str, str]:
     """The Markdown report and the CSV table of ``cells``.
 
@@ -169,24 +315,20 @@ def build_tables(
     :param methods: method order (rows); methods without runs are left out.
     :param title: heading of the report.
     :param learned: method whose probability of improvement over the others is reported.
+    :param seed: table seed of every bootstrap (same seed, same intervals).
     :return: ``(markdown, csv_text)``.
     """
     methods = [m for m in methods if any((t, m) in cells for t in tasks)]
     attach_reference(cells)
-    stats = {key: summarise(cell) for key, cell in cells.items()}
-    md = [f"## {title}", ""]
-    ns = sorted({(s["n_seeds"], s["n_episodes"]) for s in stats.values()})
-    md.append(
-        "Cells: n_seeds x n_episodes per cell = "
-        + ", ".join(f"{a} x {b // a}" for a, b in ns)
-        + ". Success at the task tolerance with 95% Wilson intervals; other figures are IQMs"
-        " with 95% stratified-bootstrap intervals (successful episodes for times and ratios)."
-    )
+    stats = {key: summarise(cell, seed) for key, cell in cells.items()}
+    md = [f"## {title}", "", _legend(stats) if stats else "Cells: none."]
     md += ["", "| method | " + " | ".join(f"{t} success" for t in tasks) + " |"]
     md.append("|---|" + "---|" * len(tasks))
     for m in methods:
         cols = [
-            _pct(stats[(t, m)]["success"], stats[(t, m)]["success_ci"]) if (t, m) in stats else "-"
+            _fmt(stats[(t, m)]["success"], 0, True) + MARKS[stats[(t, m)]["interval"]]
+            if (t, m) in stats
+            else "-"
             for t in tasks
         ]
         md.append(f"| {m} | " + " | ".join(cols) + " |")
@@ -196,40 +338,22 @@ def build_tables(
         if not present:
             continue
         md += ["", f"### {t}", ""]
-        header = ["method", "n_seeds", "n_episodes", "success", "within 0.5 m", "collision"]
-        header += [label for _, _, label, _ in CONTINUOUS]
+        header = ["method", "n_runs", "n_episodes", "interval", "success", "within 0.5 m"]
+        header += ["collision"] + [label for _, _, label, _ in CONTINUOUS]
         md.append("| " + " | ".join(header) + " |")
         md.append("|" + "---|" * len(header))
         for m in present:
             s = stats[(t, m)]
-            cols = [
-                m,
-                str(s["n_seeds"]),
-                str(s["n_episodes"]),
-                _pct(s["success"], s["success_ci"]),
-                _pct(s["success_near"], s["success_near_ci"]),
-                f"{100 * s['collision']:.0f}%",
-            ]
-            cols += [_ci(*s[c], d) for c, _, _, d in CONTINUOUS]
+            cols = [m, str(s["n_seeds"]), str(s["n_episodes"]), KIND_LABELS[s["interval"]]]
+            cols += [_fmt(s["success"], 0, True), _fmt(s["success_near"], 0, True)]
+            cols.append(f"{100 * s['collision']:.0f}%")
+            cols += [_fmt(s[c], d) for c, _, _, d in CONTINUOUS]
             md.append("| " + " | ".join(cols) + " |")
             rows_csv.append(_csv_row(s))
         if (t, learned) in cells:
-            x = [
-                np.array([e["success"] for e in r], float)
-                for _, r in sorted(cells[(t, learned)].runs.items())
-            ]
-            lines = []
-            for m in present:
-                if m == learned:
-                    continue
-                y = [
-                    np.array([e["success"] for e in r], float)
-                    for _, r in sorted(cells[(t, m)].runs.items())
-                ]
-                est, lo, hi = probability_of_improvement_ci(x, y)
-                lines.append(f"{m}: {est:.2f} [{lo:.2f}, {hi:.2f}]")
-            if lines:
-                md += ["", f"P(improvement) of {learned} over (success): " + "; ".join(lines)]
+            line = _improvement_line(cells, t, learned, present, seed)
+            if line:
+                md += ["", line]
     buf = io.StringIO()
     if rows_csv:
         writer = csv.DictWriter(buf, fieldnames=list(rows_csv[0]), lineterminator="\n")
@@ -239,15 +363,21 @@ def build_tables(
 
 
 def _csv_row(s: dict[str, Any]) -> dict[str, Any]:
-    row = {k: s[k] for k in ("task", "method", "n_seeds", "n_episodes")}
+    """One CSV row: counts, the interval kind, and value/low/high of each estimate (empty where
+    there is no value or no interval)."""
+
+    def num(v: float) -> Any:
+        return "" if math.isnan(v) else round(v, 6)
+
+    row = {k: s[k] for k in ("task", "method", "n_seeds", "n_episodes", "interval")}
     for key in ("success", "success_near"):
-        row[key] = round(s[key], 6)
-        row[f"{key}_low"], row[f"{key}_high"] = (round(v, 6) for v in s[f"{key}_ci"])
+        est = s[key]
+        row[key], row[f"{key}_low"], row[f"{key}_high"] = map(num, (est.value, est.low, est.high))
     row["collision"] = round(s["collision"], 6)
-    row["time_ratio_min"] = "" if math.isnan(s["time_ratio_min"]) else round(s["time_ratio_min"], 6)
+    row["time_ratio_min"] = num(s["time_ratio_min"])
     for column, _, _, _ in CONTINUOUS:
-        est, lo, hi = s[column]
-        row[f"{column}_iqm"], row[f"{column}_low"], row[f"{column}_high"] = (
-            "" if math.isnan(v) else round(v, 6) for v in (est, lo, hi)
+        est = s[column]
+        row[f"{column}_iqm"], row[f"{column}_low"], row[f"{column}_high"] = map(
+            num, (est.value, est.low, est.high)
         )
     return row

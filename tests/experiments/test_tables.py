@@ -12,15 +12,19 @@ GOLDEN = Path(__file__).parent / "golden"
 
 
 def test_golden_markdown_and_csv() -> None:
-    # Hand-checked: apf 1/4 -> Wilson [4.6%, 69.9%]; ppo over apf on success:
-    # P(x > y) + P(x = y) / 2 = 9/16 + 6/32 = 0.75; over mpf-vs (all successes) 6/16 = 0.375.
+    # Hand-checked: apf is one run of 4 episodes, 1 success -> Wilson [4.6%, 69.9%] over its
+    # episodes, marked †. ppo is two runs, success rates 0.5 and 1.0: mean 0.75, and the run
+    # bootstrap's resampled means are 0.5 (1/4), 0.75 (1/2), 1.0 (1/4) -> [50, 100]. Run
+    # against run, ppo beats apf's 0.25 always (1.00 [1.00, 1.00]); against mpf-vs's 1.0 it
+    # ties once and loses once: (0.5 + 0) / 2 = 0.25, resamples 0, 0.25, 0.5 -> [0.00, 0.50].
     md, csv_text = build_tables(
         load_cells(GOLDEN / "runs"), ["GNRON"], ["apf", "mpf-vs", "ppo"], "Golden"
     )
     assert md == (GOLDEN / "expected.md").read_text()
     assert csv_text == (GOLDEN / "expected.csv").read_text()
-    assert "| apf | 25% [5, 70] |" in md
-    assert "apf: 0.75 [0.50, 1.00]; mpf-vs: 0.38 [0.25, 0.50]" in md
+    assert "| apf | 25% [5, 70]† |" in md and "| ppo | 75% [50, 100] |" in md
+    assert "apf: 1.00 [1.00, 1.00]; mpf-vs: 0.25 [0.00, 0.50]" in md
+    assert "GNRON,ppo,2,4,runs,0.75,0.5,1.0," in csv_text
 
 
 def test_corrupt_csv_names_the_file(tmp_path: Path) -> None:
@@ -80,3 +84,67 @@ def test_time_ratio_uses_the_reference_record_when_there_is_one(tmp_path: Path) 
     for method in ("mpf-vs", "reference"):  # 20 s against the claimed 16 s
         row = next(r for r in csv_text.splitlines() if r.startswith(f"GNRON,{method},"))
         assert ",1.25," in row
+
+
+def _runs_with_success(tmp_path: Path, method: str, rates: list[float], n: int) -> Path:
+    """A runs folder with one run of ``method`` per rate, each of ``n`` GNRON episodes."""
+    from auvbench.experiments.runs import read_episodes, write_run
+
+    runs = tmp_path / "runs"
+    template = read_episodes(GOLDEN / "runs" / "GNRON__mpf-vs__0" / "episodes.csv")[0]
+    for seed, rate in enumerate(rates):
+        k = round(rate * n)
+        rows = [{**template, "seed": 1 + i, "success": i < k} for i in range(n)]
+        write_run(runs, f"GNRON__{method}__{seed}", rows, {})
+    return runs
+
+
+def test_the_interval_widens_when_seeds_disagree(tmp_path: Path) -> None:
+    """The 100/100/7 case of issue 12: three seeds at 100%, 100% and 7% of 100 episodes used to
+    print 69% [64, 74] (episodes resampled inside each seed); over runs it is [7, 100]. Three
+    seeds that agree at 69% give a zero-width interval."""
+    split = _runs_with_success(tmp_path / "a", "ppo", [1.0, 1.0, 0.07], 100)
+    md, csv_text = build_tables(load_cells(split), ["GNRON"], ["ppo"], "split")
+    assert "| ppo | 69% [7, 100] |" in md
+    assert "GNRON,ppo,3,300,runs,0.69,0.07,1.0," in csv_text
+    agree = _runs_with_success(tmp_path / "b", "ppo", [0.69] * 3, 100)
+    md, csv_text = build_tables(load_cells(agree), ["GNRON"], ["ppo"], "agree")
+    assert "| ppo | 69% [69, 69] |" in md
+    assert "GNRON,ppo,3,300,runs,0.69,0.69,0.69," in csv_text
+
+
+def test_deterministic_cells_have_no_interval(tmp_path: Path) -> None:
+    """One run of one episode (a paper-exact scripted cell) prints no interval, labelled det.;
+    a run-level interval needs two runs even of one episode each."""
+    runs = _runs_with_success(tmp_path, "mpf-vs", [1.0], 1)
+    md, csv_text = build_tables(load_cells(runs), ["GNRON"], ["mpf-vs"], "det")
+    assert "| mpf-vs | 100% det. |" in md
+    row = next(line for line in md.splitlines() if line.startswith("| mpf-vs | 1 | 1 |"))
+    assert "| det. | 100% | 100% | 0% | 20.00 |" in row and "[" not in row
+    assert "det.: a deterministic cell" in md and "†" not in md
+    assert "GNRON,mpf-vs,1,1,none,1.0,,," in csv_text
+
+
+def test_same_seed_same_intervals_and_cells_independent(tmp_path: Path) -> None:
+    """Fixed seeds give the same tables; a cell's interval does not depend on the other cells
+    (each cell has its own generator); the table seed moves no point estimate."""
+    runs = tmp_path / "runs"
+    shutil.copytree(GOLDEN / "runs", runs)
+    for f in sorted(runs.glob("GNRON__ppo__*/episodes.csv")):  # give the runs spread times
+        text = f.read_text().replace(",18.0,", f",{17 + int(f.parent.name[-1])}.5,")
+        f.write_text(text)
+    both = build_tables(load_cells(runs), ["GNRON"], ["apf", "ppo"], "T")
+    assert build_tables(load_cells(runs), ["GNRON"], ["apf", "ppo"], "T") == both
+    alone = build_tables(load_cells(runs), ["GNRON"], ["ppo"], "T")
+    row = next(r for r in both[1].splitlines() if r.startswith("GNRON,ppo,"))
+    assert row in alone[1].splitlines()
+    ep = next(r for r in both[1].splitlines() if r.startswith("GNRON,apf,"))
+    other = build_tables(load_cells(runs), ["GNRON"], ["apf", "ppo"], "T", seed=1)
+    assert (
+        row.split(",")[:6]
+        == next(r for r in other[1].splitlines() if r.startswith("GNRON,ppo,")).split(",")[:6]
+    )
+    assert (
+        ep.split(",")[:6]
+        == next(r for r in other[1].splitlines() if r.startswith("GNRON,apf,")).split(",")[:6]
+    )

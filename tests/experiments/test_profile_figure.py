@@ -1,0 +1,33 @@
+"""The performance-profile figure draws the run-score distributions and their bands."""
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from auvbench.experiments.profile_figure import plot_performance_profiles
+from auvbench.experiments.stats import performance_profiles
+
+
+def test_profile_figure_draws_each_method_and_saves(tmp_path: Path) -> None:
+    scores = {
+        "ppo": np.array([[1.0, 0.9], [1.0, 0.2], [0.07, 1.0]]),  # three runs: a band
+        "mpf-vs": np.array([[1.0, 0.5]]),  # one run: no band
+    }
+    taus = np.linspace(0, 1, 21)
+    out = tmp_path / "figures" / "profile.png"
+    fig = plot_performance_profiles(scores, taus, out, rng=0, n_resamples=500)
+    try:
+        ax = fig.axes[0]
+        lines = {line.get_label(): line for line in ax.get_lines()}
+        assert set(lines) == {"ppo", "mpf-vs"}
+        # mpf-vs: scores 1.0 and 0.5 -> 1 below tau 0.5, 0.5 up to 1.0, 0 at 1.0
+        y = lines["mpf-vs"].get_ydata()
+        assert y[0] == 1.0 and y[10] == 0.5 and y[-1] == 0.0
+        expected = performance_profiles(scores, taus, rng=0, n_resamples=500)
+        np.testing.assert_array_equal(lines["ppo"].get_ydata(), expected["ppo"].fraction)
+        assert len(ax.collections) == 1  # the band of the method with several runs only
+        assert out.is_file() and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert not list(out.parent.glob(".*tmp*"))  # written through a temporary name
+    finally:
+        plt.close(fig)
