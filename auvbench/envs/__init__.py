@@ -6,6 +6,7 @@ from auvbench.envs.current import DoubleGyre, MeanderingJet, NoCurrent, UniformC
 from auvbench.envs.current_regimes import REGIMES
 from auvbench.envs.kinematics import Vehicle
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
+from auvbench.envs.scenes import env_task, task_from_dict, task_from_yaml, task_to_dict, task_to_yaml
 from auvbench.envs.sonar import Sonar
 from auvbench.envs.splits import FAMILY_TASKS, FamilyTask, family_task, scene_hash, split_seeds
 from auvbench.envs.tasks import (
@@ -47,12 +48,17 @@ __all__ = [
     "UniformCurrent",
     "Vehicle",
     "family_task",
+    "env_task",
     "get_backend",
     "make_task",
     "register_envs",
     "scene_hash",
     "set_backend",
     "split_seeds",
+    "task_from_dict",
+    "task_from_yaml",
+    "task_to_dict",
+    "task_to_yaml",
     "use_backend",
 ]
 

@@ -25,7 +25,7 @@ run one episode after another through its own ``reset``/``step``.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -334,6 +334,7 @@ def rollout(
     num_envs: int = 16,
     max_steps: int | None = None,
     scenes: Sequence[Scene] | None = None,
+    on_episode: Callable[[Episode], None] | None = None,
     **overrides: Any,
 ) -> list[Episode]:
     """Run one episode of ``policy`` per seed and return them, in the order of ``seeds``.
@@ -352,6 +353,8 @@ def rollout(
         env's own ends only).
     :param scenes: one scene per seed to start instead of the one the seed draws (the seed still
         seeds the slot's generator, e.g. the sonar noise).
+    :param on_episode: called with each episode as it ends (in the order they end, e.g. to
+        advance a progress bar).
     :param overrides: task fields, with a task id only.
     :return: the episodes, ``episodes[k]`` reset with ``seeds[k]``.
     :raises FieldTypeError: ``env`` is not an auvbench env; ``ValueError``: a vector env that
@@ -367,7 +370,7 @@ def rollout(
     if max_steps is not None and (isinstance(max_steps, bool) or int(max_steps) < 1):
         raise ValueError(f"max_steps must be a positive integer or None, got {max_steps!r}")
     driver, owned = _driver(env, overrides, max(1, min(int(num_envs), len(seeds))))
-    plan = _Plan(seeds, None if scenes is None else list(scenes), max_steps)
+    plan = _Plan(seeds, None if scenes is None else list(scenes), max_steps, on_episode)
     try:
         return _run(policy, driver, plan, deterministic)
     finally:
@@ -377,11 +380,13 @@ def rollout(
 
 @dataclass
 class _Plan:
-    """What a rollout plays: seeds (and optional scenes) in order, and a step cap."""
+    """What a rollout plays: seeds (and optional scenes) in order, a step cap, and whom to tell
+    when an episode ends."""
 
     seeds: list[int]
     scenes: list[Scene] | None
     max_steps: int | None
+    on_episode: Callable[[Episode], None] | None = None
 
     def start(self, driver: _Driver, slots: NDArray[np.int64], episodes: np.ndarray) -> None:
         """Start episode ``episodes[j]`` in slot ``slots[j]`` (-1: idle, a repeat of the
@@ -425,9 +430,12 @@ def _run(policy: Policy, driver: _Driver, plan: _Plan, deterministic: bool) -> l
         for i in ended:
             if playing[i] >= 0:
                 record = dict(recorder(int(i)) or {}) if recorder is not None else {}
-                out[playing[i]] = traces[i].finish(
+                episode = traces[i].finish(
                     driver.info(int(i)), bool(terminated[i]), bool(truncated[i]), record
                 )
+                out[playing[i]] = episode
+                if plan.on_episode is not None:
+                    plan.on_episode(episode)
             playing[i] = next(queue, -1)
         starts = np.zeros(n, dtype=bool)
         if len(ended) and (playing >= 0).any():

@@ -163,6 +163,10 @@ class PlannerParams(Mapping[str, Mapping[str, "float | None"]]):
     def __repr__(self) -> str:
         return f"PlannerParams({self.to_dict()!r})"
 
+    def __reduce__(self) -> tuple[type, tuple[dict[str, dict[str, float | None]]]]:
+        """Pickle (and deep-copy: ``gymnasium.make`` copies its kwargs) as plain dicts."""
+        return PlannerParams, (self.to_dict(),)
+
     def to_dict(self) -> dict[str, dict[str, float | None]]:
         """The parameters as plain nested dicts (JSON / YAML data)."""
         return {model: dict(params) for model, params in self._data.items()}

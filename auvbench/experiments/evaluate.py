@@ -2,16 +2,37 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Iterable
+import sys
+from collections.abc import Iterable, Iterator
+from contextvars import ContextVar
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from auvbench.baselines.base import Planner
 from auvbench.envs.rollout import Episode, Policy, rollout
-from auvbench.envs.tasks import make_task
+from auvbench.envs.scenes import env_task
+from auvbench.envs.tasks import Task
 from auvbench.experiments.registry import make_planner
+
+#: Whether :func:`evaluate` shows a progress bar when its caller does not say
+#: (:func:`show_progress` sets it for the command line, whose evaluation runs inside a job).
+_PROGRESS: ContextVar[bool] = ContextVar("auvbench_evaluate_progress", default=False)
+
+
+@contextlib.contextmanager
+def show_progress(enabled: bool = True) -> Iterator[None]:
+    """Within the block, :func:`evaluate` calls that pass no ``progress`` show a labelled
+    progress bar of episodes on stderr (``auvbench evaluate`` runs its job inside one)."""
+    token = _PROGRESS.set(enabled)
+    try:
+        yield
+    finally:
+        _PROGRESS.reset(token)
+
 
 #: Distance at which the vehicle-scale success is counted, m.
 NEAR_DISTANCE = 0.5
@@ -129,12 +150,13 @@ def episode_seeds(seeds: Iterable[int]) -> list[int]:
 
 def evaluate(
     planner: Planner | Policy | str,
-    task_id: str,
+    task_id: str | Task,
     seeds: Iterable[int],
     reference_times: dict[int, float] | None = None,
     paths: dict[int, np.ndarray] | None = None,
     records: dict[int, dict[str, Any]] | None = None,
     num_envs: int = 16,
+    progress: bool | str | None = None,
     **env_overrides: Any,
 ) -> list[dict[str, Any]]:
     """Evaluate ``planner`` on ``task_id`` over episodes reset with ``seeds``.
@@ -146,7 +168,10 @@ def evaluate(
 
     :param planner: a :class:`Planner`, any object with SB3's ``predict`` (an SB3 model), or a
         registered planner name.
-    :param task_id: ``"auvbench/GNRON-v0"`` or ``"GNRON"``.
+    :param task_id: ``"auvbench/GNRON-v0"`` or ``"GNRON"``, any registered Gymnasium id whose
+        env is an auvbench env (``"my/Scene-v0"``; its ``max_episode_steps`` cuts the episodes,
+        its wrappers are not applied), or a :class:`~auvbench.envs.tasks.Task`
+        (:func:`~auvbench.envs.scenes.env_task`).
     :param seeds: reset seeds (use ``EVAL_SEEDS`` for tables).
     :param reference_times: reference time per seed, s, for the ``time_ratio`` column.
     :param paths: if given, filled with each episode's positions (T+1, 3) by seed.
@@ -154,14 +179,26 @@ def evaluate(
         record holds more than ``vs_infeasible_steps`` (the reference planner's lattice and
         refined times).
     :param num_envs: vehicles run at once.
+    :param progress: show a progress bar of episodes on stderr (a str: its label; ``None``:
+        as :func:`show_progress` says, off by default).
     :param env_overrides: task fields to override (e.g. ``randomize=False``, ``max_rate=None``).
     :return: one dict per episode with the keys of :data:`METRICS`.
     """
     seeds = episode_seeds(seeds)
     if isinstance(planner, str):
         planner = make_planner(planner)
-    task = make_task(task_id, **env_overrides)
-    episodes = rollout(planner, task, seeds, num_envs=num_envs)
+    task, max_steps = env_task(task_id, **env_overrides)
+    if progress is None:
+        progress = _PROGRESS.get()
+    label = progress if isinstance(progress, str) else f"{task.name} {_name(planner)}"
+    with tqdm(
+        total=len(seeds), desc=label, unit="episode", file=sys.stderr, disable=not progress,
+        dynamic_ncols=True,
+    ) as bar:  # fmt: skip
+        episodes = rollout(
+            planner, task, seeds, num_envs=num_envs, max_steps=max_steps,
+            on_episode=lambda _: bar.update(1),
+        )  # fmt: skip
     rows = []
     for ep in episodes:
         if paths is not None:
@@ -174,3 +211,9 @@ def evaluate(
         row.update(episode_metrics(ep, ep.scene.straight_line, task.speed, ref))
         rows.append(row)
     return rows
+
+
+def _name(planner: Any) -> str:
+    """A planner's name for labels: its registry name, else its class name."""
+    name = getattr(planner, "name", None)
+    return name if isinstance(name, str) else type(planner).__name__

@@ -113,7 +113,9 @@ def check_output_file(path: str | Path, what: str = "output file") -> Path:
 
 
 def run_name(task: str, planner: str, seed: int | str) -> str:
-    """Folder name of a run: ``<task>__<planner>__<seed>``."""
+    """Folder name of a run: ``<task>__<planner>__<seed>`` (the ``/`` and ``:`` of a custom
+    env id such as ``my_pkg:my/Scene-v0`` become ``-``, so the run is one folder)."""
+    task = task.replace("/", "-").replace(":", "-")
     return f"{task}__{planner}__{seed}"
 
 

@@ -123,3 +123,13 @@ def test_unknown_or_invalid_parameter_in_the_task_is_named_at_reset() -> None:
     task = gnron().replace(planner_params={"apf": {"l1": -1.0}})
     with pytest.raises(ValueError, match=r"GNRON.planner_params\['apf'\]: FieldParams.l1"):
         make_planner("apf").reset(task, seed=0)
+
+
+def test_tasks_with_planner_params_pickle_and_copy() -> None:
+    import copy
+    import pickle
+
+    task = gnron().replace(planner_params={"mpf": {"l1": 4.0, "d_o": None}})
+    for again in (pickle.loads(pickle.dumps(task)), copy.deepcopy(task)):
+        assert again == task and hash(again) == hash(task)
+        assert isinstance(again.planner_params, PlannerParams)

@@ -50,6 +50,22 @@ def check_task(name: str) -> str:
     return short
 
 
+def check_task_id(name: str) -> str:
+    """A task name or any registered Gymnasium id whose env is an auvbench env (``my/Scene-v0``,
+    ``my_pkg.scenes:my/Scene-v0`` to import the module that registers it): the short name of a
+    built-in task, else the id; a :class:`CliError` (one line) otherwise."""
+    from auvbench.envs.scenes import builtin_task_name, env_task
+
+    short = builtin_task_name(name)
+    if short is not None:
+        return short
+    try:
+        env_task(name)
+    except (KeyError, TypeError) as exc:
+        raise CliError(str(exc.args[0] if isinstance(exc, KeyError) else exc)) from None
+    return name
+
+
 def check_planner(name: str) -> str:
     """The planner name, or a :class:`CliError` listing the registered ones."""
     from auvbench.experiments.registry import PLANNERS
