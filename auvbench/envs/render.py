@@ -280,14 +280,14 @@ def draw_plan(
 def zoom_half_width(
     goal: np.ndarray, paths: Mapping[str, np.ndarray], dt: float, tolerance: float
 ) -> float:
-    """Half width of the zoom round the goal, m: 1 m, or up to 3 m to hold the last 20 s of
+    """Half width of the zoom round the goal, m: 1 m, or up to 4 m to hold the last 20 s of
     every path that ends short of the goal but within 3 m of it (e.g. APF circling it)."""
     far = [0.0]
     for p in paths.values():
         d = np.linalg.norm(np.asarray(p) - goal, axis=1)
         if len(d) and tolerance < d[-1] < 3.0:
             far.append(float(d[-int(round(20.0 / dt)) - 1 :].max()))
-    return float(np.clip(1.15 * max(far), 1.0, 3.0))
+    return float(np.clip(1.15 * max(far), 1.0, 4.0))
 
 
 def draw_goal_zoom(

@@ -149,10 +149,10 @@ def job_list(cfg: ReproduceConfig) -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-#: Trajectory figures: condition -> (file suffix, title).
+#: Trajectory figures: condition -> (file suffix, subtitle).
 FIGURE_CONDITIONS = {
-    "paper": ("", "paper-exact, point mass (PPO was trained on the rate-limited vehicle)"),
-    "vehicle": ("_vehicle", "paper-exact, rate-limited vehicle"),
+    "paper": ("", "point-mass vehicle (the paper's setting); PPO was trained on the rate-limited"),
+    "vehicle": ("_vehicle", "rate-limited vehicle (max_rate = 1 rad/s), which PPO was trained on"),
 }
 
 
@@ -173,23 +173,30 @@ def trajectory_figure(cfg: ReproduceConfig, task: str, condition: str = "paper")
         return None
     t = make_task(task, **CONDITIONS[condition])
     scene = t.sample(np.random.default_rng(0))
-    suffix, title = FIGURE_CONDITIONS[condition]
+    suffix, subtitle = FIGURE_CONDITIONS[condition]
     out = cfg.out / "figures" / f"trajectories_{task}{suffix}.png"
-    fig = plot_paths(t, scene, paths, out, title=f"{t.id}, {title}")
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
+    title = f"{task}, paper-exact scene: {' vs '.join(paths)} (PPO: training seed 0)"
+    plot_paths(t, scene, paths, out, title=title, subtitle=subtitle)
     return out
+
+
+#: What the learning-curve figure's lines and band are.
+CURVE_CAPTION = (
+    "Thin lines: each training seed's success on the first 20 evaluation seeds (monitoring only: "
+    "nothing in training reads it). Dashed: a seed that stopped early (two validations in a row "
+    "at 100%) holds its last value. Black: the mean over seeds; grey band: min to max over seeds."
+)
 
 
 def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
     """Success on the first evaluation seeds vs training steps of the committed agents (their
     ``curve.json``, monitoring only), one panel per task (the generalist's on its own training
     task): each seed's curve and the mean over seeds with its min-max band. A run that stopped
-    early holds its last value to the longest run's end."""
-    import matplotlib.pyplot as plt
+    early holds its last value to the longest run's end (drawn dashed); the caption says so."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    curves: dict[str, list[tuple[int, np.ndarray, np.ndarray]]] = {}
     for task in (*cfg.tasks, GENERALIST_TASK):
         for seed in TRAIN_SEEDS:
             f = cfg.models / task / f"seed{seed}" / CURVE_JSON
@@ -198,30 +205,36 @@ def learning_curves_figure(cfg: ReproduceConfig) -> Path | None:
                 if data:
                     steps = np.array([p["timesteps"] for p in data], float)
                     succ = np.array([p["success_rate"] for p in data], float)
-                    curves.setdefault(task, []).append((steps, succ))
+                    curves.setdefault(task, []).append((seed, steps, succ))
     if not curves:
         return None
-    fig, axes = plt.subplots(1, len(curves), figsize=(3.2 * len(curves), 3.2), squeeze=False)
-    for ax, (task, runs) in zip(axes[0], curves.items(), strict=True):
-        grid = np.unique(np.concatenate([s for s, _ in runs]))
+    fig = Figure(figsize=(3.2 * len(curves), 3.9), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(curves), squeeze=False)[0]
+    for ax, (task, runs) in zip(axes, curves.items(), strict=True):
+        grid = np.unique(np.concatenate([s for _, s, _ in runs]))
         ys = []
-        for steps, succ in runs:
+        for k, (seed, steps, succ) in enumerate(runs):
             idx = np.searchsorted(steps, grid, side="right") - 1  # last evaluation at or before
             ys.append(np.where(idx >= 0, succ[np.clip(idx, 0, None)], 0.0))
-            ax.plot(steps / 1e3, succ, lw=0.7, alpha=0.5)
+            ax.plot(steps / 1e3, succ, lw=0.9, alpha=0.7, color=f"C{k}", label=f"seed {seed}")
+            if steps[-1] < grid[-1]:
+                ax.plot([steps[-1] / 1e3, grid[-1] / 1e3], [succ[-1]] * 2, lw=0.9, alpha=0.7,
+                        color=f"C{k}", ls="--")  # fmt: skip
         y = np.stack(ys)
-        ax.plot(grid / 1e3, y.mean(0), color="k", lw=1.5, label=f"mean of {len(runs)} seeds")
-        ax.fill_between(grid / 1e3, y.min(0), y.max(0), color="k", alpha=0.12)
+        ax.fill_between(grid / 1e3, y.min(0), y.max(0), color="k", alpha=0.12,
+                        label="min-max over seeds")  # fmt: skip
+        ax.plot(grid / 1e3, y.mean(0), color="k", lw=1.6, label=f"mean of {len(runs)} seeds")
         ax.set_title(task if task != GENERALIST_TASK else f"{task} (generalist)")
         ax.set_xlabel("training steps (thousands)")
         ax.set_ylim(-0.02, 1.02)
-    axes[0][0].set_ylabel("success, 20 evaluation seeds")
-    axes[0][0].legend(loc="lower right", fontsize=7)
-    fig.tight_layout()
+    axes[0].set_ylabel("success, 20 evaluation seeds")
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside right center", fontsize=8)
+    fig.suptitle("PPO learning curves of the committed agents", fontsize=11)
+    fig.text(0.5, 0.0, CURVE_CAPTION, ha="center", va="top", fontsize=8.5, wrap=True)
     out = cfg.out / "figures" / "learning_curves.png"
     with atomic_file(out) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
     return out
 
 

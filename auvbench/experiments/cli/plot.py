@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from auvbench.experiments.cli.common import CliError
+from auvbench.experiments.cli.plan import LABELS
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -19,12 +21,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     plot.set_defaults(func=run)
 
 
+def run_conditions(task: Any) -> str:
+    """The scene and vehicle of a run's task in words (a figure's subtitle)."""
+    scene = "randomised scene" if task.randomize else "paper-exact scene"
+    if task.max_rate is None:
+        return f"{scene}, point-mass vehicle"
+    return f"{scene}, rate-limited vehicle (max_rate {task.max_rate:g} rad/s)"
+
+
 def run(args: argparse.Namespace) -> None:
     """Trajectory figures of one run folder, or tables and figures of a runs folder."""
     import json
 
     import gymnasium as gym
-    import matplotlib.pyplot as plt
 
     from auvbench.envs.render import plot_paths
     from auvbench.experiments.runs import RunDataError, check_output_dir, is_complete
@@ -60,8 +69,11 @@ def run(args: argparse.Namespace) -> None:
             env.reset(seed=int(key.removeprefix("seed_")))  # the episode's scene
             core = env.unwrapped
             out = Path(args.out or run) / f"{run.name}__{key}.png"
-            fig = plot_paths(core.task, core.scene, {spec["label"]: path}, out, run.name)
-            plt.close(fig)
+            seed = int(key.removeprefix("seed_"))
+            title = f"{spec['task']}: {spec['label']}, episode seed {seed}"
+            subtitle = f"{run_conditions(core.task)}; run folder {run.name}"
+            label = LABELS.get(spec["planner"], spec["label"])  # the figures' colours
+            plot_paths(core.task, core.scene, {label: path}, out, title, subtitle=subtitle)
             written.append(out)
     if not is_complete(folder):
         cells = load_cells(folder)
