@@ -11,8 +11,9 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import auvbench  # noqa: F401
-from auvbench.envs import AUVVectorEnv
+from auvbench.envs import AUVVectorEnv, Sonar
 from auvbench.envs._validate import FieldTypeError
+from auvbench.envs.regimes import SENSING_REGIMES
 from auvbench.envs.rollout import Episode, Policy, Truth, rollout
 from auvbench.envs.tasks import EVAL_SEEDS
 from auvbench.experiments.registry import make_planner
@@ -37,12 +38,14 @@ def _same(a: Episode, b: Episode) -> None:
             assert np.array_equal(np.asarray(value), np.asarray(other)), key
 
 
-def _check_equivalent(make: Any, task: str, **env_kw: Any) -> None:
+def _check_equivalent(
+    make: Any, task: str, seeds: list[int] = SEEDS, num_envs: int = 5, **env_kw: Any
+) -> None:
     """5 vehicles over 7 seeds (slots replay seeds, two idle at the end) equal one env."""
-    batched = rollout(make(), task, SEEDS, num_envs=5, **env_kw)
+    batched = rollout(make(), task, seeds, num_envs=num_envs, **env_kw)
     single_env = gym.make(f"auvbench/{task}-v0", **env_kw)
-    single = [rollout(make(), single_env, [s])[0] for s in SEEDS]
-    assert [e.seed for e in batched] == SEEDS
+    single = [rollout(make(), single_env, [s])[0] for s in seeds]
+    assert [e.seed for e in batched] == seeds
     for a, b in zip(batched, single, strict=True):
         _same(a, b)
 
@@ -59,6 +62,17 @@ def test_sonar_mode_on_procedural_scenes_equals_single_episodes() -> None:
 def test_ppo_agent_on_n_vehicles_equals_single_episodes() -> None:
     model = MODELS / "UTrap" / "seed0"
     _check_equivalent(lambda: make_planner("ppo", model=str(model)), "UTrap")
+
+
+def test_noisy_sonar_on_n_vehicles_equals_single_episodes() -> None:
+    # each slot draws its sonar noise from its own generator, as the single env does
+    noisy = {"sonar": Sonar(**SENSING_REGIMES["noisy"])}
+    sonar_mode, model = "mpf-vs", str(MODELS / "Clutter" / "seed0")
+    for make, seeds, n, limit in (
+        (lambda: make_planner(sonar_mode, obstacles="sonar"), SEEDS[:4], 3, 10.0),
+        (lambda: make_planner("ppo", model=model), SEEDS[:3], 2, 8.0),
+    ):
+        _check_equivalent(make, "Clutter", seeds, n, time_limit=limit, **noisy)
 
 
 def test_single_env_rollout_equals_the_hand_written_loop() -> None:

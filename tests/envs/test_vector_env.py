@@ -26,6 +26,8 @@ CASES = [
     ("auvbench/Random-v0", {**SHORT, **NOISY}),  # spheres, boxes, cups; per-slot padding
     ("auvbench/Clutter-v0", SHORT),
     ("auvbench/UTrap-v0", {**SHORT, "randomize": False, "max_rate": None}),
+    # the heaviest sensing regime, near the first spheres (many echoes)
+    ("auvbench/Clutter-v0", {**SHORT, "sonar": auvbench.envs.Sonar(noise_std=0.5, dropout=0.3)}),
 ]
 
 
