@@ -1,13 +1,16 @@
-"""auvbench.agents: PPO agents (stable-baselines3): settings, training, safe formats, planner.
+"""auvbench.agents: learning agents (stable-baselines3 PPO, SAC, TD3; sb3-contrib RecurrentPPO):
+settings, training, safe formats, planner.
 
-Train with :func:`train` (or ``auvbench train``), load with :class:`PPOPlanner`::
+Train with :func:`train` (or ``auvbench train --algo NAME``), load with :class:`AgentPlanner`
+(also named ``PPOPlanner``)::
 
-    from auvbench.agents import PPOPlanner, train
+    from auvbench.agents import AgentPlanner, train
 
-    result = train("UTrap", seed=3, timesteps=300_000)
-    planner = PPOPlanner(result.agent_dir)  # the safe format: nothing is unpickled
+    result = train("UTrap", seed=3, timesteps=300_000, algo="sac")
+    planner = AgentPlanner(result.agent_dir)  # the safe format: nothing is unpickled
 
-The modules, by concern: ``config`` (settings, ``hyperparams.yaml``), ``training`` (:func:`train`)
+The modules, by concern: ``config`` (settings, ``hyperparams*.yaml``), ``algos`` (what differs
+between the algorithms), ``training`` (:func:`train`)
 and ``trainer`` (a run's stages), ``run_folder`` (the run folder and its record), ``seeding``
 (training and evaluation seeds), ``venvs`` (the envs of a run), ``callbacks`` (SB3 callbacks),
 ``curves`` (evaluation logs), ``curriculum``, ``checkpoint`` (safe resume points), ``export``
@@ -24,7 +27,7 @@ from auvbench.agents.checkpoint import latest_checkpoint
 from auvbench.agents.config import ConfigError, Curriculum, PPOConfig, Schedule, load_config
 from auvbench.agents.curves import read_curve
 from auvbench.agents.export import export_agent, train_committed_agents
-from auvbench.agents.planner import PPOPlanner
+from auvbench.agents.planner import AgentPlanner, PPOPlanner, as_policy
 from auvbench.agents.run_folder import TrainResult
 from auvbench.agents.safe_io import (
     ObsNormalizer,
@@ -42,6 +45,7 @@ importlib.import_module("auvbench.agents.train")
 from auvbench.agents.training import train  # noqa: E402
 
 __all__ = [
+    "AgentPlanner",
     "ConfigError",
     "Curriculum",
     "EvalSeeds",
@@ -53,6 +57,7 @@ __all__ = [
     "TrainResult",
     "TrainSeeds",
     "UntrustedPickleError",
+    "as_policy",
     "export_agent",
     "latest_checkpoint",
     "load_config",

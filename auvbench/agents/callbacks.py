@@ -64,6 +64,8 @@ class SeededEvalCallback(EvalCallback):
     :param stop_success: early-stop success rate, or ``None``.
     :param stop_patience: consecutive evaluations for ``stop_success``.
     :param log_prefix: TensorBoard section of its figures (``eval/`` renamed to it).
+    :param on_row: called with each evaluation's curve row (after ``on_new_best``), e.g. to
+        print it.
     :param kwargs: ``EvalCallback`` arguments.
     """
 
@@ -77,9 +79,11 @@ class SeededEvalCallback(EvalCallback):
         stop_success: float | None = None,
         stop_patience: int = 2,
         log_prefix: str = "eval",
+        on_row: Callable[[dict[str, Any]], None] | None = None,
         **kwargs: Any,
     ) -> None:
         super().__init__(eval_env, **kwargs)
+        self.on_row = on_row
         self.log_prefix = log_prefix
         self.curve_path = Path(curve_path)
         self.train_tolerance = train_tolerance
@@ -148,7 +152,10 @@ class SeededEvalCallback(EvalCallback):
         row = self._row(time.perf_counter() - start)
         self.rows.append(row)
         append_curve_row(self.curve_path, row)
-        return self._judge((row["success_rate"], float(row["mean_reward"]))) and keep_going
+        go_on = self._judge((row["success_rate"], float(row["mean_reward"])))
+        if self.on_row is not None:
+            self.on_row(row)
+        return go_on and keep_going
 
     def _row(self, seconds: float) -> dict[str, Any]:
         """The curve row of the evaluation just made (its episodes by seed)."""

@@ -6,10 +6,15 @@ A checkpoint here is a folder ``checkpoints/<N>/`` (``N`` = training steps) in t
 as the safe agent format (:mod:`auvbench.agents.safe_io`, whose readers and manifest it uses)::
 
     policy.pt          the policy's state_dict (torch.save; read with torch.load(weights_only=True))
-    optimizer.pt       the Adam optimizer's state_dict (moments, step counts, settings; likewise)
+    optimizer.pt       the Adam optimizer's state_dict (moments, step counts, settings; likewise);
+                       for SAC and TD3 a mapping of their optimizers' state_dicts by attribute
+                       path (``actor.optimizer``, ``critic.optimizer``, SAC's
+                       ``ent_coef_optimizer``)
     vecnormalize.npz   the training VecNormalize statistics, float64 (ObsNormalizer.arrays())
     state.json         the scalar training state that PPO.load restored: num_timesteps,
                        n_updates, episode_num, progress_remaining, the run seed, the
+                       algorithm (``ppo`` if absent), SAC's learned log entropy coefficient,
+                       the
                        normalisation settings, and the last episodes' records (SB3's
                        ep_info_buffer and ep_success_buffer; they feed the rollout/ logs only)
     curriculum.json    the curriculum state (runs with a curriculum only)
@@ -25,7 +30,10 @@ Resuming builds the PPO model exactly as a fresh run does (``PPO(..., seed=seed)
 the state into it (:meth:`SavedCheckpoint.restore`). SB3's ``PPO.load`` also constructs the
 model and seeds it in ``_setup_model`` (``set_random_seed(seed)``, then the policy's
 initialisation draws), and then loads the same state dicts, so a resumed run is the run that
-``PPO.load`` of the same state would have given, bit for bit (tested).
+``PPO.load`` of the same state would have given, bit for bit (tested). The same holds for
+RecurrentPPO, SAC and TD3 (``SAC.load``, ...), except that SAC's and TD3's replay buffer is not
+kept (SB3's ``CheckpointCallback`` does not keep it by default either): a resumed off-policy
+run starts with an empty buffer.
 """
 
 from __future__ import annotations
@@ -72,6 +80,8 @@ MAX_EPISODE_RECORDS = 10_000
 #: schedule and is set before every update).
 _SCHEDULED = ("params", "lr", "initial_lr")
 _STEPS = re.compile(r"[0-9]+")
+#: The one optimizer of PPO and RecurrentPPO (``optimizer.pt`` holds its state_dict itself).
+ON_POLICY_OPTIMIZER = "policy.optimizer"
 #: The file names of SB3's ``CheckpointCallback`` (the format before this one; never read).
 PICKLE_CHECKPOINTS = ("ppo_*_steps.zip", "ppo_vecnormalize_*_steps.pkl")
 
@@ -122,14 +132,19 @@ def save_checkpoint(
     """
     import torch
 
+    from auvbench.agents.algos import algo_of, optimizers
+
     folder = Path(folder)
     steps = int(model.num_timesteps)
+    algo = algo_of(model)
     final, tmp = folder / str(steps), folder / f"{steps}.tmp"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     policy = {k: v.detach().cpu().clone() for k, v in model.policy.state_dict().items()}
     torch.save(policy, tmp / POLICY_FILE)
-    torch.save(model.policy.optimizer.state_dict(), tmp / OPTIMIZER_FILE)
+    states = {name: opt.state_dict() for name, opt in optimizers(model).items()}
+    single = list(states) == [ON_POLICY_OPTIMIZER]  # PPO's format: the one state_dict
+    torch.save(states[ON_POLICY_OPTIMIZER] if single else states, tmp / OPTIMIZER_FILE)
     normalizer = ObsNormalizer.from_vec_normalize(venv)
     np.savez(tmp / NORM_FILE, **normalizer.arrays())
     state = {
@@ -138,12 +153,15 @@ def save_checkpoint(
         "episode_num": int(model._episode_num),
         "progress_remaining": float(model._current_progress_remaining),
         "seed": model.seed,
+        "algo": algo,
         "normalization": normalizer.settings(),
         "ep_info_buffer": [
             {k: _plain(v) for k, v in info.items()} for info in (model.ep_info_buffer or ())
         ],
         "ep_success_buffer": [bool(s) for s in (model.ep_success_buffer or ())],
     }
+    if getattr(model, "log_ent_coef", None) is not None:  # SAC's learned entropy coefficient
+        state["log_ent_coef"] = float(model.log_ent_coef.detach().item())
     (tmp / STATE_JSON).write_text(json.dumps(state, indent=1) + "\n")
     files = list(REQUIRED_FILES)
     if curriculum is not None:
@@ -170,7 +188,7 @@ class SavedCheckpoint:
     policy: dict[str, Any]
     """The policy's state_dict."""
     optimizer: dict[str, Any]
-    """The optimizer's state_dict."""
+    """The optimizers' state_dicts by attribute path (PPO: ``policy.optimizer`` only)."""
     normalizer: ObsNormalizer
     """The training ``VecNormalize`` statistics."""
     state: dict[str, Any]
@@ -190,14 +208,27 @@ class SavedCheckpoint:
             raise SafeFormatError(
                 f"{self.folder / POLICY_FILE}: does not fit the run's policy ({exc})"
             ) from None
-        optimizer = model.policy.optimizer
-        self._check_optimizer_settings(optimizer.state_dict()["param_groups"])
-        try:
-            optimizer.load_state_dict(self.optimizer)
-        except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as exc:
+        from auvbench.agents.algos import optimizers
+
+        mine = optimizers(model)
+        if set(mine) != set(self.optimizer):
             raise SafeFormatError(
-                f"{self.folder / OPTIMIZER_FILE}: does not fit the run's optimizer ({exc!r})"
-            ) from None
+                f"{self.folder / OPTIMIZER_FILE}: optimizers {sorted(self.optimizer)}; the run's "
+                f"model has {sorted(mine)}"
+            )
+        for name, optimizer in mine.items():
+            self._check_optimizer_settings(name, optimizer.state_dict()["param_groups"])
+            try:
+                optimizer.load_state_dict(self.optimizer[name])
+            except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as exc:
+                raise SafeFormatError(
+                    f"{self.folder / OPTIMIZER_FILE}: does not fit the run's {name} ({exc!r})"
+                ) from None
+        if "log_ent_coef" in self.state:
+            import torch
+
+            with torch.no_grad():
+                model.log_ent_coef.fill_(self.state["log_ent_coef"])
         self.normalizer.restore(venv, self.folder / NORM_FILE)
         state = self.state
         model.num_timesteps = state["num_timesteps"]
@@ -209,9 +240,9 @@ class SavedCheckpoint:
         model.ep_success_buffer = deque(state["ep_success_buffer"], maxlen=window)
         model._last_obs = None  # the envs are new: reset them (as PPO.load does)
 
-    def _check_optimizer_settings(self, groups: list[dict[str, Any]]) -> None:
+    def _check_optimizer_settings(self, name: str, groups: list[dict[str, Any]]) -> None:
         path = self.folder / OPTIMIZER_FILE
-        saved = self.optimizer.get("param_groups")
+        saved = self.optimizer[name].get("param_groups")
         if not isinstance(saved, list) or len(saved) != len(groups):
             raise SafeFormatError(f"{path}: param_groups do not match the run's optimizer")
         for i, (theirs, mine) in enumerate(zip(saved, groups, strict=True)):
@@ -232,8 +263,19 @@ def _count(state: dict[str, Any], key: str, where: Path) -> int:
     return value
 
 
-def _check_state(state: dict[str, Any], steps: int, seed: int, where: Path) -> None:
+def _check_state(state: dict[str, Any], steps: int, seed: int, algo: str, where: Path) -> None:
     """The fields of ``state.json``, by type and range."""
+    if state.get("algo", "ppo") != algo:
+        raise SafeFormatError(
+            f"{where}: algo: {state.get('algo')!r}, but the run trains {algo} (a checkpoint of "
+            "another run)"
+        )
+    if "log_ent_coef" in state:
+        value = state["log_ent_coef"]
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(
+            value
+        ):
+            raise SafeFormatError(f"{where}: log_ent_coef: expected a finite number, got {value!r}")
     if _count(state, "num_timesteps", where) != steps:
         raise SafeFormatError(
             f"{where}: num_timesteps: {state['num_timesteps']} in the checkpoint of step {steps}"
@@ -276,12 +318,13 @@ def _check_state(state: dict[str, Any], steps: int, seed: int, where: Path) -> N
 
 
 def read_checkpoint(
-    folder: str | Path, seed: int, curriculum: Curriculum | None = None
+    folder: str | Path, seed: int, curriculum: Curriculum | None = None, algo: str = "ppo"
 ) -> SavedCheckpoint:
     """Read and check a checkpoint folder; nothing in it is unpickled.
 
     :param folder: ``<run>/checkpoints/<N>``.
     :param seed: the run's seed (the checkpoint must be of this run).
+    :param algo: the run's algorithm (the checkpoint must be of it).
     :param curriculum: the run's curriculum settings, or ``None`` (then the checkpoint must
         have no curriculum state).
     :raises SafeFormatError: a missing or modified file (see
@@ -302,14 +345,9 @@ def read_checkpoint(
         what="checkpoint folder",
     )
     state = read_json(folder / STATE_JSON)
-    _check_state(state, steps, seed, folder / STATE_JSON)
+    _check_state(state, steps, seed, algo, folder / STATE_JSON)
     policy = read_state_dict(folder / POLICY_FILE)
-    optimizer = read_torch(folder / OPTIMIZER_FILE)
-    if not isinstance(optimizer, dict) or set(optimizer) != {"state", "param_groups"}:
-        raise SafeFormatError(
-            f"{folder / OPTIMIZER_FILE}: not an optimizer state_dict (state, param_groups)"
-        )
-    check_finite(optimizer, folder / OPTIMIZER_FILE)
+    optimizer = _read_optimizers(folder / OPTIMIZER_FILE, algo)
     normalizer = ObsNormalizer.from_arrays(
         state.get("normalization"),
         read_arrays(folder / NORM_FILE),
@@ -331,6 +369,27 @@ def read_checkpoint(
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise SafeFormatError(f"{state_file}: invalid curriculum state ({exc!r})") from None
     return SavedCheckpoint(folder, steps, policy, optimizer, normalizer, state, tolerance)
+
+
+def _read_optimizers(path: Path, algo: str) -> dict[str, Any]:
+    """``optimizer.pt``: PPO's one optimizer state_dict, or SAC's and TD3's mapping of them,
+    each checked to be a ``{state, param_groups}`` of finite tensors; by attribute path."""
+    from auvbench.agents.algos import ALGORITHMS
+
+    data = read_torch(path)
+    names = ALGORITHMS[algo].optimizers
+    single = names == (ON_POLICY_OPTIMIZER,)
+    states = {ON_POLICY_OPTIMIZER: data} if single else data
+    if not isinstance(states, dict) or not single and not set(states) <= set(names):
+        raise SafeFormatError(f"{path}: expected a mapping of the optimizers {list(names)}")
+    for name, value in states.items():
+        if not isinstance(value, dict) or set(value) != {"state", "param_groups"}:
+            which = "" if single else f"{name}: "
+            raise SafeFormatError(
+                f"{path}: {which}not an optimizer state_dict (state, param_groups)"
+            )
+    check_finite(data, path)
+    return states
 
 
 def checkpoint_callback_class() -> type:

@@ -1,6 +1,10 @@
-"""PPO settings: one dataclass, loaded from YAML with literal values only and strict validation.
+"""Agent settings: one dataclass per algorithm (PPO, SAC, TD3, RecurrentPPO) over the fields they
+share, loaded from YAML with literal values only and strict validation.
 
-The YAML file (``hyperparams.yaml`` beside this module, shipped as package data) has a
+Each algorithm has its YAML file beside this module, shipped as package data
+(``hyperparams.yaml`` for PPO, ``hyperparams_<algo>.yaml`` for the others;
+:func:`hyperparams_file`).
+A file has a
 ``default`` section, one optional section per task name (``GNRON``, ``UTrap``, ``Clutter``,
 ``Random``) and a ``quick`` section (a small budget for tests and smoke runs). The settings of a
 task are ``default``, then the task's section, then (with ``quick=True``) ``quick``, then explicit
@@ -26,7 +30,7 @@ import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, Union
+from typing import Any, ClassVar, Literal, Union
 
 import yaml
 
@@ -115,44 +119,37 @@ class Curriculum:
         return dataclasses.asdict(self)
 
 
-@dataclass(frozen=True)
-class PPOConfig:
-    """Every setting of a PPO training run (SB3 names where SB3 has one)."""
+#: The learning algorithms, by the name ``--algo`` and the run folders use.
+ALGOS = ("ppo", "sac", "td3", "recurrentppo")
 
-    # --- PPO (stable_baselines3.PPO arguments) ---
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """The settings every algorithm shares: learning rate and discount, the policy network, the
+    observation normalisation and the run's budget and evaluation protocol (the same fields, so
+    algorithms are compared at equal budgets). One subclass per algorithm adds its own (SB3
+    names where SB3 has one); :data:`CONFIGS` maps ``--algo`` names to them."""
+
+    algo: ClassVar[str] = ""
+    """The ``--algo`` name of the subclass."""
+    #: Keys ``net_arch`` must have (actor ``pi`` and critic ``vf`` or ``qf``).
+    NET_KEYS: ClassVar[tuple[str, ...]] = ("pi", "vf")
+    #: Fields passed to the SB3 class as they are.
+    SB3_NAMES: ClassVar[tuple[str, ...]] = ("learning_rate", "gamma")
+    #: Fields that go into ``policy_kwargs`` (besides ``net_arch`` and ``activation``).
+    POLICY_NAMES: ClassVar[tuple[str, ...]] = ()
+
+    # --- common to every algorithm ---
     learning_rate: float | Schedule = 3e-4
     """Adam step size, or a schedule."""
-    n_steps: int = 128
-    """Rollout length per env (the rollout buffer holds ``n_steps * n_envs`` transitions)."""
-    batch_size: int = 256
-    """Minibatch size."""
-    n_epochs: int = 10
-    """Passes over each rollout buffer."""
     gamma: float = 0.99
     """Discount factor."""
-    gae_lambda: float = 0.95
-    """GAE lambda."""
-    clip_range: float | Schedule = 0.2
-    """PPO clipping parameter, or a schedule."""
-    ent_coef: float = 0.0
-    """Entropy bonus coefficient."""
-    vf_coef: float = 0.5
-    """Value loss coefficient."""
-    max_grad_norm: float = 0.5
-    """Gradient clipping norm."""
-    target_kl: float | None = None
-    """Early stop of an update's epochs above this KL divergence (``None``: off)."""
     # --- policy network (MultiInputPolicy) ---
     net_arch: dict[str, list[int]] = field(default_factory=lambda: {"pi": [64, 64], "vf": [64, 64]})
-    """Hidden layer sizes of the actor (``pi``) and critic (``vf``): at most
-    :data:`MAX_NET_LAYERS` layers of at most :data:`MAX_LAYER_UNITS` units."""
+    """Hidden layer sizes of the actor (``pi``) and critic (``vf``, or ``qf`` for SAC and TD3):
+    at most :data:`MAX_NET_LAYERS` layers of at most :data:`MAX_LAYER_UNITS` units."""
     activation: Literal["tanh", "relu", "elu", "leaky_relu"] = "tanh"
     """Activation function of the hidden layers."""
-    log_std_init: float = 0.0
-    """Initial log standard deviation of the Gaussian actions (at most
-    :data:`MAX_ABS_LOG_STD_INIT` in magnitude)."""
-    ortho_init: bool = True
-    """Orthogonal initialisation of the layers (SB3 default)."""
     # --- VecNormalize ---
     norm_obs: bool = True
     """Normalise observations with running statistics."""
@@ -197,6 +194,10 @@ class PPOConfig:
 
     def __post_init__(self) -> None:
         _check_values(self)
+        self._check_algo()
+
+    def _check_algo(self) -> None:
+        """Range checks of the algorithm's own fields (message starts with the field name)."""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON/YAML-ready form (schedules as mappings)."""
@@ -208,35 +209,235 @@ class PPOConfig:
             )
         return out
 
-    def replace(self, **overrides: Any) -> PPOConfig:
+    def replace(self, **overrides: Any) -> Any:
         """A validated copy with ``overrides`` (same checks as the YAML file)."""
-        return from_mapping({**self.to_dict(), **overrides}, where="override")
+        return from_mapping({**self.to_dict(), **overrides}, where="override", algo=self.algo)
 
     def sb3_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of ``stable_baselines3.PPO`` (without policy, env, seed, device)."""
-        names = (
-            "learning_rate",
-            "n_steps",
-            "batch_size",
-            "n_epochs",
-            "gamma",
-            "gae_lambda",
-            "clip_range",
-            "ent_coef",
-            "vf_coef",
-            "max_grad_norm",
-            "target_kl",
-        )
-        return {n: getattr(self, n) for n in names}
+        """Keyword arguments of the SB3 class (without policy, env, seed, device, noise)."""
+        return {n: getattr(self, n) for n in self.SB3_NAMES}
 
     def policy_kwargs(self) -> dict[str, Any]:
         """``policy_kwargs`` in JSON form (activation by name; see :func:`activation_class`)."""
-        return {
+        kwargs: dict[str, Any] = {
             "net_arch": {k: list(v) for k, v in self.net_arch.items()},
             "activation_fn": self.activation,
-            "log_std_init": self.log_std_init,
-            "ortho_init": self.ortho_init,
         }
+        kwargs.update({n: getattr(self, n) for n in self.POLICY_NAMES})
+        return kwargs
+
+
+@dataclass(frozen=True)
+class PPOConfig(AgentConfig):
+    """Every setting of a PPO training run (``stable_baselines3.PPO``)."""
+
+    algo: ClassVar[str] = "ppo"
+    SB3_NAMES: ClassVar[tuple[str, ...]] = (
+        "learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda",
+        "clip_range", "ent_coef", "vf_coef", "max_grad_norm", "target_kl",
+    )  # fmt: skip
+    POLICY_NAMES: ClassVar[tuple[str, ...]] = ("log_std_init", "ortho_init")
+
+    n_steps: int = 128
+    """Rollout length per env (the rollout buffer holds ``n_steps * n_envs`` transitions)."""
+    batch_size: int = 256
+    """Minibatch size."""
+    n_epochs: int = 10
+    """Passes over each rollout buffer."""
+    gae_lambda: float = 0.95
+    """GAE lambda."""
+    clip_range: float | Schedule = 0.2
+    """PPO clipping parameter, or a schedule."""
+    ent_coef: float = 0.0
+    """Entropy bonus coefficient."""
+    vf_coef: float = 0.5
+    """Value loss coefficient."""
+    max_grad_norm: float = 0.5
+    """Gradient clipping norm."""
+    target_kl: float | None = None
+    """Early stop of an update's epochs above this KL divergence (``None``: off)."""
+    log_std_init: float = 0.0
+    """Initial log standard deviation of the Gaussian actions (at most
+    :data:`MAX_ABS_LOG_STD_INIT` in magnitude)."""
+    ortho_init: bool = True
+    """Orthogonal initialisation of the layers (SB3 default)."""
+
+    def _check_algo(self) -> None:
+        for name in ("n_steps", "batch_size", "n_epochs"):
+            _positive(name, getattr(self, name))
+        for name in ("vf_coef", "max_grad_norm"):
+            _positive(name, getattr(self, name))
+        _positive("ent_coef", self.ent_coef, allow_zero=True)
+        _unit_interval("gae_lambda", self.gae_lambda)
+        _positive_or_schedule("clip_range", self.clip_range)
+        if self.target_kl is not None:
+            _positive("target_kl", self.target_kl)
+        if self.n_steps * self.n_envs < 2:
+            raise ConfigError("n_steps: n_steps * n_envs must be > 1 (advantage normalisation)")
+        if self.batch_size > self.n_steps * self.n_envs:
+            raise ConfigError(
+                f"batch_size: {self.batch_size} exceeds the rollout buffer "
+                f"n_steps * n_envs = {self.n_steps * self.n_envs}"
+            )
+        _check_log_std(self.log_std_init)
+
+
+@dataclass(frozen=True)
+class RecurrentPPOConfig(PPOConfig):
+    """PPO with an LSTM in the actor and the critic (``sb3_contrib.RecurrentPPO``,
+    ``MultiInputLstmPolicy``): the policy carries a memory per vehicle, for the partially
+    observed sonar setting (the sonar sees only what is ahead)."""
+
+    algo: ClassVar[str] = "recurrentppo"
+    POLICY_NAMES: ClassVar[tuple[str, ...]] = (
+        "log_std_init", "ortho_init", "lstm_hidden_size", "n_lstm_layers", "shared_lstm",
+        "enable_critic_lstm",
+    )  # fmt: skip
+
+    lstm_hidden_size: int = 64
+    """Units of the LSTM state (at most :data:`MAX_LAYER_UNITS`)."""
+    n_lstm_layers: int = 1
+    """Stacked LSTM layers (at most :data:`MAX_NET_LAYERS`)."""
+    shared_lstm: bool = False
+    """One LSTM for the actor and the critic (then ``enable_critic_lstm`` must be false)."""
+    enable_critic_lstm: bool = True
+    """The critic has its own LSTM."""
+
+    def _check_algo(self) -> None:
+        super()._check_algo()
+        if not 1 <= self.lstm_hidden_size <= MAX_LAYER_UNITS:
+            raise ConfigError(
+                f"lstm_hidden_size: must be in [1, {MAX_LAYER_UNITS}], got {self.lstm_hidden_size}"
+            )
+        if not 1 <= self.n_lstm_layers <= MAX_NET_LAYERS:
+            raise ConfigError(
+                f"n_lstm_layers: must be in [1, {MAX_NET_LAYERS}], got {self.n_lstm_layers}"
+            )
+        if self.shared_lstm and self.enable_critic_lstm:
+            raise ConfigError("shared_lstm: a shared LSTM needs enable_critic_lstm: false")
+
+
+#: Most transitions of a replay buffer (SAC, TD3): about 2 GB of float32 observations.
+MAX_BUFFER_SIZE = 2_000_000
+
+
+@dataclass(frozen=True)
+class OffPolicyConfig(AgentConfig):
+    """The replay-buffer settings SAC and TD3 share (``OffPolicyAlgorithm`` arguments). The
+    replay buffer holds raw observations; ``VecNormalize`` normalises the samples."""
+
+    NET_KEYS: ClassVar[tuple[str, ...]] = ("pi", "qf")
+    net_arch: dict[str, list[int]] = field(
+        default_factory=lambda: {"pi": [256, 256], "qf": [256, 256]}
+    )
+    """Hidden layer sizes of the actor (``pi``) and of each Q-network (``qf``)."""
+    activation: Literal["tanh", "relu", "elu", "leaky_relu"] = "relu"
+    """Activation function of the hidden layers (SB3's default for SAC and TD3)."""
+    buffer_size: int = 200_000
+    """Replay buffer size, transitions (at most :data:`MAX_BUFFER_SIZE`)."""
+    learning_starts: int = 1_000
+    """Steps of random actions before the first update (summed over envs)."""
+    batch_size: int = 256
+    """Minibatch size of each gradient step."""
+    tau: float = 0.005
+    """Soft update coefficient of the target networks, in (0, 1]."""
+    train_freq: int = 1
+    """Update every this many steps per env."""
+    gradient_steps: int = 1
+    """Gradient steps per update."""
+
+    def _check_algo(self) -> None:
+        for name in ("buffer_size", "batch_size", "train_freq", "gradient_steps"):
+            _positive(name, getattr(self, name))
+        _positive("learning_starts", self.learning_starts, allow_zero=True)
+        _unit_interval("tau", self.tau)
+        if self.buffer_size > MAX_BUFFER_SIZE:
+            raise ConfigError(
+                f"buffer_size: at most {MAX_BUFFER_SIZE}, got {self.buffer_size}"
+            )
+
+
+@dataclass(frozen=True)
+class SACConfig(OffPolicyConfig):
+    """Every setting of a SAC training run (``stable_baselines3.SAC``)."""
+
+    algo: ClassVar[str] = "sac"
+    SB3_NAMES: ClassVar[tuple[str, ...]] = (
+        "learning_rate", "gamma", "buffer_size", "learning_starts", "batch_size", "tau",
+        "train_freq", "gradient_steps", "ent_coef", "target_update_interval", "target_entropy",
+    )  # fmt: skip
+    POLICY_NAMES: ClassVar[tuple[str, ...]] = ("log_std_init",)
+
+    ent_coef: float | Literal["auto"] = "auto"
+    """Entropy coefficient, or ``"auto"``: learned, starting at 1."""
+    target_entropy: float | Literal["auto"] = "auto"
+    """Entropy target of the learned coefficient (``"auto"``: minus the action dimension)."""
+    target_update_interval: int = 1
+    """Gradient steps between target-network updates."""
+    log_std_init: float = -3.0
+    """Initial log standard deviation of the actions (SB3's default)."""
+
+    def _check_algo(self) -> None:
+        super()._check_algo()
+        if self.ent_coef != "auto":
+            _positive("ent_coef", self.ent_coef)
+        _positive("target_update_interval", self.target_update_interval)
+        _check_log_std(self.log_std_init)
+
+
+@dataclass(frozen=True)
+class TD3Config(OffPolicyConfig):
+    """Every setting of a TD3 training run (``stable_baselines3.TD3``)."""
+
+    algo: ClassVar[str] = "td3"
+    SB3_NAMES: ClassVar[tuple[str, ...]] = (
+        "learning_rate", "gamma", "buffer_size", "learning_starts", "batch_size", "tau",
+        "train_freq", "gradient_steps", "policy_delay", "target_policy_noise",
+        "target_noise_clip",
+    )  # fmt: skip
+
+    policy_delay: int = 2
+    """Critic updates per actor (and target) update."""
+    target_policy_noise: float = 0.2
+    """Standard deviation of the smoothing noise on target actions."""
+    target_noise_clip: float = 0.5
+    """Clip of the target smoothing noise."""
+    action_noise: float | None = 0.1
+    """Standard deviation of the Gaussian exploration noise on each action (the action space
+    is [-1, 1]); ``None``: none."""
+
+    def _check_algo(self) -> None:
+        super()._check_algo()
+        _positive("policy_delay", self.policy_delay)
+        _positive("target_policy_noise", self.target_policy_noise, allow_zero=True)
+        _positive("target_noise_clip", self.target_noise_clip, allow_zero=True)
+        if self.action_noise is not None:
+            _positive("action_noise", self.action_noise)
+
+
+#: The settings class of each algorithm.
+CONFIGS: dict[str, type[AgentConfig]] = {
+    c.algo: c for c in (PPOConfig, SACConfig, TD3Config, RecurrentPPOConfig)
+}
+
+
+def config_class(algo: str) -> type[AgentConfig]:
+    """The settings class of ``algo`` (one of :data:`ALGOS`).
+
+    :raises ConfigError: an unknown algorithm, naming the valid ones.
+    """
+    if algo not in CONFIGS:
+        raise ConfigError(f"algo: unknown algorithm {algo!r}; valid: {list(ALGOS)}")
+    return CONFIGS[algo]
+
+
+def hyperparams_file(algo: str) -> Path:
+    """The packaged hyperparameter file of ``algo`` (``hyperparams.yaml`` for PPO,
+    ``hyperparams_<algo>.yaml`` for the others)."""
+    config_class(algo)
+    return DEFAULT_HYPERPARAMS if algo == "ppo" else DEFAULT_HYPERPARAMS.with_name(
+        f"hyperparams_{algo}.yaml"
+    )
 
 
 def activation_class(name: str) -> type:
@@ -249,9 +450,12 @@ def activation_class(name: str) -> type:
     return classes[name]
 
 
-def net_arch_problem(net_arch: Any) -> tuple[str, str] | None:
+def net_arch_problem(
+    net_arch: Any, keys: tuple[str, ...] = ("pi", "vf")
+) -> tuple[str, str] | None:
     """What is wrong with an SB3 ``net_arch`` (a list of layer sizes for both the actor and the
-    critic, or ``{"pi": [...], "vf": [...]}``), or ``None`` if it is a bounded one: at most
+    critic, or ``{"pi": [...], "vf": [...]}``; ``keys`` are the valid mapping keys, ``pi`` and
+    ``qf`` for SAC and TD3), or ``None`` if it is a bounded one: at most
     :data:`MAX_NET_LAYERS` layers of 1 to :data:`MAX_LAYER_UNITS` units each.
 
     :return: ``(field, message)``, e.g. ``(".pi[2]", "must be at most 4096 units, got 10000")``;
@@ -259,8 +463,8 @@ def net_arch_problem(net_arch: Any) -> tuple[str, str] | None:
     """
     if isinstance(net_arch, dict):
         for key in net_arch:
-            if key not in ("pi", "vf"):
-                return f" key {key!r}", "unknown key; valid: 'pi', 'vf'"
+            if key not in keys:
+                return f" key {key!r}", "unknown key; valid: " + ", ".join(map(repr, keys))
         branches = [(f".{key}", sizes) for key, sizes in net_arch.items()]
     else:
         branches = [("", net_arch)]
@@ -388,34 +592,43 @@ def _dataclass_from(cls: type, mapping: dict[str, Any], where: str) -> Any:
         raise ConfigError(f"{where}: {exc}") from None
 
 
-def _check_values(cfg: PPOConfig) -> None:
-    """Range checks; the message starts with the field name (the caller prefixes the section)."""
+def _positive(name: str, value: float, allow_zero: bool = False) -> None:
+    if value < 0 or (value == 0 and not allow_zero):
+        raise ConfigError(f"{name}: must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
 
-    def positive(name: str, value: float, allow_zero: bool = False) -> None:
-        if value < 0 or (value == 0 and not allow_zero):
-            raise ConfigError(f"{name}: must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
 
-    for name in ("n_steps", "batch_size", "n_epochs", "n_envs", "total_timesteps"):
-        positive(name, getattr(cfg, name))
+def _unit_interval(name: str, value: float) -> None:
+    if not 0.0 < value <= 1.0:
+        raise ConfigError(f"{name}: must be in (0, 1], got {value!r}")
+
+
+def _positive_or_schedule(name: str, value: float | Schedule) -> None:
+    if isinstance(value, Schedule):
+        _positive(f"{name}.start", value.start)
+        _positive(f"{name}.end", value.end, allow_zero=True)
+    else:
+        _positive(name, value)
+
+
+def _check_log_std(value: float) -> None:
+    if abs(value) > MAX_ABS_LOG_STD_INIT:
+        raise ConfigError(
+            f"log_std_init: must be in [-{MAX_ABS_LOG_STD_INIT:g}, {MAX_ABS_LOG_STD_INIT:g}], "
+            f"got {value!r}"
+        )
+
+
+def _check_values(cfg: AgentConfig) -> None:
+    """Range checks of the common fields; the message starts with the field name (the caller
+    prefixes the section)."""
+    for name in ("n_envs", "total_timesteps"):
+        _positive(name, getattr(cfg, name))
     for name in ("eval_freq", "n_eval_episodes", "checkpoint_freq"):
-        positive(name, getattr(cfg, name), allow_zero=True)
-    for name in ("vf_coef", "max_grad_norm", "clip_obs", "clip_reward"):
-        positive(name, getattr(cfg, name))
-    positive("ent_coef", cfg.ent_coef, allow_zero=True)
-    for name in ("gamma", "gae_lambda"):
-        value = getattr(cfg, name)
-        if not 0.0 < value <= 1.0:
-            raise ConfigError(f"{name}: must be in (0, 1], got {value!r}")
-    for name in ("learning_rate", "clip_range"):
-        value = getattr(cfg, name)
-        ends = (value.start, value.end) if isinstance(value, Schedule) else (value,)
-        if isinstance(value, Schedule):
-            positive(f"{name}.start", value.start)
-            positive(f"{name}.end", value.end, allow_zero=True)
-        else:
-            positive(name, ends[0])
-    if cfg.target_kl is not None:
-        positive("target_kl", cfg.target_kl)
+        _positive(name, getattr(cfg, name), allow_zero=True)
+    for name in ("clip_obs", "clip_reward"):
+        _positive(name, getattr(cfg, name))
+    _unit_interval("gamma", cfg.gamma)
+    _positive_or_schedule("learning_rate", cfg.learning_rate)
     from auvbench.envs.tasks import EVAL_SEEDS, VALIDATION_SEEDS
 
     most = min(len(EVAL_SEEDS), len(VALIDATION_SEEDS))
@@ -428,30 +641,17 @@ def _check_values(cfg: PPOConfig) -> None:
         raise ConfigError(f"select: must be 'final' or 'best', got {cfg.select!r}")
     if cfg.stop_success is not None and not 0.0 < cfg.stop_success <= 1.0:
         raise ConfigError(f"stop_success: must be in (0, 1] or null, got {cfg.stop_success!r}")
-    positive("stop_patience", cfg.stop_patience)
+    _positive("stop_patience", cfg.stop_patience)
     if (cfg.select == "best" or cfg.stop_success is not None) and not (
         cfg.eval_freq > 0 and cfg.n_eval_episodes > 0
     ):
         raise ConfigError("select: 'best' and stop_success need evaluations (eval_freq > 0)")
-    if cfg.n_steps * cfg.n_envs < 2:
-        raise ConfigError("n_steps: n_steps * n_envs must be > 1 (advantage normalisation)")
-    if cfg.batch_size > cfg.n_steps * cfg.n_envs:
-        raise ConfigError(
-            f"batch_size: {cfg.batch_size} exceeds the rollout buffer "
-            f"n_steps * n_envs = {cfg.n_steps * cfg.n_envs}"
-        )
-    if set(cfg.net_arch) != {"pi", "vf"}:
-        raise ConfigError(
-            f"net_arch: needs exactly the keys 'pi' and 'vf', got {list(cfg.net_arch)}"
-        )
-    problem = net_arch_problem(cfg.net_arch)
+    if set(cfg.net_arch) != set(cfg.NET_KEYS):
+        keys = " and ".join(repr(k) for k in cfg.NET_KEYS)
+        raise ConfigError(f"net_arch: needs exactly the keys {keys}, got {list(cfg.net_arch)}")
+    problem = net_arch_problem(cfg.net_arch, cfg.NET_KEYS)
     if problem is not None:
         raise ConfigError(f"net_arch{problem[0]}: {problem[1]}")
-    if abs(cfg.log_std_init) > MAX_ABS_LOG_STD_INIT:
-        raise ConfigError(
-            f"log_std_init: must be in [-{MAX_ABS_LOG_STD_INIT:g}, {MAX_ABS_LOG_STD_INIT:g}], "
-            f"got {cfg.log_std_init!r}"
-        )
     if cfg.norm_obs_keys is not None:
         for i, key in enumerate(cfg.norm_obs_keys):
             if key not in OBS_KEYS:
@@ -462,14 +662,16 @@ def _check_values(cfg: PPOConfig) -> None:
         raise ConfigError("env.randomize: training uses the randomised task form; must be true")
 
 
-def from_mapping(mapping: dict[str, Any], where: str = "config") -> PPOConfig:
-    """A validated :class:`PPOConfig` from a plain mapping (e.g. one YAML section, merged).
+def from_mapping(mapping: dict[str, Any], where: str = "config", algo: str = "ppo") -> Any:
+    """A validated config of ``algo`` (:class:`PPOConfig` by default) from a plain mapping
+    (e.g. one YAML section, merged).
 
     :param mapping: field -> literal value.
     :param where: prefix of error messages (the section name).
+    :param algo: one of :data:`ALGOS`.
     :raises ConfigError: unknown key, wrong type or out-of-range value, naming the field.
     """
-    return _dataclass_from(PPOConfig, mapping, where)
+    return _dataclass_from(config_class(algo), mapping, where)
 
 
 def read_yaml(path: str | Path) -> dict[str, dict[str, Any]]:
@@ -502,17 +704,21 @@ def load_config(
     path: str | Path | None = None,
     quick: bool = False,
     overrides: dict[str, Any] | None = None,
-) -> PPOConfig:
+    algo: str = "ppo",
+) -> Any:
     """The resolved settings of ``task``: ``default`` < task section < ``quick`` < overrides.
 
     :param task: task name (``"UTrap"`` or ``"auvbench/UTrap-v0"``; a name without a section
         gets the defaults).
-    :param path: hyperparameter YAML file (default: the packaged ``hyperparams.yaml``).
+    :param path: hyperparameter YAML file (default: the packaged file of ``algo``,
+        :func:`hyperparams_file`).
     :param quick: apply the ``quick`` section (a small budget).
     :param overrides: field -> value, applied last.
+    :param algo: one of :data:`ALGOS` (the config class, :data:`CONFIGS`).
     :raises ConfigError: an invalid file, section or value (the message names the field).
     """
-    path = DEFAULT_HYPERPARAMS if path is None else Path(path)
+    cls = config_class(algo)
+    path = hyperparams_file(algo) if path is None else Path(path)
     data = read_yaml(path)
     short = task.removeprefix("auvbench/").removesuffix("-v0")
     merged: dict[str, Any] = {}
@@ -523,13 +729,19 @@ def load_config(
     for name, layer in layers:
         # Validate each layer on its own so the message names the section that is wrong.
         for key, value in layer.items():
-            _check_field(key, value, name)
+            check_field(key, value, name, cls)
         merged.update(layer)
-    return from_mapping(merged, where=short)
+    return _dataclass_from(cls, merged, short)
 
 
-def _check_field(key: str, value: Any, where: str) -> None:
-    hints = typing.get_type_hints(PPOConfig)
-    if key not in hints:
-        raise ConfigError(f"{where}.{key}: unknown field; valid: {sorted(hints)}")
+def check_field(key: str, value: Any, where: str, cls: type = PPOConfig) -> None:
+    """Check one ``key: value`` against the fields of the config class ``cls`` (a YAML line or
+    a command-line override).
+
+    :raises ConfigError: an unknown key or a value of the wrong type, naming ``where.key``.
+    """
+    names = {f.name for f in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
+    if key not in names:
+        raise ConfigError(f"{where}.{key}: unknown field; valid: {sorted(names)}")
     _convert(value, hints[key], f"{where}.{key}")

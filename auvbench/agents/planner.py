@@ -1,8 +1,12 @@
-"""A trained PPO agent as a policy of the one rollout (SB3's ``predict``), like the planners."""
+"""A trained agent (PPO, SAC, TD3, RecurrentPPO, or any SB3 model) as a policy of the one rollout
+(SB3's ``predict``), like the planners."""
 
 from __future__ import annotations
 
+import json
 import pickle
+import sys
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -25,19 +29,23 @@ from auvbench.envs.tasks import Scene, Task
 BLOCK_ROWS = 64
 
 
-class PPOPlanner:
-    """A PPO policy that reads only the observation (normalised as in training) and acts.
+class AgentPlanner:
+    """A learned policy that reads only the observation (normalised as in training) and acts:
+    PPO, SAC, TD3 or RecurrentPPO (whose LSTM state is carried per vehicle by the rollout and
+    reset where an episode starts). ``PPOPlanner`` is the same class (its first name).
 
-    Load from a safe agent folder (:mod:`auvbench.agents.safe_io`; nothing is unpickled)::
+    Load from a safe agent folder (:mod:`auvbench.agents.safe_io`; nothing is unpickled; the
+    folder says its algorithm)::
 
-        planner = PPOPlanner("runs/UTrap__ppo__3/agent")
+        planner = AgentPlanner("runs/UTrap__sac__3/agent")
 
     or, for your own runs only, from an SB3 ``.zip`` with its ``VecNormalize`` pickle, which can
     run code when loaded and therefore needs ``trust_pickle=True``::
 
         planner = PPOPlanner("runs/UTrap__ppo__3/model.zip", trust_pickle=True)
 
-    :param model: a safe agent folder (holding ``manifest.json``) or an SB3 ``.zip``.
+    :param model: a safe agent folder (holding ``manifest.json``) or an SB3 ``.zip`` (of PPO,
+        SAC, TD3 or RecurrentPPO: the zip's policy class says which).
     :param trust_pickle: allow unpickling an SB3 zip and a VecNormalize ``.pkl``.
     :param vecnormalize: with a zip: the VecNormalize pickle (default: ``vecnormalize.pkl``
         beside the zip, or for a zip of SB3's ``CheckpointCallback`` its
@@ -53,6 +61,7 @@ class PPOPlanner:
     """
 
     name = "ppo"
+    """The algorithm (``ppo``, ``sac``, ``td3``, ``recurrentppo``, or an SB3 class name)."""
     uses_truth = False
 
     def __init__(
@@ -71,6 +80,7 @@ class PPOPlanner:
                 raise SafeFormatError(f"{path}: no {MANIFEST_FILE}; not a safe agent folder")
             agent = load_safe(path, manifest_sha256)
             self.policy, self.normalizer, self.meta = agent.policy, agent.normalizer, agent.meta
+            self.name = self.meta.get("algo", "ppo")
         elif not path.exists():
             raise FileNotFoundError(f"no agent at {path}")
         elif path.suffix == ".zip":
@@ -80,19 +90,28 @@ class PPOPlanner:
                     "load a safe agent folder instead, or pass trust_pickle=True "
                     "(CLI: --trust-pickle) for a file you made yourself"
                 )
-            self.policy, self.normalizer = _load_trusted_zip(path, vecnormalize)
+            self.name = zip_algo(path)
+            self.policy, self.normalizer = _load_trusted_zip(path, vecnormalize, self.name)
         else:
             raise ValueError(f"{path}: expected a safe agent folder or an SB3 .zip")
         self.policy.set_training_mode(False)
 
     @classmethod
     def from_model(cls, model: Any, vec_normalize: Any = None, deterministic: bool = True) -> Any:
-        """A planner around an in-memory SB3 model (e.g. right after training).
+        """A planner around an in-memory SB3 model (e.g. right after training, or one trained
+        with SB3's own API): the model's policy, acting on raw observations normalised with
+        ``vec_normalize``'s statistics.
 
-        :param model: an SB3 ``PPO``.
+        :param model: an SB3 model (``PPO``, ``SAC``, ``TD3``, ``RecurrentPPO``, ``A2C``, ...).
         :param vec_normalize: its training ``VecNormalize`` (statistics are copied), or ``None``.
         """
+        from auvbench.agents.algos import algo_of
+
         planner = cls.__new__(cls)
+        try:
+            planner.name = algo_of(model)
+        except TypeError:
+            planner.name = type(model).__name__.lower()
         planner.policy = model.policy
         planner.normalizer = (
             None if vec_normalize is None else ObsNormalizer.from_vec_normalize(vec_normalize)
@@ -147,8 +166,11 @@ class PPOPlanner:
         """The policy's actions for raw (un-normalised) observations, in one batched call.
 
         :param observation: the env's Dict observation (batched, or one vehicle's).
-        :param state: the recurrent state (passed through to SB3's ``predict``).
-        :param episode_start: (N,) slots whose episode starts (passed through).
+        :param state: the recurrent state SB3's ``predict`` returned last (RecurrentPPO: the
+            LSTM's ``(h, c)``, each ``(layers, N, hidden)``; ``None`` for the others, and at the
+            first step).
+        :param episode_start: (N,) slots whose episode starts (a recurrent policy resets their
+            state).
         :param deterministic: the mean action (default: the constructor's setting); stochastic
             actions draw from torch's global generator.
         :param truth: ignored (a learned planner reads only the observation).
@@ -160,30 +182,92 @@ class PPOPlanner:
         if single:
             obs = {k: np.asarray(v)[None] for k, v in obs.items()}
         n = len(obs["sonar"])
+        starts = None if episode_start is None else np.asarray(episode_start, dtype=bool)
+        if starts is not None and starts.ndim == 0:
+            starts = starts.reshape(1)
         if not det:  # stochastic draws share torch's generator: no per-vehicle equality to keep
-            action, state = self.policy.predict(obs, state, episode_start, deterministic=False)
+            action, state = self.policy.predict(obs, state, starts, deterministic=False)
             actions = np.asarray(action, dtype=np.float32)
             return (actions[0] if single else actions), state
-        blocks = []
+        blocks, states = [], []
         for lo in range(0, n, BLOCK_ROWS):
-            block = {k: _pad_rows(v[lo : lo + BLOCK_ROWS]) for k, v in obs.items()}
-            action, state = self.policy.predict(block, state, episode_start, deterministic=det)
-            blocks.append(np.asarray(action)[: min(BLOCK_ROWS, n - lo)])
+            rows = slice(lo, lo + BLOCK_ROWS)
+            block = {k: _pad_rows(v[rows]) for k, v in obs.items()}
+            # a recurrent state is per row too (axis 1 of each (layers, N, hidden) array)
+            sub = None if state is None else tuple(_pad_rows(x[:, rows], 1) for x in state)
+            begin = None if starts is None else _pad_rows(starts[rows])
+            action, out = self.policy.predict(block, sub, begin, deterministic=det)
+            k = min(BLOCK_ROWS, n - lo)
+            blocks.append(np.asarray(action)[:k])
+            if out is not None:
+                states.append(tuple(x[:, :k] for x in out))
         actions = np.concatenate(blocks).astype(np.float32)
-        return (actions[0] if single else actions), state
+        new_state = None
+        if states:
+            new_state = tuple(np.concatenate(parts, axis=1) for parts in zip(*states, strict=True))
+        return (actions[0] if single else actions), new_state
 
 
-def _pad_rows(rows: np.ndarray) -> np.ndarray:
-    """``rows`` padded to :data:`BLOCK_ROWS` with copies of its first row."""
-    missing = BLOCK_ROWS - len(rows)
-    return rows if missing == 0 else np.concatenate([rows, np.repeat(rows[:1], missing, 0)])
+#: The algorithm of an SB3 zip, by the module of the policy class it names.
+_ZIP_POLICY_MODULES = {
+    "stable_baselines3.common.policies": "ppo",
+    "stable_baselines3.sac.policies": "sac",
+    "stable_baselines3.td3.policies": "td3",
+    "sb3_contrib.common.recurrent.policies": "recurrentppo",
+}
 
 
-def _load_trusted_zip(path: Path, vecnormalize: str | Path | bool | None) -> tuple[Any, Any]:
-    """Policy and normalisation of an SB3 zip (unpickles; the caller has opted in)."""
-    from stable_baselines3 import PPO
+PPOPlanner = AgentPlanner
 
-    model = PPO.load(path, device="cpu")
+
+def as_policy(obj: Any) -> Any:
+    """``obj`` as a policy of the one rollout: an SB3 model object becomes an
+    :class:`AgentPlanner` around its policy (raw observations normalised with the model's own
+    ``VecNormalize`` if it was trained with one, deterministic actions computed in blocks so
+    that they do not depend on how many vehicles run); anything else (a planner, an object with
+    SB3's ``predict``) is returned as it is."""
+    sb3 = sys.modules.get("stable_baselines3")
+    if sb3 is not None and isinstance(obj, sb3.common.base_class.BaseAlgorithm):
+        return AgentPlanner.from_model(obj, obj.get_vec_normalize_env())
+    return obj
+
+
+def zip_algo(path: str | Path) -> str:
+    """The algorithm of an SB3 zip, read from its ``data`` JSON (the policy class's module;
+    nothing is unpickled here).
+
+    :raises ValueError: not an SB3 zip, or a policy of another algorithm.
+    """
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+        module = data["policy_class"]["__module__"]
+    except (OSError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"{path}: not an SB3 model zip ({exc!r})") from None
+    if module not in _ZIP_POLICY_MODULES:
+        raise ValueError(
+            f"{path}: a policy of {module}; supported: {sorted(_ZIP_POLICY_MODULES.values())}"
+        )
+    return _ZIP_POLICY_MODULES[module]
+
+
+def _pad_rows(rows: np.ndarray, axis: int = 0) -> np.ndarray:
+    """``rows`` padded to :data:`BLOCK_ROWS` along ``axis`` with copies of its first row."""
+    missing = BLOCK_ROWS - rows.shape[axis]
+    if missing == 0:
+        return rows
+    first = np.take(rows, [0], axis=axis)
+    return np.concatenate([rows, np.repeat(first, missing, axis)], axis=axis)
+
+
+def _load_trusted_zip(
+    path: Path, vecnormalize: str | Path | bool | None, algo: str = "ppo"
+) -> tuple[Any, Any]:
+    """Policy and normalisation of an SB3 zip of ``algo`` (unpickles; the caller has opted
+    in)."""
+    from auvbench.agents.algos import model_class
+
+    model = model_class(algo).load(path, device="cpu")
     if vecnormalize is False:
         return model.policy, None
     if vecnormalize is None or vecnormalize is True:

@@ -1,9 +1,10 @@
 """A training run folder: its layout, its record (``run.json``), its status, what a run returns.
 
-One run = one task x one seed, in one folder ``<out>/<task>__ppo__<seed>/`` (:func:`run_dir_for`)::
+One run = one task x one algorithm x one seed, in one folder ``<out>/<task>__<algo>__<seed>/``
+(:func:`run_dir_for`; ``<algo>`` is ``ppo``, ``sac``, ``td3`` or ``recurrentppo``)::
 
-    run.json            the record (the training layout of :mod:`auvbench.records`): resolved
-                        config, exact command, git commit, versions, timings, one entry per
+    run.json            the record (the training layout of :mod:`auvbench.records`): algorithm,
+                        resolved config, exact command, git commit, versions, timings, one entry per
                         resumed session; rewritten as the run goes, ``finished`` at the end
     tb/                 TensorBoard logs (``tensorboard --logdir <run>/tb``)
     monitor/            per-episode training records (SB3 Monitor CSV, with each episode's seed)
@@ -39,7 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from auvbench.agents.checkpoint import latest_checkpoint
-from auvbench.agents.config import PPOConfig
+from auvbench.agents.config import AgentConfig
 from auvbench.agents.curves import rewind_eval_logs
 from auvbench.agents.safe_io import SafeFormatError, read_json
 from auvbench.envs.tasks import Task
@@ -69,23 +70,24 @@ def short_name(task: str | Task) -> str:
     return name.removeprefix("auvbench/").removesuffix("-v0")
 
 
-def run_dir_for(out: str | Path, task_name: str, seed: int) -> Path:
-    """``<out>/<task>__ppo__<seed>`` (the layout of SPEC section 8)."""
-    return Path(out) / f"{task_name}__ppo__{seed}"
+def run_dir_for(out: str | Path, task_name: str, seed: int, algo: str = "ppo") -> Path:
+    """``<out>/<task>__<algo>__<seed>`` (the layout of SPEC section 8)."""
+    return Path(out) / f"{task_name}__{algo}__{seed}"
 
 
 # --------------------------------------------------------------------------- the record
 
 
 def new_run_record(
-    task_name: str, seed: int, cfg: PPOConfig, vec: str, command: Sequence[str]
+    task_name: str, seed: int, cfg: AgentConfig, vec: str, command: Sequence[str]
 ) -> dict[str, Any]:
     """The record of a new run (:func:`~auvbench.records.start_record`: the provenance, and
-    the task, seed, resolved config and env layout), not yet finished."""
+    the task, seed, algorithm, resolved config and env layout), not yet finished."""
     return start_record(
         command,
         task=task_name,
         seed=seed,
+        algo=cfg.algo,
         config=cfg.to_dict(),
         vec=vec,
         resumes=[],
@@ -115,7 +117,7 @@ def record_resume(
     record: dict[str, Any],
     run_dir: Path,
     from_timesteps: int,
-    cfg: PPOConfig,
+    cfg: AgentConfig,
     command: Sequence[str],
 ) -> None:
     """Enter a resumed session in ``record`` (in place): the time of an interrupted previous
@@ -215,10 +217,10 @@ class TrainResult:
     agent_dir: Path
     """The safe agent folder (``run_dir / "agent"``)."""
     model: Any
-    """The trained SB3 ``PPO``."""
+    """The trained SB3 model (``PPO``, ``SAC``, ``TD3`` or ``RecurrentPPO``)."""
     vec_normalize: Any
     """The training ``VecNormalize`` (statistics only; its envs are closed)."""
-    config: PPOConfig
+    config: AgentConfig
     """The resolved settings."""
     num_timesteps: int
     """Training steps done in total."""

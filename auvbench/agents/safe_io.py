@@ -4,7 +4,8 @@ An SB3 ``.zip`` holds cloudpickled objects and ``VecNormalize.save`` writes a pl
 loading a downloaded one can run code. A safe agent folder holds instead::
 
     policy.pt          the policy's state_dict (torch.save; read with torch.load(weights_only=True))
-    agent.json         format version, policy class and kwargs, observation and action spaces,
+    agent.json         format version, algorithm (``ppo`` if absent: the first agents), policy
+                       class and kwargs, observation and action spaces,
                        normalisation settings, training metadata (hyperparameters, task, seed)
     vecnormalize.npz   VecNormalize statistics (obs mean/var/count per key, return mean/var/count);
                        read with numpy.load(allow_pickle=False); absent without normalisation
@@ -51,8 +52,12 @@ POLICY_FILE = "policy.pt"
 AGENT_FILE = "agent.json"
 NORM_FILE = "vecnormalize.npz"
 MANIFEST_FILE = "manifest.json"
-#: ``policy_kwargs`` keys the format can hold (JSON values only).
-POLICY_KWARGS = ("net_arch", "activation_fn", "log_std_init", "ortho_init")
+#: ``policy_kwargs`` keys the format can hold (JSON values only); each algorithm takes those of
+#: its config (``net_arch``, ``activation_fn`` and its ``POLICY_NAMES``).
+POLICY_KWARGS = (
+    "net_arch", "activation_fn", "log_std_init", "ortho_init", "lstm_hidden_size",
+    "n_lstm_layers", "shared_lstm", "enable_critic_lstm",
+)  # fmt: skip
 #: Most parameters of a policy :func:`load_safe` builds (40 MB of float32), counted from the
 #: spaces and ``net_arch`` before anything is allocated (:func:`policy_parameter_count`).
 MAX_POLICY_PARAMETERS = 10_000_000
@@ -595,33 +600,45 @@ def policy_kwargs_to_json(kwargs: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def policy_kwargs_from_json(data: Any, where: str | Path = AGENT_FILE) -> dict[str, Any]:
+def policy_kwargs_from_json(
+    data: Any, where: str | Path = AGENT_FILE, algo: str = "ppo"
+) -> dict[str, Any]:
     """Inverse of :func:`policy_kwargs_to_json`, checked by type and size: ``net_arch`` a list
     of layer sizes or ``{"pi": [...], "vf": [...]}`` of such lists (at most
     :data:`~auvbench.agents.config.MAX_NET_LAYERS` layers of 1 to
     :data:`~auvbench.agents.config.MAX_LAYER_UNITS` units), ``activation_fn`` a known name,
     ``log_std_init`` a finite number of magnitude at most
-    :data:`~auvbench.agents.config.MAX_ABS_LOG_STD_INIT`, ``ortho_init`` a boolean.
+    :data:`~auvbench.agents.config.MAX_ABS_LOG_STD_INIT`, ``ortho_init`` a boolean; for
+    RecurrentPPO ``lstm_hidden_size`` (1 to ``MAX_LAYER_UNITS``), ``n_lstm_layers`` (1 to
+    ``MAX_NET_LAYERS``), ``shared_lstm`` and ``enable_critic_lstm`` booleans. Only the keys of
+    ``algo``'s config are taken, and ``net_arch`` has its keys (``pi``/``vf`` or ``pi``/``qf``).
 
     :param where: the file, for the messages.
+    :param algo: the agent's algorithm.
     :raises SafeFormatError: naming the file and the field.
     """
     from auvbench.agents.config import (
         MAX_ABS_LOG_STD_INIT,
+        MAX_LAYER_UNITS,
+        MAX_NET_LAYERS,
         ConfigError,
         activation_class,
+        config_class,
         net_arch_problem,
     )
 
+    cls = config_class(algo)
+    valid = ("net_arch", "activation_fn", *cls.POLICY_NAMES)
     if not isinstance(data, dict):
         raise SafeFormatError(f"{where}: policy_kwargs: expected a mapping")
     out: dict[str, Any] = {}
+    bounds = {"lstm_hidden_size": MAX_LAYER_UNITS, "n_lstm_layers": MAX_NET_LAYERS}
     for key, value in data.items():
         field = f"{where}: policy_kwargs.{key}"
-        if key not in POLICY_KWARGS:
-            raise SafeFormatError(f"{where}: unknown policy_kwargs key {key!r}")
+        if key not in valid:
+            raise SafeFormatError(f"{where}: unknown policy_kwargs key {key!r} for {algo}")
         if key == "net_arch":
-            problem = net_arch_problem(value)
+            problem = net_arch_problem(value, cls.NET_KEYS)
             if problem is not None:
                 raise SafeFormatError(f"{field}{problem[0]}: {problem[1]}")
             value = {k: list(v) for k, v in value.items()} if isinstance(value, dict) else value
@@ -640,39 +657,29 @@ def policy_kwargs_from_json(data: Any, where: str | Path = AGENT_FILE) -> dict[s
                     f"{MAX_ABS_LOG_STD_INIT:g}], got {value!r}"
                 )
             value = float(value)
-        elif not isinstance(value, bool):  # ortho_init
+        elif key in bounds:
+            integer = isinstance(value, int) and not isinstance(value, bool)
+            if not integer or not 1 <= value <= bounds[key]:
+                raise SafeFormatError(
+                    f"{field}: must be an integer in [1, {bounds[key]}], got {value!r}"
+                )
+        elif not isinstance(value, bool):  # ortho_init, shared_lstm, enable_critic_lstm
             raise SafeFormatError(f"{field}: expected a boolean, got {value!r}")
         out[key] = value
     return out
 
 
 def policy_parameter_count(
-    observation_space: spaces.Dict, action_space: spaces.Box, policy_kwargs: dict[str, Any]
+    observation_space: spaces.Dict,
+    action_space: spaces.Box,
+    policy_kwargs: dict[str, Any],
+    algo: str = "ppo",
 ) -> int:
-    """Parameters of the ``MultiInputActorCriticPolicy`` that these arguments build, counted
-    without building it: flattened ``Box`` features (no parameters), the actor and critic MLPs
-    of ``net_arch`` (SB3's default ``{"pi": [64, 64], "vf": [64, 64]}`` without one; a list is
-    used for both), the Gaussian action head with its state-independent log std, and the value
-    head.
-    """
-    features = sum(math.prod(s.shape) for s in observation_space.spaces.values())
-    net_arch = policy_kwargs.get("net_arch")
-    if net_arch is None:
-        net_arch = {"pi": [64, 64], "vf": [64, 64]}
-    if isinstance(net_arch, dict):
-        pi, vf = net_arch.get("pi", []), net_arch.get("vf", [])
-    else:
-        pi = vf = net_arch
+    """Parameters of the policy that these arguments build for ``algo``, counted without
+    building it (:func:`auvbench.agents.algos.parameter_count`)."""
+    from auvbench.agents.algos import parameter_count
 
-    def mlp(sizes: Sequence[int]) -> tuple[int, int]:
-        count, width = 0, features
-        for size in sizes:
-            count, width = count + width * size + size, size
-        return count, width
-
-    (n_pi, last_pi), (n_vf, last_vf) = mlp(pi), mlp(vf)
-    actions = math.prod(action_space.shape)
-    return n_pi + n_vf + (last_pi * actions + actions) + actions + (last_vf + 1)
+    return parameter_count(algo, observation_space, action_space, policy_kwargs)
 
 
 # --------------------------------------------------------------------------- save / load
@@ -683,7 +690,7 @@ class SafeAgent:
     """What :func:`load_safe` returns."""
 
     policy: Any
-    """The rebuilt ``MultiInputActorCriticPolicy`` (eval mode, CPU)."""
+    """The rebuilt policy (``MultiInputActorCriticPolicy`` for PPO; eval mode, CPU)."""
     normalizer: ObsNormalizer | None
     """Observation normalisation, or ``None``."""
     meta: dict[str, Any]
@@ -696,18 +703,27 @@ def save_safe(
     policy_kwargs: dict[str, Any],
     normalizer: ObsNormalizer | None = None,
     metadata: dict[str, Any] | None = None,
+    algo: str = "ppo",
 ) -> Path:
     """Write a safe agent folder (see the module docstring); the manifest is written last.
 
     :param folder: destination (created; existing files of the format are replaced).
-    :param policy: an SB3 ``MultiInputActorCriticPolicy`` (e.g. ``model.policy``).
+    :param policy: the SB3 policy of a model of ``algo`` (``model.policy``).
     :param policy_kwargs: the policy's ``policy_kwargs`` (SB3 or JSON form).
     :param normalizer: the training ``VecNormalize`` statistics, or ``None``.
     :param metadata: JSON data stored under ``"training"`` (hyperparameters, task, seed, ...).
+    :param algo: the algorithm (one of :data:`~auvbench.agents.config.ALGOS`).
     :return: the folder.
     """
     import torch
 
+    from auvbench.agents.algos import policy_class
+
+    expected = policy_class(algo)
+    if not isinstance(policy, expected):
+        raise SafeFormatError(
+            f"a {algo} agent has a {expected.__name__}, got a {type(policy).__name__}"
+        )
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     (folder / MANIFEST_FILE).unlink(missing_ok=True)
@@ -716,6 +732,7 @@ def save_safe(
     agent = {
         "format": FORMAT,
         "version": VERSION,
+        "algo": algo,
         "policy_class": type(policy).__name__,
         "policy_kwargs": policy_kwargs_to_json(policy_kwargs),
         "observation_space": space_to_json(policy.observation_space),
@@ -753,7 +770,8 @@ def load_safe(folder: str | Path, manifest_sha256: str | None = None) -> SafeAge
     :raises SafeFormatError: see :func:`verify`; also contents out of bounds, non-finite or
         inconsistent (naming the file and the field).
     """
-    from stable_baselines3.common.policies import MultiInputActorCriticPolicy
+    from auvbench.agents.algos import policy_class
+    from auvbench.agents.config import ALGOS
 
     folder = Path(folder)
     manifest = verify(folder, manifest_sha256)
@@ -761,7 +779,11 @@ def load_safe(folder: str | Path, manifest_sha256: str | None = None) -> SafeAge
     meta = read_json(agent_path)
     if meta.get("format") != FORMAT or meta.get("version") != VERSION:
         raise SafeFormatError(f"{agent_path}: not an {FORMAT} v{VERSION} description")
-    if meta.get("policy_class") != MultiInputActorCriticPolicy.__name__:
+    algo = meta.get("algo", "ppo")
+    if algo not in ALGOS:
+        raise SafeFormatError(f"{agent_path}: algo: unknown {algo!r}; valid: {list(ALGOS)}")
+    cls = policy_class(algo)
+    if meta.get("policy_class") != cls.__name__:
         raise SafeFormatError(
             f"{agent_path}: unsupported policy class {meta.get('policy_class')!r}"
         )
@@ -774,8 +796,8 @@ def load_safe(folder: str | Path, manifest_sha256: str | None = None) -> SafeAge
     act_space = space_from_json(meta["action_space"], f"{agent_path}: action_space")
     if not isinstance(act_space, spaces.Box) or len(act_space.shape) != 1:
         raise SafeFormatError(f"{agent_path}: action_space: expected a one-dimensional Box")
-    kwargs = policy_kwargs_from_json(meta["policy_kwargs"], agent_path)
-    n_parameters = policy_parameter_count(obs_space, act_space, kwargs)
+    kwargs = policy_kwargs_from_json(meta["policy_kwargs"], agent_path, algo)
+    n_parameters = policy_parameter_count(obs_space, act_space, kwargs, algo)
     if n_parameters > MAX_POLICY_PARAMETERS:
         raise SafeFormatError(
             f"{agent_path}: policy_kwargs.net_arch: the policy would have {n_parameters} "
@@ -783,7 +805,7 @@ def load_safe(folder: str | Path, manifest_sha256: str | None = None) -> SafeAge
         )
     state = read_state_dict(folder / POLICY_FILE)
     try:
-        policy = MultiInputActorCriticPolicy(obs_space, act_space, lambda _: 0.0, **kwargs)
+        policy = cls(obs_space, act_space, lambda _: 0.0, **kwargs)
     except (TypeError, ValueError, RuntimeError) as exc:
         raise SafeFormatError(f"{agent_path}: invalid agent description ({exc!r})") from None
     try:

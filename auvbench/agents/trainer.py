@@ -1,4 +1,7 @@
-"""One PPO training run on the randomised form of a task, stage by stage (:class:`Trainer`).
+"""One training run (PPO, SAC, TD3 or RecurrentPPO) on the randomised form of a task, stage by
+stage (:class:`Trainer`). What differs between the algorithms is in :mod:`auvbench.agents.algos`
+and the config classes; everything here is the same for all, so they train on the same episodes
+with the same budget, evaluations, checkpoint choice and early stop.
 
 The run folder and its record are :mod:`auvbench.agents.run_folder`; the public entry point is
 :func:`auvbench.agents.train` (:mod:`auvbench.agents.training`).
@@ -38,15 +41,15 @@ import math
 import shutil
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import torch
-from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.utils import set_random_seed
 
+from auvbench.agents.algos import build_model
 from auvbench.agents.callbacks import CurriculumCallback, SeededEvalCallback
 from auvbench.agents.checkpoint import (
     Checkpoint,
@@ -57,13 +60,7 @@ from auvbench.agents.checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
-from auvbench.agents.config import (
-    ConfigError,
-    PPOConfig,
-    activation_class,
-    from_mapping,
-    load_config,
-)
+from auvbench.agents.config import AgentConfig, ConfigError, from_mapping, load_config
 from auvbench.agents.curriculum import ToleranceCurriculum
 from auvbench.agents.curves import CURVE_FILE
 from auvbench.agents.run_folder import (
@@ -97,17 +94,17 @@ from auvbench.records import atomic_folder, finish_record, git_commit, versions
 
 def make_model(
     venv: Any,
-    cfg: PPOConfig,
+    cfg: AgentConfig,
     seed: int,
     tensorboard_log: str | None = None,
     verbose: int = 0,
     checkpoint: SavedCheckpoint | None = None,
 ) -> Any:
-    """The PPO model of a run, built as a fresh run builds it (``MultiInputPolicy``, CPU, seeded
-    with ``seed``); with ``checkpoint`` (a resume), its state loaded into the model and into
-    ``venv``. SB3's ``PPO.load`` also builds the model and seeds it (``_setup_model``) before
-    loading the state dicts, so the resumed model and its random streams are those ``PPO.load``
-    gave.
+    """The SB3 model of a run (``cfg.algo``), built as a fresh run builds it
+    (:func:`~auvbench.agents.algos.build_model`: CPU, seeded with ``seed``); with ``checkpoint``
+    (a resume), its state loaded into the model and into ``venv``. SB3's ``PPO.load`` (and
+    ``SAC.load``, ...) also builds the model and seeds it (``_setup_model``) before loading the
+    state dicts, so the resumed model and its random streams are those ``load`` gave.
 
     :param venv: the training ``VecNormalize`` (new: its statistics come from ``checkpoint``).
     :param cfg: the run's settings.
@@ -117,24 +114,13 @@ def make_model(
     :param checkpoint: what :func:`~auvbench.agents.checkpoint.read_checkpoint` returned.
     :raises SafeFormatError: the checkpoint does not fit the run (naming the file).
     """
-    policy_kwargs = cfg.policy_kwargs()
-    policy_kwargs["activation_fn"] = activation_class(cfg.activation)
-    model = PPO(
-        "MultiInputPolicy",
-        venv,
-        policy_kwargs=policy_kwargs,
-        seed=seed,
-        device="cpu",
-        tensorboard_log=tensorboard_log,
-        verbose=verbose,
-        **cfg.sb3_kwargs(),
-    )
+    model = build_model(venv, cfg, seed, tensorboard_log, verbose)
     if checkpoint is not None:
         checkpoint.restore(model, venv)
     return model
 
 
-def resume_point(run_dir: Path, cfg: PPOConfig) -> Checkpoint:
+def resume_point(run_dir: Path, cfg: AgentConfig) -> Checkpoint:
     """The checkpoint a resume of ``run_dir`` continues from (its newest complete one).
 
     :raises SafeFormatError: the run has only SB3 pickle checkpoints (never loaded).
@@ -173,8 +159,11 @@ class Trainer:
     :param command: the command line of this session.
     :param checkpoint: the checkpoint to resume from, or ``None`` (a new run).
     :param vec: the training ``VecEnv`` layout (see :func:`~auvbench.agents.venvs.make_train_venv`).
-    :param verbose: SB3 verbosity.
+    :param verbose: SB3 verbosity (0: none of SB3's tables and messages).
     :param progress_bar: SB3's progress bar (default: only when stderr is a terminal).
+    :param tensorboard_log: TensorBoard folder (default ``<run>/tb``).
+    :param log: called with one line per evaluation and one when training ends (why it
+        stopped), or ``None``.
     :raises ConfigError: invalid env overrides, or a curriculum that does not end at the task's
         goal tolerance.
     """
@@ -183,7 +172,7 @@ class Trainer:
         self,
         task: str | Task,
         seed: int,
-        cfg: PPOConfig,
+        cfg: AgentConfig,
         run_dir: Path,
         record: dict[str, Any],
         *,
@@ -192,8 +181,12 @@ class Trainer:
         vec: str = "dummy",
         verbose: int = 1,
         progress_bar: bool | None = None,
+        tensorboard_log: str | Path | None = None,
+        log: Callable[[str], None] | None = None,
     ) -> None:
         self.task_name = short_name(task)
+        self.tensorboard_log = str(run_dir / TB_DIR if tensorboard_log is None else tensorboard_log)
+        self.log = log
         self.seed, self.cfg, self.run_dir, self.record = seed, cfg, run_dir, record
         self.command, self.checkpoint = list(command), checkpoint
         self.vec, self.verbose = vec, verbose
@@ -224,33 +217,37 @@ class Trainer:
         *,
         out: str | Path,
         command: Sequence[str],
-        config: PPOConfig | None = None,
+        config: AgentConfig | None = None,
         timesteps: int | None = None,
         quick: bool = False,
         hyperparams: str | Path | None = None,
-        vec: str = "dummy",
-        verbose: int = 1,
-        progress_bar: bool | None = None,
+        algo: str = "ppo",
+        params: dict[str, Any] | None = None,
+        **session: Any,
     ) -> Trainer:
-        """A new run in ``<out>/<task>__ppo__<seed>`` (the arguments of
-        :func:`~auvbench.agents.training.train` and of the class).
+        """A new run in ``<out>/<task>__<algo>__<seed>`` (the arguments of
+        :func:`~auvbench.agents.training.train`; ``session``: the class's keyword arguments).
 
         :raises FileExistsError: the run folder already holds a run.
+        :raises ConfigError: ``config`` of another algorithm than ``algo``, or invalid
+            ``params`` (naming the key).
         """
         name = short_name(task)
-        run_dir = run_dir_for(out, name, seed)
+        if config is not None and config.algo != algo:
+            raise ConfigError(f"algo: {algo!r}, but the config is a {type(config).__name__}")
+        run_dir = run_dir_for(out, name, seed, algo)
         if (run_dir / RUN_FILE).exists():
             raise FileExistsError(f"{run_dir} already holds a run; resume it or choose another out")
+        overrides = dict(params or {})
+        if timesteps is not None:
+            overrides["total_timesteps"] = timesteps
         if config is None:
-            overrides = {} if timesteps is None else {"total_timesteps": timesteps}
-            cfg = load_config(name, hyperparams, quick=quick, overrides=overrides)
+            cfg = load_config(name, hyperparams, quick=quick, overrides=overrides, algo=algo)
         else:
-            cfg = config if timesteps is None else config.replace(total_timesteps=timesteps)
-        record = new_run_record(name, seed, cfg, vec, command)
-        return cls(
-            task, seed, cfg, run_dir, record, command=command, vec=vec, verbose=verbose,
-            progress_bar=progress_bar,
-        )  # fmt: skip
+            cfg = config.replace(**overrides) if overrides else config
+        session.setdefault("vec", "dummy")
+        record = new_run_record(name, seed, cfg, session["vec"], command)
+        return cls(task, seed, cfg, run_dir, record, command=command, **session)
 
     @classmethod
     def resume(
@@ -261,32 +258,35 @@ class Trainer:
         out: str | Path,
         command: Sequence[str],
         timesteps: int | None = None,
-        vec: str = "dummy",
-        verbose: int = 1,
-        progress_bar: bool | None = None,
+        algo: str = "ppo",
+        **session: Any,
     ) -> Trainer:
-        """The run in ``<out>/<task>__ppo__<seed>``, continued from its newest checkpoint with
-        its saved config (``timesteps`` may raise the total); every file of the checkpoint is
-        checked (and nothing unpickled) before an env or a model is built.
+        """The run in ``<out>/<task>__<algo>__<seed>``, continued from its newest checkpoint
+        with its saved config (``timesteps`` may raise the total); every file of the checkpoint
+        is checked (and nothing unpickled) before an env or a model is built. ``session``: the
+        class's keyword arguments.
 
         :raises FileNotFoundError: nothing to resume.
         :raises SafeFormatError: the record or the checkpoint is refused (see
             :func:`~auvbench.agents.checkpoint.read_checkpoint`, :func:`resume_point`).
         :raises ValueError: nothing left to train.
         """
-        run_dir = run_dir_for(out, short_name(task), seed)
+        run_dir = run_dir_for(out, short_name(task), seed, algo)
         run_file = run_dir / RUN_FILE
         if not run_file.is_file():
             raise FileNotFoundError(f"nothing to resume: {run_file} does not exist")
         record = read_run_record(run_dir)
-        cfg = from_mapping(record.get("config"), where=f"{run_file}: config")
+        if record.get("algo", "ppo") != algo:
+            raise SafeFormatError(f"{run_file}: algo: {record.get('algo')!r}, expected {algo!r}")
+        cfg = from_mapping(record.get("config"), where=f"{run_file}: config", algo=algo)
         if timesteps is not None:
             cfg = cfg.replace(total_timesteps=timesteps)
-        checkpoint = read_checkpoint(resume_point(run_dir, cfg).folder, seed, cfg.curriculum)
-        return cls(
-            task, seed, cfg, run_dir, record, command=command, checkpoint=checkpoint, vec=vec,
-            verbose=verbose, progress_bar=progress_bar,
-        )  # fmt: skip
+        checkpoint = read_checkpoint(
+            resume_point(run_dir, cfg).folder, seed, cfg.curriculum, algo
+        )
+        session.setdefault("vec", record.get("vec", "dummy"))
+        return cls(task, seed, cfg, run_dir, record, command=command, checkpoint=checkpoint,
+                   **session)  # fmt: skip
 
     def _curriculum(self) -> ToleranceCurriculum | None:
         spec = self.cfg.curriculum
@@ -337,7 +337,7 @@ class Trainer:
     def build_model(self) -> None:
         """The PPO model (a resume's state loaded into it) and the callbacks of ``learn``."""
         self.model = make_model(
-            self.venv, self.cfg, self.seed, str(self.run_dir / TB_DIR), self.verbose,
+            self.venv, self.cfg, self.seed, self.tensorboard_log, self.verbose,
             self.checkpoint,
         )  # fmt: skip
         callbacks: list[BaseCallback] = []
@@ -380,6 +380,7 @@ class Trainer:
             log_path=str(run_dir / VALIDATION_DIR),
             log_prefix="validation",
             on_new_best=self.save_best if cfg.select == "best" else None,
+            on_row=self.report,
             best_score=None if best is None else best[1],
             stop_success=cfg.stop_success,
             stop_patience=cfg.stop_patience,
@@ -402,7 +403,7 @@ class Trainer:
             total_timesteps=self.cfg.total_timesteps - self.start_steps,
             callback=CallbackList(self.callbacks),
             progress_bar=self.progress_bar,
-            tb_log_name="PPO",
+            tb_log_name=self.cfg.algo.upper(),
             reset_num_timesteps=self.checkpoint is None,
         )
         self.seconds = time.perf_counter() - self.learn_start
@@ -452,6 +453,8 @@ class Trainer:
             curriculum=None if self.curriculum is None else self.curriculum.state(),
         )
         write_run_record(self.run_dir, self.record)
+        if self.log is not None:
+            self.log(self.end_line())
         return TrainResult(
             run_dir=self.run_dir,
             agent_dir=self.run_dir / AGENT_DIR,
@@ -464,6 +467,40 @@ class Trainer:
             eval_curve=[] if self.eval_cb is None else list(self.eval_cb.rows),
             validation_curve=[] if self.val_cb is None else list(self.val_cb.rows),
         )
+
+    # ----------------------------------------------------------------------- console
+
+    def report(self, row: dict[str, Any]) -> None:
+        """One line per evaluation (called by the validation callback with its row): steps,
+        success on the evaluation and validation seeds, the best validation so far, the
+        training goal tolerance and the throughput so far."""
+        if self.log is None:
+            return
+        steps = row["timesteps"]
+        done = steps - self.start_steps
+        rate = done / max(time.perf_counter() - self.learn_start, 1e-9)
+        learning = "" if self.eval_cb is None or not self.eval_cb.rows else (
+            f"eval {self.eval_cb.rows[-1]['success_rate']:4.0%}  "
+        )  # fmt: skip
+        best = "" if self.val_cb is None or self.val_cb.best_score is None else (
+            f" (best {self.val_cb.best_score[0]:.0%})"
+        )  # fmt: skip
+        self.log(
+            f"{self.cfg.algo} {self.task_name} seed {self.seed}: {steps:>9,d} steps  {learning}"
+            f"validation {row['success_rate']:4.0%}{best}  training tolerance "
+            f"{row['train_goal_tolerance']:g} m  {rate:,.0f} steps/s"
+        )
+
+    def end_line(self) -> str:
+        """Why training ended, in one line (an early stop names its rule)."""
+        cfg, steps = self.cfg, self.final_steps
+        if self.val_cb is not None and self.val_cb.stopped_early:
+            return (
+                f"stopped early at {steps:,d} of {cfg.total_timesteps:,d} steps: validation "
+                f"success >= {cfg.stop_success:.0%} in {cfg.stop_patience} evaluations in a row "
+                "(stop_success, stop_patience)"
+            )
+        return f"trained the full budget: {steps:,d} steps (total_timesteps)"
 
     # ----------------------------------------------------------------------- agents
 
@@ -483,12 +520,14 @@ class Trainer:
             self.cfg.policy_kwargs(),
             ObsNormalizer.from_vec_normalize(self.venv),
             metadata=self._agent_metadata(steps, seconds),
+            algo=self.cfg.algo,
         )
 
     def _agent_metadata(self, steps: int, seconds: float) -> dict[str, Any]:
         """The ``training`` block of a saved agent (``seconds``: of this session)."""
         return {
             "task": self.task_name,
+            "algo": self.cfg.algo,
             "seed": self.seed,
             "timesteps": steps,
             "seconds": round(seconds + self.seconds_before, 2),

@@ -20,7 +20,7 @@ import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor, VecNormalize
 
-from auvbench.agents.config import ConfigError, PPOConfig
+from auvbench.agents.config import AgentConfig, ConfigError
 from auvbench.agents.curriculum import GoalTolerance
 from auvbench.agents.sb3_vec_env import AUVSB3VecEnv
 from auvbench.agents.seeding import EvalSeeds, NativeTrainSeeds, TrainSeeds
@@ -45,7 +45,7 @@ def env_overrides(env: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def build_task(task: str | Task, cfg: PPOConfig) -> Task:
+def build_task(task: str | Task, cfg: AgentConfig) -> Task:
     """The training task: ``task`` with the config's ``env`` overrides, in the randomised form.
 
     :raises ConfigError: an unknown or invalid override (naming it), or a non-randomised task.
@@ -82,7 +82,7 @@ def make_eval_env(task: Task, seeds: Sequence[int], monitor: bool = True) -> gym
     return Monitor(env) if monitor else env
 
 
-def vec_normalize(venv: Any, cfg: PPOConfig, training: bool) -> Any:
+def vec_normalize(venv: Any, cfg: AgentConfig, training: bool) -> Any:
     """``venv`` normalised as the config says (``training=False``: statistics frozen, rewards
     not normalised; an evaluation env gets its statistics from training)."""
     return VecNormalize(
@@ -99,7 +99,7 @@ def vec_normalize(venv: Any, cfg: PPOConfig, training: bool) -> Any:
 
 def make_train_venv(
     task: Task,
-    cfg: PPOConfig,
+    cfg: AgentConfig,
     seed: int,
     vec: str = "dummy",
     salt: int = 0,
@@ -148,7 +148,7 @@ def eval_seed_chunks(seeds: Sequence[int], n_envs: int) -> list[tuple[int, ...]]
 
 
 def make_eval_venv(
-    task: Task, cfg: PPOConfig, vec: str = "dummy", seeds: Sequence[int] = VALIDATION_SEEDS
+    task: Task, cfg: AgentConfig, vec: str = "dummy", seeds: Sequence[int] = VALIDATION_SEEDS
 ) -> Any:
     """An evaluation ``VecEnv`` over ``seeds[:n_eval_episodes]``: up to
     :data:`MAX_EVAL_ENVS` envs, each running its share of the seeds in order (so the episodes do

@@ -135,8 +135,10 @@ def test_checkpoint_holds_what_the_sb3_zip_holds(run) -> None:
     saved = read_checkpoint(run_dir / "checkpoints" / "512", SEED)
     model = PPO.load(sb3 / "ppo_512_steps.zip", device="cpu")
     assert _equal_state(saved.policy, model.policy.state_dict())
-    assert _equal_optimizer(saved.optimizer, model.policy.optimizer.state_dict())
-    assert saved.optimizer["state"][0]["exp_avg"].abs().sum() > 0  # one update was made
+    assert list(saved.optimizer) == ["policy.optimizer"]  # PPO's one optimizer
+    optimizer = saved.optimizer["policy.optimizer"]
+    assert _equal_optimizer(optimizer, model.policy.optimizer.state_dict())
+    assert optimizer["state"][0]["exp_avg"].abs().sum() > 0  # one update was made
     state = saved.state
     assert state["num_timesteps"] == model.num_timesteps == 512
     assert (state["n_updates"], state["episode_num"]) == (model._n_updates, model._episode_num)
@@ -593,7 +595,8 @@ def test_nothing_in_the_package_unpickles_without_the_trust_flag() -> None:
 
     root = Path(auvbench.__file__).parent
     risky = re.compile(
-        r"pickle\.loads?\(|\bPPO\.load\(|VecNormalize\.load\(|load_from_zip_file|"
+        r"pickle\.loads?\(|\b(PPO|SAC|TD3|RecurrentPPO|A2C|DQN)\.load\(|model_class\(.*\)\.load\(|"
+        r"VecNormalize\.load\(|load_from_zip_file|"
         r"allow_pickle=True|weights_only=False|joblib\.load|torch\.load\("
     )
     found = []
@@ -604,7 +607,7 @@ def test_nothing_in_the_package_unpickles_without_the_trust_flag() -> None:
                 found.append(f"{path.relative_to(root)}:{number}")
     tree = ast.parse((root / "agents" / "planner.py").read_text())
     (trusted,) = [n for n in ast.walk(tree) if getattr(n, "name", None) == "_load_trusted_zip"]
-    assert len(found) == 2  # PPO.load and pickle.load
+    assert len(found) == 2  # model_class(algo).load (SB3's PPO.load, ...) and pickle.load
     for where in found:
         name, number = where.rsplit(":", 1)
         assert name == "agents/planner.py" and trusted.lineno <= int(number) <= trusted.end_lineno

@@ -1,0 +1,63 @@
+# SAC hyperparameters per task (auvbench.agents.config.SACConfig; literal values only).
+# Layers: default < task section < quick (with --quick) < command-line overrides (-params).
+# Step counts are totals over all envs; callback frequencies are divided by n_envs for SB3.
+# The budget and evaluation block (total_timesteps .. curriculum) is the same in every
+# algorithm's file, so algorithms are compared at equal env-step budgets
+# (tests/agents/test_algos.py checks it).
+
+default:
+  learning_rate: 3.0e-4     # SB3 / rl-zoo default for SAC; constant (a replay method sees old
+                            # data again, so a decaying rate mostly slows the late phase)
+  gamma: 0.995              # ~200-step horizon: a GNRON episode is ~210 steps (21 s)
+  buffer_size: 300000       # 300k transitions (~0.6 GB of float32 observations and next
+                            # observations): the last ~1,400 episodes
+  learning_starts: 2000     # random actions first, to fill the buffer with varied approaches
+  batch_size: 256
+  tau: 0.005                # target networks: Polyak averaging (SB3 default)
+  train_freq: 1             # one update per vector step ...
+  gradient_steps: 1         # ... of one gradient step: 1 step per n_envs transitions (a
+                            # throughput compromise on one core; see the README's performance)
+  ent_coef: auto            # learned entropy coefficient, starting at 1 (SB3 default)
+  target_entropy: auto      # -dim(action) = -2
+  target_update_interval: 1
+  net_arch: {pi: [256, 256], qf: [256, 256]}  # SB3's SAC default
+  activation: relu
+  log_std_init: -3.0        # SB3 default; the entropy term widens it early on
+  norm_obs: true
+  norm_obs_keys: [goal, current, attitude]   # as PPO: the sonar is already in [0, 1]
+  norm_reward: false        # the critic learns returns directly; scaling them by a running std
+                            # that drifts makes the replayed targets inconsistent
+  clip_obs: 10.0
+  clip_reward: 10.0
+  n_envs: 4                 # the native batched env; fewer envs than PPO: each vector step
+                            # pays one gradient step, and 4 envs keep ~4 transitions per step
+  # --- budget and evaluation protocol: identical for every algorithm ---
+  total_timesteps: 1000000
+  eval_freq: 20000
+  n_eval_episodes: 20
+  select: best
+  stop_success: 1.0
+  stop_patience: 2
+  checkpoint_freq: 50000
+  env: {}
+  curriculum: {start: 1.5, end: 0.02, factor: 0.7, promote_at: 0.8, window: 50}
+
+GNRON: {}
+
+UTrap: {}
+
+Clutter: {}
+
+Random: {}
+
+# A small budget that finishes in well under a minute (tests, smoke runs, `--quick`).
+quick:
+  n_envs: 2
+  total_timesteps: 1024
+  eval_freq: 512
+  n_eval_episodes: 2
+  checkpoint_freq: 512
+  select: final
+  stop_success: null
+  learning_starts: 256
+  buffer_size: 4096
