@@ -626,7 +626,7 @@ def predict_path(
     out: FloatArray,
     n_steps: int,
     step: float,
-    judge: bool,
+    judge: int,
     goal: FloatArray,
     spheres: FloatArray,
     box_c: FloatArray,
@@ -655,8 +655,9 @@ def predict_path(
     within it (the same bound from point k: consecutive points lie ``step`` apart).
 
     :param out: (n_steps + 1, 3), ``out[0]`` the start X.
-    :param judge: also return H judged over the path (:func:`cycle_force` of each pair of
-        consecutive forces, smallest over the path).
+    :param judge: also return H judged over the path's first ``judge`` points (0: none;
+        :func:`cycle_force` of each pair of consecutive forces, smallest over them; at one
+        point, ``|F(X)|``).
     :return: ``(number of points written, reached the goal, H or inf)``.
     """
     first_s = np.empty(spheres.shape[0], dtype=np.int64)
@@ -733,7 +734,7 @@ def predict_path(
                     fx, fy, fz, goal_pull = fx + ax, fy + ay, fz + az, goal_pull + cg
             fx, fy, fz = fx + goal_pull * nx, fy + goal_pull * ny, fz + goal_pull * nz
         fn = math.sqrt(fx * fx + fy * fy + fz * fz)
-        if judge:
+        if k < judge:
             hk = fn if k == 0 else cycle_force(qx, qy, qz, fx, fy, fz)
             h = min(h, hk)
             qx, qy, qz = fx, fy, fz
@@ -889,14 +890,14 @@ def plan_slots(
         path[0, 0], path[0, 1], path[0, 2] = x[0], x[1], x[2]
         if rotation:
             n, _, h = predict_path(
-                path, n_judge, s[_STEP], True, goal, sp, bc, br, bh, gr,
+                path, max(n_look, n_judge), s[_STEP], n_judge, goal, sp, bc, br, bh, gr,
                 model, s[_L1], s[_L2], s[_A], use_m, s[_UREP], 1.0, 0.0,
             )  # fmt: skip
             att = 0.0 if math.isinf(h) else attenuation(h, s[_M])
             b[i] = max(att, b[i] * s[_HOLD])
         else:
             n, _, h = predict_path(
-                path, n_look, s[_STEP], False, goal, sp, bc, br, bh, gr,
+                path, n_look, s[_STEP], 0, goal, sp, bc, br, bh, gr,
                 model, s[_L1], s[_L2], s[_A], use_m, s[_UREP], 1.0, 0.0,
             )  # fmt: skip
         angle = b[i] * theta[i]
@@ -904,7 +905,7 @@ def plan_slots(
             path = turns[i]
             path[0, 0], path[0, 1], path[0, 2] = x[0], x[1], x[2]
             n, _, _ = predict_path(
-                path, n_look, s[_STEP], False, goal, sp, bc, br, bh, gr,
+                path, n_look, s[_STEP], 0, goal, sp, bc, br, bh, gr,
                 model, s[_L1], s[_L2], s[_A], use_m, s[_UREP], math.cos(angle), math.sin(angle),
             )  # fmt: skip
         tx, ty, tz = path_point(path, n, s[_LOOK])
@@ -963,6 +964,9 @@ class PotentialFieldPlanner(Planner):
     :param distance_factor: MPF only: multiply the attraction by M(X) (eq. 15-16).
     :param velocity_synthesis: turn the desired ground direction into a water heading with
         eq. (6)-(7); without it the vehicle heads along the desired direction and drifts.
+    :param paper_b: MPF with rotation only: the paper's memoryless ``B(X) = exp(-H(X)^m)`` as
+        printed (eq. 13, H the force magnitude at X alone; no look-ahead, no hold), instead of
+        the discrete-time B (judged on the predicted path and held; module docstring).
     :param params: :class:`FieldParams` fields overriding the task's own values
         (``task.planner_params``, the paper's table for the paper tasks:
         :data:`PAPER_PARAMS`); an unknown name raises ``TypeError``.
@@ -987,6 +991,7 @@ class PotentialFieldPlanner(Planner):
         rotation: bool = True,
         distance_factor: bool = True,
         velocity_synthesis: bool = True,
+        paper_b: bool = False,
         **params: Any,
     ) -> None:
         if model not in MODELS:
@@ -999,6 +1004,7 @@ class PotentialFieldPlanner(Planner):
         self.rotation = bool(rotation) and model == "mpf"
         self.distance_factor = bool(distance_factor)
         self.velocity_synthesis = bool(velocity_synthesis)
+        self.paper_b = bool(paper_b) and self.rotation
         self.overrides = dict(params)
         self.params: FieldParams | None = None
         self.theta = 0.0
@@ -1014,6 +1020,8 @@ class PotentialFieldPlanner(Planner):
         flags = []
         if self.model == "mpf":
             flags += [f"rotation={self.rotation}", f"distance_factor={self.distance_factor}"]
+            if self.paper_b:
+                flags.append("paper_b=True")
         flags += [f"velocity_synthesis={self.velocity_synthesis}", f"obstacles={self.obstacles!r}"]
         extra = "".join(f", {k}={v!r}" for k, v in self.overrides.items())
         return f"{type(self).__name__}({self.model!r}, {', '.join(flags)}{extra})"
@@ -1070,8 +1078,9 @@ class PotentialFieldPlanner(Planner):
             lookahead=float(look),
             radius=None if task.max_rate is None else task.speed / task.max_rate,
             n_look=n_look,
-            n_judge=max(n_look, math.ceil(p.horizon / step - 1e-9)),
-            hold=math.exp(-step / p.escape_length),
+            # the paper's B (mpf-paper-b): judged at X alone, not held
+            n_judge=1 if self.paper_b else max(n_look, math.ceil(p.horizon / step - 1e-9)),
+            hold=0.0 if self.paper_b else math.exp(-step / p.escape_length),
         )
         self._settings_cache["task"] = (task, settings)
         return settings
@@ -1171,16 +1180,17 @@ class PotentialFieldPlanner(Planner):
         path = self._path
         path[0] = x[:3]
         if self.rotation:
-            n, _, h = predict_path(path, self._n_judge, self._step, True, *kern, 1.0, 0.0)
+            n_path = max(self._n_look, self._n_judge)
+            n, _, h = predict_path(path, n_path, self._step, self._n_judge, *kern, 1.0, 0.0)
             self._b = max(_attenuation(h, p.m), self._b * self._hold)
         else:
-            n, _, h = predict_path(path, self._n_look, self._step, False, *kern, 1.0, 0.0)
+            n, _, h = predict_path(path, self._n_look, self._step, 0, *kern, 1.0, 0.0)
         angle = self._b * self.theta
         if angle != 0.0 and abs(angle) > 1e-9:
             path = self._turn
             path[0] = x[:3]
             n, _, _ = predict_path(
-                path, self._n_look, self._step, False, *kern, math.cos(angle), math.sin(angle)
+                path, self._n_look, self._step, 0, *kern, math.cos(angle), math.sin(angle)
             )
         tx, ty, tz = path_point(path, n, self._lookahead)
         hold = False
@@ -1376,7 +1386,7 @@ def _warm_up(obs: FieldObstacles) -> None:
             goal, arrays.spheres, arrays.box_centers, arrays.box_rotations, arrays.box_halves,
             arrays.groups, _MPF, 1.0, 1.0, 0.5, True, 1.0,
         )  # fmt: skip
-        predict_path(path, 1, 0.1, True, *kern, 1.0, 0.0)
+        predict_path(path, 1, 0.1, 1, *kern, 1.0, 0.0)
     path_point(path, 2, 0.05)
     approach_guard(np.zeros(5), goal, 1.0, 1.0, False)
     synthesize(1.0, 0.0, 0.0, 0.1, 0.0, 0.0, 1.0)
@@ -1419,6 +1429,8 @@ class MPF(PotentialFieldPlanner):
     :param rotation: rotate the attraction by F(X) (False: ``mpf-no-rotation``).
     :param distance_factor: multiply it by M(X) (False: ``mpf-no-m``).
     :param velocity_synthesis: eq. (6)-(7) (False: ``mpf-no-vs``).
+    :param paper_b: the paper's memoryless B(X) as printed (``mpf-paper-b``; see
+        :class:`PotentialFieldPlanner`).
     :param obstacles: ``"map"`` or ``"sonar"``.
     :param params: :class:`FieldParams` overrides.
     """
@@ -1431,6 +1443,7 @@ class MPF(PotentialFieldPlanner):
         rotation: bool = True,
         distance_factor: bool = True,
         velocity_synthesis: bool = True,
+        paper_b: bool = False,
         obstacles: str = "map",
         **params: Any,
     ) -> None:
@@ -1440,9 +1453,12 @@ class MPF(PotentialFieldPlanner):
             rotation=rotation,
             distance_factor=distance_factor,
             velocity_synthesis=velocity_synthesis,
+            paper_b=paper_b,
             **params,
         )
         off = [n for n, on in (("m", distance_factor), ("rotation", rotation)) if not on]
         if not velocity_synthesis:
             off.append("vs")
         self.name = "mpf-vs" if not off else "mpf-no-" + "-no-".join(off)
+        if self.paper_b:
+            self.name = "mpf-paper-b" if not off else self.name + "-paper-b"

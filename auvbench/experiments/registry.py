@@ -68,6 +68,7 @@ PLANNERS: dict[str, Callable[..., Any]] = {
     "mpf-no-m": _fixed(MPF, distance_factor=False),
     "mpf-no-rotation": _fixed(MPF, rotation=False),
     "mpf-no-vs": _fixed(MPF, velocity_synthesis=False),
+    "mpf-paper-b": _fixed(MPF, paper_b=True),
     "goal-seeker": GoalSeeker,
     "reference": _reference,
     "ppo": _ppo,

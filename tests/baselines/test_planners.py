@@ -19,7 +19,7 @@ from auvbench.envs.rollout import VehicleTruth, rollout
 from auvbench.envs.tasks import EVAL_SEEDS, make_task
 from auvbench.experiments.registry import PLANNERS, make_planner
 
-SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs")
+SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs", "mpf-paper-b")
 
 
 def run(planner: Planner, env_id: str, seed: int, **env_kw) -> tuple[dict, np.ndarray]:
@@ -36,10 +36,11 @@ def test_registry_names_and_flags() -> None:
         "mpf-no-m": ("mpf", True, False, True),
         "mpf-no-rotation": ("mpf", False, True, True),
         "mpf-no-vs": ("mpf", True, True, False),
+        "mpf-paper-b": ("mpf", True, True, True),
     }
     for name, (model, rotation, m, vs) in flags.items():
         p = make_planner(name)
-        assert p.name == name and p.model == model
+        assert p.name == name and p.model == model and p.paper_b == (name == "mpf-paper-b")
         assert (p.rotation, p.distance_factor) == (rotation, m or model == "apf")
         assert p.velocity_synthesis == (vs if model == "mpf" else name == "apf-vs")
     with pytest.raises(KeyError, match="known: apf"):

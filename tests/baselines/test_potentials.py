@@ -319,7 +319,7 @@ def test_predict_path_steps_along_field_force_bit_for_bit(
     for _ in range(60):
         path = np.zeros((61, 3))
         path[0] = RNG.uniform(-9, 9, 3)
-        n, reached, h = predict_path(path, 60, step, True, *kern)
+        n, reached, h = predict_path(path, 60, step, 60, *kern)
         assert n == 61 or reached
         reached_goal += reached
         forces = [field_force(*path[k], *kern) for k in range(n - 1)]  # one per step
