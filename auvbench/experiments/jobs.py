@@ -1,4 +1,6 @@
-"""Jobs: each a pure function of a JSON-serialisable spec, run by a local pool or by Ray.
+"""Evaluation jobs: each a pure function of a JSON-serialisable spec, run by
+:mod:`auvbench.runner` (in this process, on a local pool or on Ray), the runner that also runs
+the training jobs (:func:`auvbench.agents.export.run_train_job`).
 
 A job evaluates one planner (one training seed, for PPO) on one task over a list of episode seeds
 and writes ``runs/<task>__<planner>__<seed>/`` atomically. A rerun skips folders that hold the
@@ -12,11 +14,9 @@ retrained (only its pinned manifest digest changed), whose old evaluation is red
 from __future__ import annotations
 
 import json
-import os
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +30,7 @@ from auvbench.experiments.runs import (
     write_run,
 )
 from auvbench.records import git_commit, start_record
+from auvbench.runner import Job, run_graph
 
 #: Keys every job spec has.
 SPEC_KEYS = ("task", "planner", "label", "seed", "params", "episodes", "env", "save_paths")
@@ -113,27 +114,45 @@ def spec_conflict(folder: Path, spec: dict[str, Any]) -> str | None:
     return "; ".join(parts)
 
 
-def run_job(spec: dict[str, Any], runs_dir: str) -> str:
+def check_conflict(folder: Path, spec: dict[str, Any]) -> None:
+    """Refuse to replace the run in ``folder`` if it is a run of another spec.
+
+    :raises RunConflictError: naming the folder and what differs (:func:`spec_conflict`).
+    """
+    conflict = spec_conflict(folder, spec)
+    if conflict is not None:
+        raise RunConflictError(
+            f"{folder} holds a run of another spec ({conflict}); nothing was run: use "
+            "another runs folder, or remove that folder to replace it"
+        )
+
+
+def run_job(spec: dict[str, Any], runs_dir: str, command: Sequence[str] | None = None) -> str:
     """Run one job (if not done) and return its folder. Pure function of ``spec``.
 
     Holds the job's lock while it checks, runs and writes, so a concurrent process running the
     same job waits, then finds it done.
+
+    :param command: the command line to record (default ``sys.argv``; the runner passes the
+        driver's, since a worker's is not the command that asked for the job).
     """
     out = job_dir(Path(runs_dir), spec)
     with job_lock(runs_dir, out.name):
         if job_done(Path(runs_dir), spec):
             return str(out)
-        return _run_locked(spec, runs_dir, out)
+        return _run_locked(spec, runs_dir, out, command)
 
 
-def _run_locked(spec: dict[str, Any], runs_dir: str, out: Path) -> str:
+def _run_locked(
+    spec: dict[str, Any], runs_dir: str, out: Path, command: Sequence[str] | None
+) -> str:
     import torch
 
     torch.set_num_threads(1)
     from auvbench.experiments.evaluate import evaluate
     from auvbench.experiments.registry import make_planner
 
-    record = start_record(spec=spec)
+    record = start_record(command, spec=spec)
     start = time.perf_counter()
     planner = make_planner(spec["planner"], **spec["params"])
     paths: dict[int, Any] | None = {} if spec.get("save_paths") else None
@@ -142,10 +161,89 @@ def _run_locked(spec: dict[str, Any], runs_dir: str, out: Path) -> str:
         planner, spec["task"], spec["episodes"], paths=paths, records=records, **spec["env"]
     )
     seconds = time.perf_counter() - start
-    write_run(
-        Path(runs_dir), out.name, rows, record, paths=paths, records=records, seconds=seconds
-    )
+    write_run(Path(runs_dir), out.name, rows, record, paths=paths, records=records, seconds=seconds)
     return str(out)
+
+
+def _todo(spec: dict[str, Any], runs_dir: Path) -> bool:
+    """Whether a job must run (``False``: its folder holds the complete run of this spec).
+
+    :raises RunConflictError: the folder holds a run of another spec.
+    """
+    folder = job_dir(runs_dir, spec)
+    reason = check_run(folder, spec)
+    if reason is None:
+        return False
+    check_conflict(folder, spec)
+    if folder.exists():
+        print(f"auvbench: redoing {folder}: {reason}", file=sys.stderr, flush=True)
+    return True
+
+
+def open_runs_dir(runs_dir: str | Path) -> Path:
+    """Check a runs folder can be written, record the commit of the code that runs (before any
+    file is written) and remove the temporary folders of interrupted jobs.
+
+    :raises OutputPathError: ``runs_dir`` cannot be written.
+    """
+    runs_dir = check_output_dir(runs_dir, "runs folder")
+    git_commit()
+    clean_partial(Path(runs_dir))
+    return Path(runs_dir)
+
+
+def eval_jobs(
+    specs: Sequence[dict[str, Any]], runs_dir: str | Path, command: Sequence[str] | None = None
+) -> list[Job]:
+    """The runner's jobs of the specs not yet complete in ``runs_dir`` (one line says how many
+    finished runs of an earlier invocation are reused).
+
+    :raises OutputPathError: ``runs_dir`` cannot be written (before any job runs).
+    :raises RunConflictError: a job's folder holds a run of another spec (before any job runs).
+    """
+    runs_dir = open_runs_dir(runs_dir)
+    command = list(sys.argv if command is None else command)
+    todo = [spec for spec in specs if _todo(spec, runs_dir)]
+    reused = len(specs) - len(todo)
+    if reused:
+        print(
+            f"auvbench: {runs_dir}: {reused} of {len(specs)} evaluation runs reused from an "
+            "earlier run (same spec, complete; remove a folder to redo it)",
+            file=sys.stderr,
+            flush=True,
+        )
+    return [eval_job(spec, runs_dir, command) for spec in todo]
+
+
+def eval_job(spec: dict[str, Any], runs_dir: str | Path, command: Sequence[str]) -> Job:
+    """The runner's job of one evaluation spec (:func:`run_job` in a worker)."""
+    key = str(job_dir(Path(runs_dir), spec))
+    return Job(key=key, fn=run_job, args=(spec, str(runs_dir), list(command)), kind="evaluate")
+
+
+def deferred_eval_job(
+    make_spec: Callable[[], dict[str, Any]],
+    key: str,
+    runs_dir: str | Path,
+    after: Sequence[str],
+    command: Sequence[str] | None = None,
+) -> Job:
+    """An evaluation job whose spec is known only once the jobs ``after`` have finished (the
+    evaluation of an agent pins the digest of the agent its training job exports): the spec is
+    made then, and the job is skipped if its folder already holds the run of that spec.
+
+    :param make_spec: makes the spec (called in this process).
+    :param key: the job's key (its folder, :func:`job_dir` of the spec to be made).
+    """
+    command = list(sys.argv if command is None else command)
+
+    def prepare() -> tuple[Any, ...] | None:
+        spec = make_spec()
+        if not _todo(spec, Path(runs_dir)):
+            return None
+        return (spec, str(runs_dir), command)
+
+    return Job(key=key, fn=run_job, after=tuple(after), prepare=prepare, kind="evaluate")
 
 
 def run_jobs(
@@ -156,96 +254,23 @@ def run_jobs(
     ray_address: str | None = None,
     progress: bool = True,
     on_done: Callable[[str], None] | None = None,
+    label: str = "evaluation",
 ) -> list[str]:
-    """Run every job not yet complete; returns the folders of all jobs.
+    """Run every job not yet complete (on :func:`auvbench.runner.run_graph`); returns the
+    folders of all jobs.
 
     :param specs: job specs.
     :param runs_dir: the runs folder.
     :param backend: ``"local"`` (a process pool; ``jobs=1`` runs in this process) or ``"ray"``.
     :param jobs: worker processes for the local backend.
     :param ray_address: Ray cluster address (None: start Ray on this machine).
-    :param progress: show a progress bar.
+    :param progress: show the progress line.
     :param on_done: called with each finished folder.
+    :param label: what the progress line is called.
     :raises OutputPathError: ``runs_dir`` cannot be written (before any job runs).
     :raises RunConflictError: a job's folder holds a run of another spec (before any job runs).
     """
-    check_output_dir(runs_dir, "runs folder")
-    runs_dir = str(runs_dir)
-    git_commit()  # record the commit of the code that runs, before any file is written
-    clean_partial(Path(runs_dir))
-    todo = []
-    for spec in specs:
-        folder = job_dir(Path(runs_dir), spec)
-        reason = check_run(folder, spec)
-        if reason is None:
-            continue
-        conflict = spec_conflict(folder, spec)
-        if conflict is not None:
-            raise RunConflictError(
-                f"{folder} holds a run of another spec ({conflict}); nothing was run: use "
-                "another runs folder, or remove that folder to replace it"
-            )
-        if folder.exists():
-            print(f"auvbench: redoing {folder}: {reason}", file=sys.stderr, flush=True)
-        todo.append(spec)
-    bar = _progress(len(todo), progress)
-    done: list[str] = []
-
-    def finish(path: str) -> None:
-        done.append(path)
-        bar.update(1)
-        if on_done:
-            on_done(path)
-
-    if backend == "ray":
-        _run_ray(todo, runs_dir, ray_address, finish)
-    elif backend != "local":
-        raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
-    elif jobs <= 1:
-        for spec in todo:
-            finish(run_job(spec, runs_dir))
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(run_job, spec, runs_dir) for spec in todo]
-            for fut in as_completed(futures):
-                finish(fut.result())
-    bar.close()
+    todo = eval_jobs(specs, runs_dir)
+    done = None if on_done is None else (lambda job, folder: on_done(folder))
+    run_graph(todo, backend, jobs, ray_address, progress, label=label, on_done=done)
     return [str(job_dir(Path(runs_dir), s)) for s in specs]
-
-
-def _run_ray(
-    todo: Sequence[dict[str, Any]], runs_dir: str, address: str | None, finish: Callable
-) -> None:
-    try:
-        import ray
-    except ImportError:
-        raise RuntimeError("the Ray backend needs the extra: pip install 'auvbench[ray]'") from None
-    started = False
-    if not ray.is_initialized():
-        ray.init(address=address, include_dashboard=False, log_to_driver=False)
-        started = True
-    try:
-        remote = ray.remote(num_cpus=1)(run_job)
-        pending = [remote.remote(spec, runs_dir) for spec in todo]
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            finish(ray.get(ready[0]))
-    finally:
-        if started:
-            ray.shutdown()
-
-
-class _NullBar:
-    def update(self, n: int) -> None:
-        return None
-
-    def close(self) -> None:
-        return None
-
-
-def _progress(total: int, enabled: bool) -> Any:
-    if not enabled or total == 0 or os.environ.get("CI"):
-        return _NullBar()
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc="jobs", unit="job")

@@ -151,7 +151,10 @@ def job_list(cfg: ReproduceConfig) -> dict[str, list[dict[str, Any]]]:
 
 #: Trajectory figures: condition -> (file suffix, subtitle).
 FIGURE_CONDITIONS = {
-    "paper": ("", "point-mass vehicle (the paper's setting); PPO was trained on the rate-limited"),
+    "paper": (
+        "",
+        "point-mass vehicle (the paper's setting); PPO was trained on the rate-limited vehicle",
+    ),
     "vehicle": ("_vehicle", "rate-limited vehicle (max_rate = 1 rad/s), which PPO was trained on"),
 }
 

@@ -6,19 +6,32 @@ import argparse
 from pathlib import Path
 
 from auvbench.experiments.cli.common import CliError, check_planner, check_task, positive_int
+from auvbench.runner import available_cores
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``reproduce`` to the subcommands."""
     rep = sub.add_parser("reproduce", help="rebuild results/ (tables, figures)")
     rep.add_argument("--quick", action="store_true", help="small budget (minutes)")
-    rep.add_argument("--train", action="store_true", help="retrain the PPO agents first")
+    rep.add_argument(
+        "--train",
+        action="store_true",
+        help="retrain the PPO agents first, in the same job list (runs in <runs>/agents; "
+        "finished runs are reused, interrupted ones resume; each agent's evaluations start when "
+        "its training ends)",
+    )
     rep.add_argument(
         "--episodes", type=positive_int, default=None, help="evaluation episodes per cell"
     )
     rep.add_argument("--tasks", nargs="+", help="tasks (default: the three paper tasks)")
     rep.add_argument("--planners", nargs="+", help="methods (default: all)")
-    rep.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
+    rep.add_argument(
+        "--jobs",
+        type=positive_int,
+        default=None,
+        help=f"worker processes, one job each (default: the number of cores, {available_cores()} "
+        "here)",
+    )
     rep.add_argument("--backend", choices=("local", "ray"), default="local", help="job backend")
     rep.add_argument("--ray-address", default=None, help="Ray cluster address")
     rep.add_argument("--runs", default=None, help="runs folder (default runs/, runs/quick/)")
@@ -51,10 +64,6 @@ def run(args: argparse.Namespace) -> None:
     runs = check_output_dir(args.runs or ("runs/quick" if args.quick else "runs"), "--runs")
     if args.readme and not Path(args.readme).is_file():
         raise CliError(f"--readme {args.readme}: no such file")
-    if args.train:
-        from auvbench.agents.train import train_committed_agents
-
-        train_committed_agents(Path(args.models), tasks, quick=args.quick, retrain=True)
     cfg = ReproduceConfig(
         out=out,
         runs=runs,
@@ -63,13 +72,15 @@ def run(args: argparse.Namespace) -> None:
         episodes=args.episodes,
         tasks=tasks,
         planners=planners,
-        jobs=args.jobs,
+        jobs=args.jobs or available_cores(),
         backend=args.backend,
         ray_address=args.ray_address,
         readme=Path(args.readme) if args.readme else None,
+        train=args.train,
     )
     summary = reproduce(cfg)
     print(
-        f"reproduce: {sum(len(v) for v in summary['conditions'].values())} runs, "
+        f"reproduce: {sum(len(v) for v in summary['conditions'].values())} runs "
+        f"({summary['jobs_run']} run now, the rest reused), "
         f"{len(summary['figures'])} figures, {summary['seconds']:.0f} s -> {cfg.out}"
     )
