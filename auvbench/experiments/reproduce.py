@@ -12,22 +12,36 @@ Every figure and table is built from the run folders only.
 
 from __future__ import annotations
 
+import functools
 import json
 import re
+import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from auvbench.agents.export import CURVE_JSON, TRAINING_JSON, VALIDATION_JSON
+from auvbench.agents.export import (
+    CURVE_JSON,
+    TRAINING_JSON,
+    VALIDATION_JSON,
+    committed_agent_jobs,
+)
 from auvbench.agents.safe_io import MANIFEST_FILE, sha256_file
 from auvbench.envs.tasks import EVAL_SEEDS, TRAIN_SEEDS
-from auvbench.experiments.jobs import job_dir, job_spec, run_jobs
+from auvbench.experiments.jobs import (
+    check_conflict,
+    deferred_eval_job,
+    eval_jobs,
+    job_dir,
+    job_spec,
+)
 from auvbench.experiments.tables import build_tables, load_cells
 from auvbench.records import EVALUATION, atomic_file, git_commit, write_atomic, write_json_atomic
+from auvbench.runner import Job, run_graph
 
 PAPER_TASKS = ("GNRON", "UTrap", "Clutter")
 SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs")
@@ -76,7 +90,10 @@ class ReproduceConfig:
     readme: Path | None = None
     """README whose results block is regenerated (None: leave it)."""
     progress: bool = True
-    """Show progress bars."""
+    """Show the progress line."""
+    train: bool = False
+    """Retrain the agents of the agent rows first (training jobs in the same job list, each
+    agent's evaluations after its training job; runs in ``<runs>/agents``)."""
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -107,46 +124,104 @@ def ppo_models(models: Path, task: str) -> dict[int, Path]:
     return found
 
 
-def _agent_specs(
-    cfg: ReproduceConfig,
-    task: str,
-    trained_on: str,
-    label: str,
-    episodes: list[int],
-    env: dict[str, Any],
-    save_paths: bool,
-) -> list[dict[str, Any]]:
-    """One job per committed agent trained on ``trained_on``, evaluated on ``task``; the
-    manifest's digest pins the agent, so a retrained one is evaluated again."""
-    specs = []
-    for seed, path in sorted(ppo_models(cfg.models, trained_on).items()):
-        params = {"model": str(path), "manifest_sha256": sha256_file(path / MANIFEST_FILE)}
-        specs.append(
-            job_spec(task, "ppo", episodes, seed=seed, params=params, env=env, label=label,
-                     save_paths=save_paths)
-        )  # fmt: skip
-    return specs
+#: The agent rows of the tables: label -> the task its agents train on (``None``: the task they
+#: are evaluated on).
+AGENT_ROWS = {"ppo": None, GENERALIST: GENERALIST_TASK}
 
 
-def job_list(cfg: ReproduceConfig) -> dict[str, list[dict[str, Any]]]:
-    """The job specs of every condition."""
+def _condition(cfg: ReproduceConfig, cond: str) -> tuple[dict[str, Any], list[int], bool]:
+    """A condition's env overrides, episode seeds and whether trajectories are saved."""
+    episodes = [0] if cond != "eval" else list(EVAL_SEEDS[: cfg.n_episodes])
+    return CONDITIONS[cond], episodes, cond != "eval"
+
+
+def _agent_spec(
+    cfg: ReproduceConfig, cond: str, task: str, label: str, seed: int, digest: bool = True
+) -> dict[str, Any]:
+    """The job of the agent ``label`` of training seed ``seed``, evaluated on ``task`` in
+    ``cond``; the manifest's digest pins the agent, so a retrained one is evaluated again
+    (``digest=False``: none yet, for the checks made before the agent is trained)."""
+    env, episodes, save_paths = _condition(cfg, cond)
+    path = cfg.models / (AGENT_ROWS[label] or task) / f"seed{seed}"
+    sha = sha256_file(path / MANIFEST_FILE) if digest else None
+    params = {"model": str(path), "manifest_sha256": sha}
+    return job_spec(task, "ppo", episodes, seed=seed, params=params, env=env, label=label,
+                    save_paths=save_paths)  # fmt: skip
+
+
+def job_list(
+    cfg: ReproduceConfig, retrained: Collection[tuple[str, int]] = ()
+) -> dict[str, list[dict[str, Any]]]:
+    """The job specs of every condition (one job per committed agent of an agent row, except
+    the ``retrained`` ones, ``(training task, seed)``, whose jobs wait for their training)."""
     out: dict[str, list[dict[str, Any]]] = {}
-    for cond, env in CONDITIONS.items():
-        episodes = [0] if cond != "eval" else list(EVAL_SEEDS[: cfg.n_episodes])
-        save_paths = cond != "eval"
+    for cond in CONDITIONS:
+        env, episodes, save_paths = _condition(cfg, cond)
         specs = []
         for task in cfg.tasks:
             for planner in cfg.planners:
-                if planner == "ppo":
-                    specs += _agent_specs(cfg, task, task, "ppo", episodes, env, save_paths)
-                elif planner == GENERALIST:
-                    specs += _agent_specs(
-                        cfg, task, GENERALIST_TASK, GENERALIST, episodes, env, save_paths
-                    )
-                else:
+                if planner not in AGENT_ROWS:
                     specs.append(job_spec(task, planner, episodes, env=env, save_paths=save_paths))
+                    continue
+                on = AGENT_ROWS[planner] or task
+                for seed in sorted(ppo_models(cfg.models, on)):
+                    if (on, seed) not in retrained:
+                        specs.append(_agent_spec(cfg, cond, task, planner, seed))
         out[cond] = specs
     return out
+
+
+def training_tasks(cfg: ReproduceConfig) -> list[str]:
+    """The tasks whose agents ``reproduce --train`` trains: those of the agent rows asked for."""
+    tasks = [AGENT_ROWS[p] or t for p in AGENT_ROWS if p in cfg.planners for t in cfg.tasks]
+    return list(dict.fromkeys(tasks))
+
+
+def job_graph(cfg: ReproduceConfig, command: Sequence[str] | None = None) -> list[Job]:
+    """Every job of a reproduction, for one runner: with ``train``, the training jobs of the
+    agents first and each agent's evaluations after its training job; every evaluation not yet
+    complete (a complete one of an earlier run is reused).
+
+    :raises RunConflictError: a folder holds a run of another spec; ``TrainConflictError``: a
+        training folder holds a run of other settings (both before any job runs).
+    """
+    command = list(sys.argv if command is None else command)
+    trained: dict[tuple[str, int], Job] = {}
+    if cfg.train:
+        trained, _ = committed_agent_jobs(
+            cfg.models, training_tasks(cfg), cfg.quick, runs=cfg.runs / "agents", retrain=True,
+            command=command,
+        )  # fmt: skip
+    graph: list[Job] = list(trained.values())
+    for cond, specs in job_list(cfg, retrained=trained).items():
+        graph += eval_jobs(specs, cfg.runs / cond, command)
+    for cond in CONDITIONS:
+        for task in cfg.tasks:
+            for label in (p for p in AGENT_ROWS if p in cfg.planners):
+                for (on, seed), training in trained.items():
+                    if on == (AGENT_ROWS[label] or task):
+                        job = _after_training(cfg, cond, task, label, seed, training, command)
+                        graph.append(job)
+    return graph
+
+
+def _after_training(
+    cfg: ReproduceConfig,
+    cond: str,
+    task: str,
+    label: str,
+    seed: int,
+    training: Job,
+    command: Sequence[str],
+) -> Job:
+    """The evaluation of an agent that the job ``training`` trains, made once it has finished
+    (checked now against its folder, up to the agent's digest)."""
+    runs_dir = cfg.runs / cond
+    provisional = _agent_spec(cfg, cond, task, label, seed, digest=False)
+    folder = job_dir(runs_dir, provisional)
+    check_conflict(folder, provisional)
+    make = functools.partial(_agent_spec, cfg, cond, task, label, seed)
+    return deferred_eval_job(make, str(folder), runs_dir, (training.key,), command)
 
 
 #: Trajectory figures: condition -> (file suffix, subtitle).
@@ -317,12 +392,17 @@ def reference_table(runs_dir: Path, tasks: Sequence[str]) -> str:
 def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
     """Run every missing job, then rebuild every table and figure. Returns a summary."""
     t0 = time.perf_counter()
-    jobs = job_list(cfg)
-    summary: dict[str, Any] = {"conditions": {}}
+    graph = job_graph(cfg)
+    ran = run_graph(graph, cfg.backend, cfg.jobs, cfg.ray_address, cfg.progress, "reproduce")
+    jobs = job_list(cfg)  # every agent now in place, with its digest
+    summary: dict[str, Any] = {
+        "conditions": {},
+        "jobs_run": sum(r is not None for r in ran.values()),
+    }
     methods = list(cfg.planners)
     for cond, specs in jobs.items():
         runs_dir = cfg.runs / cond
-        folders = run_jobs(specs, runs_dir, cfg.backend, cfg.jobs, cfg.ray_address, cfg.progress)
+        folders = [str(job_dir(runs_dir, s)) for s in specs]
         cells = load_cells(runs_dir, folders)  # this job list's folders only, never stale ones
         md, csv_text = build_tables(cells, cfg.tasks, methods, TITLES[cond])
         write_atomic(cfg.out / f"{cond}.md", md)
