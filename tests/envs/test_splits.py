@@ -1,0 +1,156 @@
+"""Splits of the task families (disjoint by scene hash), the family tasks and their ids."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import auvbench  # noqa: F401
+from auvbench import make_planner
+from auvbench.envs.current import MeanderingJet, UniformCurrent
+from auvbench.envs.current_regimes import REGIMES
+from auvbench.envs.families import FAMILIES, LEVELS, OOD_LEVEL
+from auvbench.envs.obstacles import Sphere
+from auvbench.envs.rollout import rollout
+from auvbench.envs.splits import (
+    FAMILY_TASKS,
+    SPLIT_SIZES,
+    FamilyTask,
+    family_task,
+    held_out_hashes,
+    scene_hash,
+    scene_json,
+    split_scenes,
+    split_seeds,
+    train_scene,
+)
+from auvbench.envs.tasks import Scene, make_task
+
+
+def test_scene_hash_sees_every_part_of_a_scene() -> None:
+    base = Scene((0, 0, 0), (10, 0, 0), 0.0, 0.0, (Sphere((5, 3, 0), 1.0),), MeanderingJet())
+    h = scene_hash(base)
+    assert h == scene_hash(dataclasses.replace(base))  # equal scenes, equal hashes
+    assert len(h) == 64 and int(h, 16) >= 0
+    variants = [
+        dataclasses.replace(base, start=(0, 0, 1e-9)),
+        dataclasses.replace(base, goal=(10, 0, 0.5)),
+        dataclasses.replace(base, psi0=0.1),
+        dataclasses.replace(base, obstacles=(Sphere((5, 3, 0), 1.0 + 1e-12),)),
+        dataclasses.replace(base, obstacles=(Sphere((5, 3, 0), 1.0, influence=4.0),)),
+        dataclasses.replace(base, current=MeanderingJet(phase=0.3)),
+        dataclasses.replace(base, current=UniformCurrent((0.0, 0.0, 0.0))),
+    ]
+    assert len({h, *(scene_hash(v) for v in variants)}) == len(variants) + 1
+    assert '"type":"Sphere"' in scene_json(base) and '"type":"MeanderingJet"' in scene_json(base)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+@pytest.mark.parametrize("level", LEVELS)
+def test_splits_are_disjoint_by_scene_hash(family: str, level: str) -> None:
+    regime = "jet-0.7"
+    val = [scene_hash(s) for s in split_scenes(family, level, regime, "validation")]
+    test = [scene_hash(s) for s in split_scenes(family, level, regime, "test")]
+    assert len(val) == SPLIT_SIZES["validation"] == len(set(val))
+    assert len(test) == SPLIT_SIZES["test"] == len(set(test))
+    assert not set(val) & set(test)
+    train = [train_scene(family, level, regime, s) for s in range(200)]
+    train_h = [scene_hash(s) for s in train if s is not None]
+    assert len(train_h) == 200 and len(set(train_h)) == 200
+    assert not set(train_h) & (set(val) | set(test))
+    assert held_out_hashes(family, level, regime) == frozenset(val) | frozenset(test)
+
+
+def test_a_training_draw_equal_to_a_held_out_scene_is_dropped() -> None:
+    # seed TEST_SCENE_BASE's scene is a test scene; asked for as a training seed it hashes
+    # to a held-out scene, so the train split drops it
+    seed = split_seeds("Clutter", "easy", "test")[0]
+    assert train_scene("Clutter", "easy", "still", seed) is None
+    assert train_scene("Clutter", "easy", "still", 0) is not None
+
+
+def test_family_task_draws_from_its_split() -> None:
+    test = family_task("UTrap", "medium", "jet-0.3", "test")
+    held = {scene_hash(s) for s in split_scenes("UTrap", "medium", "jet-0.3", "test")}
+    val = {scene_hash(s) for s in split_scenes("UTrap", "medium", "jet-0.3", "validation")}
+    rng = np.random.default_rng(0)
+    drawn = {scene_hash(test.sample(rng)) for _ in range(30)}
+    assert drawn <= held and len(drawn) > 10
+    train = family_task("UTrap", "medium", "jet-0.3")
+    drawn = {scene_hash(train.sample(rng)) for _ in range(30)}
+    assert len(drawn) == 30 and not drawn & (held | val)
+    fixed = family_task("UTrap", "medium", "jet-0.3", "test", scene_seed=1_000_003)
+    assert fixed.sample(rng) == fixed.sample(np.random.default_rng(9))
+    assert fixed.sample(rng) == split_scenes("UTrap", "medium", "jet-0.3", "test")[3]
+
+
+def test_ood_level_is_a_test_split() -> None:
+    task = family_task("Clutter", OOD_LEVEL)
+    assert task.split == "test" and task.name == "ClutterFamily-ood"
+    with pytest.raises(ValueError, match="split"):
+        family_task("Clutter", OOD_LEVEL, split="train")
+    assert len(split_seeds("Clutter", OOD_LEVEL, "test")) == SPLIT_SIZES["test"]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "named"),
+    [
+        ({"family": "Maze"}, "family"),
+        ({"level": "brutal"}, "level"),
+        ({"regime": "storm"}, "regime"),
+        ({"split": "dev"}, "split"),
+        ({"split": "test", "scene_seed": 5}, "scene_seed"),
+    ],
+)
+def test_bad_family_task_arguments_name_the_field(kwargs: dict, named: str) -> None:
+    args = {"family": "GNRON", "level": "easy", **kwargs}
+    with pytest.raises(ValueError, match=named):
+        family_task(**args)
+
+
+def test_current_follows_the_regime_and_a_direct_current_is_refused() -> None:
+    task = family_task("GNRON", "hard", "jet-1.1")
+    assert task.current == REGIMES["jet-1.1"].field
+    assert task.replace(regime="still").current == REGIMES["still"].field
+    with pytest.raises(ValueError, match="current"):
+        task.replace(current=UniformCurrent((0.3, 0.0, 0.0)))
+
+
+def test_gymnasium_ids_and_make_task_know_every_family_and_level() -> None:
+    names = {f"{f}Family-{lv}" for f in FAMILIES for lv in (*LEVELS, OOD_LEVEL)}
+    assert set(FAMILY_TASKS) == names
+    for name in names:
+        assert f"auvbench/{name}-v0" in gym.registry
+    task = make_task("auvbench/UTrapFamily-hard-v0", regime="gyre", split="validation")
+    assert isinstance(task, FamilyTask) and (task.family, task.level) == ("UTrap", "hard")
+    env = gym.make("auvbench/ClutterFamily-medium-v0", regime="jet-0.3", split="test")
+    env.reset(seed=4)
+    held = {scene_hash(s) for s in split_scenes("Clutter", "medium", "jet-0.3", "test")}
+    assert scene_hash(env.unwrapped.scene) in held
+
+
+def test_same_reset_seed_same_scene() -> None:
+    a = gym.make("auvbench/GNRONFamily-medium-v0")
+    b = gym.make("auvbench/GNRONFamily-medium-v0")
+    oa, _ = a.reset(seed=123)
+    ob, _ = b.reset(seed=123)
+    assert a.unwrapped.scene == b.unwrapped.scene
+    assert all(np.array_equal(oa[k], ob[k]) for k in oa)
+    a.reset(seed=124)
+    assert a.unwrapped.scene != b.unwrapped.scene
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+@pytest.mark.parametrize("level", [*LEVELS, OOD_LEVEL])
+def test_apf_runs_on_every_family_and_level(family: str, level: str) -> None:
+    regime = ["still", "paper-jet", "jet-1.1", "gyre"][(LEVELS + (OOD_LEVEL,)).index(level)]
+    task = family_task(family, level, regime)
+    episodes = rollout(make_planner("apf"), task, [0, 1], num_envs=2, max_steps=60)
+    assert len(episodes) == 2
+    for ep in episodes:
+        assert ep.steps >= 1 and np.all(np.isfinite(ep.positions))
+        held = scene_hash(ep.scene) in held_out_hashes(family, level, regime)
+        assert held == (level == OOD_LEVEL)  # ood draws its test split, the others train
