@@ -9,6 +9,7 @@ z down). The current is horizontal and the same at every depth, as in the paper.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Protocol, runtime_checkable
@@ -256,11 +257,7 @@ class MeanderingJet:
         :param phase: optional per-point phase (N,) overriding ``self.phase`` (vector envs).
         :return: (N, 3) velocity, m/s (vertical component 0).
         """
-        p = np.asarray(positions, dtype=float)
-        n = p.shape[0]
-        t = _per_point(t, n)
-        phase = _per_point(self.phase if phase is None else phase, n)
-        return jet_velocity(p, t, phase, *self._params)
+        return _phased_velocity(jet_velocity, self, positions, t, phase)
 
     def same_but_phase(self, other: object) -> bool:
         """Whether ``other`` is this field up to its ``phase`` (a vector env's slots may differ
@@ -272,6 +269,21 @@ class MeanderingJet:
         """The scalar arguments of :func:`jet_velocity` after ``phase``, as floats."""
         names = ("c", "k", "gamma_value", "b0", "delta", "omega", "x0", "y0", "length_scale")
         return (*(float(getattr(self, n)) for n in names), float(self.peak_speed))
+
+
+def _phased_velocity(
+    kernel: Callable[..., FloatArray],
+    field: MeanderingJet | DoubleGyre,
+    positions: FloatArray,
+    t: ArrayLike,
+    phase: ArrayLike | None,
+) -> FloatArray:
+    """``kernel(positions, t, phase, *field._params)`` with ``t`` and ``phase`` (default: the
+    field's own) per point: the ``velocity`` of every phased field."""
+    p = np.asarray(positions, dtype=float)
+    n = p.shape[0]
+    phase = _per_point(field.phase if phase is None else phase, n)
+    return kernel(p, _per_point(t, n), phase, *field._params)
 
 
 def _per_point(value: ArrayLike, n: int) -> FloatArray:
@@ -397,11 +409,7 @@ class DoubleGyre:
         :param phase: optional per-point phase (N,) overriding ``self.phase`` (vector envs).
         :return: (N, 3) velocity, m/s (vertical component 0).
         """
-        p = np.asarray(positions, dtype=float)
-        n = p.shape[0]
-        t = _per_point(t, n)
-        phase = _per_point(self.phase if phase is None else phase, n)
-        return gyre_velocity(p, t, phase, *self._params)
+        return _phased_velocity(gyre_velocity, self, positions, t, phase)
 
     def same_but_phase(self, other: object) -> bool:
         """Whether ``other`` is this field up to its ``phase``."""
