@@ -20,6 +20,7 @@ from auvbench.experiments.stats import (  # noqa: E402
     RandomLike,
     Scores,
     performance_profiles,
+    task_columns,
 )
 from auvbench.records import atomic_file  # noqa: E402
 
@@ -36,7 +37,7 @@ def plot_performance_profiles(
     """Draw (and optionally save) the run-score distributions of several methods.
 
     :param score_dict: method -> ``(n_runs, n_tasks)`` run scores (a run's mean over the episodes
-        of each task's split).
+        of each task's split), or run scores per task (e.g. ``tables.score_columns``).
     :param taus: thresholds (default: 101 points over the observed range of scores).
     :param out: where to save (written atomically; the suffix picks the format); ``None``: not
         saved.
@@ -46,7 +47,7 @@ def plot_performance_profiles(
     :return: the figure (the caller closes it with ``plt.close(fig)``).
     """
     if taus is None:
-        allv = np.concatenate([np.asarray(s, dtype=float).reshape(-1) for s in score_dict.values()])
+        allv = np.concatenate([c for s in score_dict.values() for c in task_columns(s)])
         lo, hi = (0.0, 1.0) if allv.size == 0 else (min(0.0, allv.min()), max(1.0, allv.max()))
         taus = np.linspace(lo, hi, 101)
     profiles = performance_profiles(score_dict, taus, rng, n_resamples)

@@ -28,6 +28,14 @@ Formulas, and where they come from:
 A column of one run is constant under resampling; it enters every resample as it is (exactly what
 the bootstrap does with it). With no column of two or more runs there is no run-level interval:
 :func:`bootstrap_runs` then returns NaN bounds (see :class:`Estimate`).
+
+For a suite table (methods x tasks), with ``cells`` from ``tables.load_cells``::
+
+    rng = np.random.default_rng(0)                       # one generator, passed down
+    scores = {m: tables.score_columns(cells, m, tasks) for m in methods}
+    aggregate_estimates(scores["ppo"], rng)              # {"iqm", "mean", "optimality_gap"}
+    probability_of_improvement_runs(scores["ppo"], scores["mpf-vs"], rng)
+    profile_figure.plot_performance_profiles(scores, out="profile.png", rng=rng)
 """
 
 from __future__ import annotations

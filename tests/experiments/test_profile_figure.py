@@ -31,3 +31,16 @@ def test_profile_figure_draws_each_method_and_saves(tmp_path: Path) -> None:
         assert not list(out.parent.glob(".*tmp*"))  # written through a temporary name
     finally:
         plt.close(fig)
+
+
+def test_profile_figure_takes_run_scores_per_task() -> None:
+    """Tasks with different numbers of runs (tables.score_columns' shape) and default taus."""
+    scores = {"a": [np.array([0.2, 0.9, 1.0]), np.array([0.5])], "b": np.array([[0.0, 1.0]])}
+    fig = plot_performance_profiles(scores, rng=1, n_resamples=200)
+    try:
+        lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
+        taus = lines["a"].get_xdata()
+        assert taus[0] == 0.0 and taus[-1] == 1.0 and len(taus) == 101
+        assert lines["a"].get_ydata()[0] == 1.0  # all four run scores exceed tau = 0
+    finally:
+        plt.close(fig)

@@ -148,3 +148,17 @@ def test_same_seed_same_intervals_and_cells_independent(tmp_path: Path) -> None:
         ep.split(",")[:6]
         == next(r for r in other[1].splitlines() if r.startswith("GNRON,apf,")).split(",")[:6]
     )
+
+
+def test_score_columns_are_run_success_rates() -> None:
+    from auvbench.experiments.stats import aggregate_estimates
+    from auvbench.experiments.tables import score_columns
+
+    cells = load_cells(GOLDEN / "runs")
+    (ppo,) = score_columns(cells, "ppo", ["GNRON"])
+    assert ppo.tolist() == [0.5, 1.0]  # seed 0: 1 of 2 episodes, seed 1: 2 of 2
+    est = aggregate_estimates(score_columns(cells, "ppo", ["GNRON"]), rng=0)
+    assert est["mean"].value == 0.75 and (est["mean"].low, est["mean"].high) == (0.5, 1.0)
+    assert est["optimality_gap"].value == 0.25
+    with pytest.raises(KeyError, match="'ppo' on task 'UTrap'"):
+        score_columns(cells, "ppo", ["GNRON", "UTrap"])
