@@ -19,3 +19,10 @@ def test_readme_python_snippets_run(tmp_path: Path) -> None:
                          text=True, timeout=600)  # fmt: skip
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.startswith("True ")  # the paper's planner solves the paper-exact U-trap
+    lines = res.stdout.splitlines()
+    # the two own planners of the README (predict-only and a Planner subclass) steer alike: the
+    # same straight-at-the-goal law, one from the observation, one from the true state
+    own = [line.split(" success ") for line in lines if " success [" in line]
+    assert [name for name, _ in own] == ["TowardsGoal", "Straight"]
+    assert own[0][1] == own[1][1] and "True" in own[0][1]
+    assert any(line.startswith("MyScene True ") for line in lines)  # the custom scene is solved

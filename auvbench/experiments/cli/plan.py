@@ -18,7 +18,7 @@ from auvbench.experiments.cli.common import (
     CliError,
     agent_params,
     check_planner,
-    check_task,
+    check_task_id,
     nonnegative_int,
 )
 
@@ -35,7 +35,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     plan = subparsers.add_parser(
         "plan", help="run one planner episode on a task and save a 3D picture"
     )
-    plan.add_argument("--task", default="GNRON", help="task name (GNRON, UTrap, Clutter, Random)")
+    plan.add_argument(
+        "--task", default="GNRON", help="task name (GNRON, UTrap, Clutter, Random) or env id"
+    )
+    plan.add_argument(
+        "--scene", default=None, help="a YAML scene file instead of --task (auvbench.envs.scenes)"
+    )
     plan.add_argument("--planner", default="mpf-vs", help="planner name (apf, mpf-vs, ...)")
     plan.add_argument(
         "--point-mass", action="store_true", help="the paper's point-mass vehicle (max_rate=None)"
@@ -62,14 +67,20 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     :raises CliError: an unknown task, planner or perception mode, or a missing ``--model``.
     :return: the summary (also printed).
     """
-    import gymnasium as gym
-
     import auvbench  # noqa: F401  (registers the ids)
+    from auvbench.envs.auv_env import AUVEnv
     from auvbench.envs.rollout import rollout
+    from auvbench.envs.scenes import env_task, task_from_yaml
     from auvbench.experiments.registry import make_planner
     from auvbench.experiments.runs import check_output_file
 
-    task_name = check_task(args.task)
+    if args.scene is not None:
+        try:
+            task = task_from_yaml(args.scene)
+        except OSError as exc:
+            raise CliError(f"--scene {args.scene}: {exc.strerror or exc}") from None
+    else:
+        task = env_task(check_task_id(args.task))[0]
     if args.plot:
         check_output_file(args.plot, "--plot")  # before the episode runs
     planner_name = check_planner(args.planner)
@@ -88,7 +99,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     env_kw: dict[str, Any] = {"randomize": bool(args.randomize)}
     if args.point_mass:
         env_kw["max_rate"] = None
-    env = gym.make(f"auvbench/{task_name}-v0", **env_kw)
+    env = AUVEnv(task, **env_kw)
     core = env.unwrapped
     (ep,) = rollout(planner, env, [args.seed])
     info, steps, compute = ep.info, ep.steps, ep.compute_s

@@ -33,9 +33,10 @@ def run(args: argparse.Namespace) -> None:
     """Trajectory figures of one run folder, or tables and figures of a runs folder."""
     import json
 
-    import gymnasium as gym
 
+    from auvbench.envs.auv_env import AUVEnv
     from auvbench.envs.render import plot_paths
+    from auvbench.envs.scenes import env_task
     from auvbench.experiments.runs import RunDataError, check_output_dir, is_complete
     from auvbench.experiments.tables import build_tables, load_cells
 
@@ -57,7 +58,7 @@ def run(args: argparse.Namespace) -> None:
             spec = json.loads((run / "config.json").read_text())["spec"]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise RunDataError(f"{run / 'config.json'}: not a run config ({exc})") from None
-        env = gym.make(f"auvbench/{spec['task']}-v0", **spec["env"])
+        env = AUVEnv(env_task(spec["task"], **spec["env"])[0])  # a task name or an env id
         try:
             with np.load(run / "paths.npz", allow_pickle=False) as z:
                 paths = {key: z[key] for key in z.files}
@@ -83,8 +84,8 @@ def run(args: argparse.Namespace) -> None:
         print(md)
     elif not written:
         raise CliError(
-            f"{folder}: the run saved no trajectories (paths.npz); only runs of the paper-exact "
-            "scenes (auvbench reproduce) keep them"
+            f"{folder}: the run saved no trajectories (paths.npz): run auvbench evaluate with "
+            "--save-paths (auvbench reproduce keeps those of the paper-exact scenes)"
         )
     for w in written:
         print(f"wrote {w}")

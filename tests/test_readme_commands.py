@@ -1,0 +1,126 @@
+"""Every shell command of the README's bash blocks runs, as a new user would run it.
+
+Each command (a line of a ```bash block, without its trailing comment) must be a key of
+:data:`COMMANDS`, which says how the test runs it: as written, or with its smallest options
+appended (a long command: training, the reproduce), and which files it must write; or why it is
+not run here. A README line that is not a key fails :func:`test_every_readme_command_is_covered`,
+so a new command is picked up. The commands run in README order in one fresh working folder
+(``plot`` reads the folder ``evaluate`` wrote), with ``auvbench`` as ``python -m auvbench``.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclass(frozen=True)
+class Run:
+    """How the test runs one README command."""
+
+    writes: tuple[str, ...] = ()
+    """Files (glob patterns, relative to the working folder) it must write."""
+    extra: tuple[str, ...] = ()
+    """Options appended to make a long command small (later options win in argparse)."""
+    count: int = 1
+    """Files each pattern must match."""
+    skip: str = ""
+    """Why it is not run here (not run when non-empty)."""
+
+
+COMMANDS: dict[str, Run] = {
+    # the two set-up commands: `run.py main` is `auvbench reproduce --quick` (run below with its
+    # smallest options) after installing; `run.py test` is the suite this test is part of
+    "python3 run.py main": Run(skip="auvbench reproduce --quick after the install, run below"),
+    "python3 run.py test": Run(skip="the whole test suite, which contains this test"),
+    "auvbench demo --task UTrap --out demo.png": Run(writes=("demo.png",)),
+    "auvbench plan --task UTrap --planner mpf-vs --point-mass --plot utrap.png": Run(
+        writes=("utrap.png",)
+    ),
+    "auvbench plan --scene examples/scene.yaml --planner mpf-vs --plot mine.png": Run(
+        writes=("mine.png",)
+    ),
+    "auvbench evaluate --task GNRON --planner apf --episodes 10 --save-paths": Run(
+        writes=(
+            "runs/evaluate/GNRON__apf__0/episodes.csv",
+            "runs/evaluate/GNRON__apf__0/paths.npz",
+            "runs/evaluate/GNRON__apf__0/done.json",
+        )
+    ),
+    "auvbench plot runs/evaluate/GNRON__apf__0 --out figures": Run(
+        writes=("figures/GNRON__apf__0__seed_*.png",), count=10
+    ),
+    "auvbench video --task UTrap --planner mpf-vs --out utrap.mp4": Run(
+        writes=("utrap.mp4",), extra=("--max-steps", "20")
+    ),
+    "auvbench train --task UTrap --seed 3 --timesteps 300000": Run(
+        writes=("runs/UTrap__ppo__3/run.json", "runs/UTrap__ppo__3/agent/manifest.json"),
+        extra=("--quick", "--timesteps", "2048"),
+    ),
+    "auvbench reproduce --quick": Run(
+        writes=("results/quick/summary.md",),
+        extra=("--tasks", "GNRON", "--planners", "apf", "mpf-vs", "--episodes", "1"),
+    ),
+}
+
+
+def readme_commands() -> list[str]:
+    """The command lines of the README's bash blocks, trailing comments dropped, in order."""
+    blocks = re.findall(r"```bash\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+    lines = [line.split("  #")[0].strip() for block in blocks for line in block.splitlines()]
+    return [line for line in lines if line and not line.startswith("#")]
+
+
+def test_every_readme_command_is_covered() -> None:
+    commands = readme_commands()
+    assert len(commands) >= 8
+    missing = [c for c in commands if c not in COMMANDS]
+    assert not missing, f"README commands not in tests/test_readme_commands.py COMMANDS: {missing}"
+    stale = [c for c in COMMANDS if c not in commands]
+    assert not stale, f"COMMANDS no longer in the README: {stale}"
+
+
+def test_readme_commands_run_in_a_fresh_folder(tmp_path: Path) -> None:
+    shutil.copytree(ROOT / "examples", tmp_path / "examples")  # shipped with the repository
+    ran = 0
+    for command in readme_commands():
+        run = COMMANDS[command]
+        if run.skip:
+            continue
+        argv = shlex.split(command)
+        assert argv[0] == "auvbench", command
+        argv = [sys.executable, "-m", "auvbench", *argv[1:], *run.extra]
+        res = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        assert res.returncode == 0, (command, res.stderr[-2000:])
+        for pattern in run.writes:
+            found = [p for p in tmp_path.glob(pattern) if p.stat().st_size > 0]
+            assert len(found) == run.count, (command, pattern, found)
+        ran += 1
+    assert ran == sum(not r.skip for r in COMMANDS.values())
+
+
+@pytest.mark.parametrize("folder", ["evaluate", "empty"])
+def test_plot_of_a_folder_without_paths_exits_2_with_one_line(tmp_path: Path, folder: str) -> None:
+    runs = tmp_path / "runs"
+    if folder == "evaluate":
+        argv = ["evaluate", "--task", "GNRON", "--planner", "apf", "--episodes", "1"]
+        subprocess.run([sys.executable, "-m", "auvbench", *argv, "--runs", str(runs)],
+                       cwd=tmp_path, check=True, capture_output=True)  # fmt: skip
+        target = runs / "GNRON__apf__0"
+    else:
+        target = runs
+        target.mkdir()
+    res = subprocess.run([sys.executable, "-m", "auvbench", "plot", str(target)], cwd=tmp_path,
+                         capture_output=True, text=True)  # fmt: skip
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert ("--save-paths" if folder == "evaluate" else "no complete run folders") in res.stderr
+    assert not list(tmp_path.rglob("*.png"))
