@@ -113,6 +113,7 @@ class Progress:
         self.running: dict[str, Job] = {}
         self.base: dict[str, int] = {}
         self.finished_steps = 0
+        self.done = 0
         self.lock = threading.Lock()
         self.bar: Any = None
         if enabled and total > 0 and not os.environ.get("CI"):
@@ -143,12 +144,14 @@ class Progress:
             if job.key in self.running:
                 self.finished_steps += self._steps(job)
                 del self.running[job.key]
+            self.done += 1
             if self.bar is not None:
                 self.bar.update(1)
         self.refresh()
 
     def skipped(self) -> None:
         with self.lock:
+            self.done += 1
             if self.bar is not None:
                 self.bar.update(1)
 
@@ -157,9 +160,9 @@ class Progress:
         with self.lock:
             steps = self.finished_steps + sum(self._steps(j) for j in self.running.values())
             counted = any(j.steps is not None for j in self.running.values())
-            done = self.bar.n if self.bar is not None else 0
             running = len(self.running)
-        text = f"running {running}, left {self.total - done - running}"
+            left = self.total - self.done - running
+        text = f"running {running}, left {left}"
         if steps or counted:
             text += f", {steps / max(time.perf_counter() - self.start, 1e-9):,.0f} steps/s"
         return text
@@ -366,7 +369,13 @@ def run_graph(
                     job = running.pop(handle)
                     bar.finished(job)
                     if exc is not None:  # raised once the running jobs have finished
-                        print(f"auvbench: job {job.key} failed: {exc!r}", file=sys.stderr)
+                        if running and error is None:
+                            print(
+                                f"auvbench: job {job.key} failed ({type(exc).__name__}); "
+                                f"waiting for the {len(running)} running jobs to finish",
+                                file=sys.stderr,
+                                flush=True,
+                            )
                         error = error or exc
                         continue
                     results[job.key] = result
