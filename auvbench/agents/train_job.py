@@ -31,7 +31,7 @@ from auvbench.agents.training import train
 #: The algorithm of a spec that names none.
 DEFAULT_ALGO = "ppo"
 #: Longest variant folder name written out in full (longer ones are named by their digest).
-MAX_VARIANT_NAME = 80
+MAX_VARIANT_NAME = 120
 
 
 class TrainConflictError(ConfigError):
