@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import math
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from contextvars import ContextVar
 from typing import Any
 
@@ -15,7 +15,7 @@ from tqdm import tqdm
 from auvbench.baselines.base import Planner
 from auvbench.envs.rollout import Episode, Policy, rollout
 from auvbench.envs.scenes import env_task
-from auvbench.envs.tasks import Task
+from auvbench.envs.tasks import Scene, Task
 from auvbench.experiments.registry import make_planner
 
 #: Whether :func:`evaluate` shows a progress bar when its caller does not say
@@ -157,6 +157,7 @@ def evaluate(
     records: dict[int, dict[str, Any]] | None = None,
     num_envs: int = 16,
     progress: bool | str | None = None,
+    scenes: Sequence[Scene] | None = None,
     **env_overrides: Any,
 ) -> list[dict[str, Any]]:
     """Evaluate ``planner`` on ``task_id`` over episodes reset with ``seeds``.
@@ -181,6 +182,8 @@ def evaluate(
     :param num_envs: vehicles run at once.
     :param progress: show a progress bar of episodes on stderr (a str: its label; ``None``:
         as :func:`show_progress` says, off by default).
+    :param scenes: one scene per seed to play instead of the one the seed draws (e.g. the held-out
+        scenes of a benchmark suite; the seed still seeds the episode's generator).
     :param env_overrides: task fields to override (e.g. ``randomize=False``, ``max_rate=None``).
     :return: one dict per episode with the keys of :data:`METRICS`.
     """
@@ -196,7 +199,7 @@ def evaluate(
         dynamic_ncols=True,
     ) as bar:  # fmt: skip
         episodes = rollout(
-            planner, task, seeds, num_envs=num_envs, max_steps=max_steps,
+            planner, task, seeds, num_envs=num_envs, max_steps=max_steps, scenes=scenes,
             on_episode=lambda _: bar.update(1),
         )  # fmt: skip
     rows = []

@@ -127,7 +127,35 @@ def check_conflict(folder: Path, spec: dict[str, Any]) -> None:
         )
 
 
-def run_job(spec: dict[str, Any], runs_dir: str, command: Sequence[str] | None = None) -> str:
+#: How a job turns its spec and planner into episode rows: ``evaluator(spec, planner, paths,
+#: records) -> rows`` (a module-level function, so a worker can import it).
+Evaluator = Callable[
+    [dict[str, Any], Any, "dict[int, Any] | None", "dict[int, dict[str, Any]]"],
+    list[dict[str, Any]],
+]
+
+
+def evaluate_spec(
+    spec: dict[str, Any],
+    planner: Any,
+    paths: dict[int, Any] | None,
+    records: dict[int, dict[str, Any]],
+) -> list[dict[str, Any]]:
+    """The default :data:`Evaluator`: ``evaluate`` of the planner on ``spec["task"]`` with the
+    spec's episode seeds and env overrides."""
+    from auvbench.experiments.evaluate import evaluate
+
+    return evaluate(
+        planner, spec["task"], spec["episodes"], paths=paths, records=records, **spec["env"]
+    )
+
+
+def run_job(
+    spec: dict[str, Any],
+    runs_dir: str,
+    command: Sequence[str] | None = None,
+    evaluator: Evaluator = evaluate_spec,
+) -> str:
     """Run one job (if not done) and return its folder. Pure function of ``spec``.
 
     Holds the job's lock while it checks, runs and writes, so a concurrent process running the
@@ -135,21 +163,26 @@ def run_job(spec: dict[str, Any], runs_dir: str, command: Sequence[str] | None =
 
     :param command: the command line to record (default ``sys.argv``; the runner passes the
         driver's, since a worker's is not the command that asked for the job).
+    :param evaluator: how the spec's episodes are run (default :func:`evaluate_spec`; the
+        benchmark suites play their certified scenes, :mod:`auvbench.experiments.suites`).
     """
     out = job_dir(Path(runs_dir), spec)
     with job_lock(runs_dir, out.name):
         if job_done(Path(runs_dir), spec):
             return str(out)
-        return _run_locked(spec, runs_dir, out, command)
+        return _run_locked(spec, runs_dir, out, command, evaluator)
 
 
 def _run_locked(
-    spec: dict[str, Any], runs_dir: str, out: Path, command: Sequence[str] | None
+    spec: dict[str, Any],
+    runs_dir: str,
+    out: Path,
+    command: Sequence[str] | None,
+    evaluator: Evaluator,
 ) -> str:
     import torch
 
     torch.set_num_threads(1)
-    from auvbench.experiments.evaluate import evaluate
     from auvbench.experiments.registry import make_planner
 
     record = start_record(command, spec=spec)
@@ -157,9 +190,7 @@ def _run_locked(
     planner = make_planner(spec["planner"], **spec["params"])
     paths: dict[int, Any] | None = {} if spec.get("save_paths") else None
     records: dict[int, dict[str, Any]] = {}
-    rows = evaluate(
-        planner, spec["task"], spec["episodes"], paths=paths, records=records, **spec["env"]
-    )
+    rows = evaluator(spec, planner, paths, records)
     seconds = time.perf_counter() - start
     write_run(Path(runs_dir), out.name, rows, record, paths=paths, records=records, seconds=seconds)
     return str(out)
@@ -193,10 +224,15 @@ def open_runs_dir(runs_dir: str | Path) -> Path:
 
 
 def eval_jobs(
-    specs: Sequence[dict[str, Any]], runs_dir: str | Path, command: Sequence[str] | None = None
+    specs: Sequence[dict[str, Any]],
+    runs_dir: str | Path,
+    command: Sequence[str] | None = None,
+    evaluator: Evaluator = evaluate_spec,
 ) -> list[Job]:
     """The runner's jobs of the specs not yet complete in ``runs_dir`` (one line says how many
     finished runs of an earlier invocation are reused).
+
+    :param evaluator: how each job runs its episodes (:func:`run_job`).
 
     :raises OutputPathError: ``runs_dir`` cannot be written (before any job runs).
     :raises RunConflictError: a job's folder holds a run of another spec (before any job runs).
@@ -212,13 +248,19 @@ def eval_jobs(
             file=sys.stderr,
             flush=True,
         )
-    return [eval_job(spec, runs_dir, command) for spec in todo]
+    return [eval_job(spec, runs_dir, command, evaluator) for spec in todo]
 
 
-def eval_job(spec: dict[str, Any], runs_dir: str | Path, command: Sequence[str]) -> Job:
+def eval_job(
+    spec: dict[str, Any],
+    runs_dir: str | Path,
+    command: Sequence[str],
+    evaluator: Evaluator = evaluate_spec,
+) -> Job:
     """The runner's job of one evaluation spec (:func:`run_job` in a worker)."""
     key = str(job_dir(Path(runs_dir), spec))
-    return Job(key=key, fn=run_job, args=(spec, str(runs_dir), list(command)), kind="evaluate")
+    args = (spec, str(runs_dir), list(command), evaluator)
+    return Job(key=key, fn=run_job, args=args, kind="evaluate")
 
 
 def deferred_eval_job(
