@@ -1088,7 +1088,7 @@ class PotentialFieldPlanner(Planner):
     def _obstacle_arrays(self, truth: VehicleTruth) -> FieldObstacles:
         if self.obstacles == "map":
             return self._map
-        points = self._hit_points(truth.state, truth.sonar_ranges)
+        points = self._hit_points(truth.state, truth.measured_ranges)
         return FieldObstacles.from_points(points, self._sonar_d_o)
 
     def _hit_points(self, state: FloatArray, ranges: FloatArray) -> FloatArray:
@@ -1163,7 +1163,7 @@ class PotentialFieldPlanner(Planner):
 
     def act(self, observation: dict[str, np.ndarray], truth: VehicleTruth) -> np.ndarray:
         """The action for the present step, from the true state (``truth.state``,
-        ``truth.current``, and ``truth.sonar_ranges`` in sonar mode).
+        ``truth.current``, and ``truth.measured_ranges`` in sonar mode).
 
         :raises ValueError: :meth:`reset` was not called.
         """
@@ -1303,7 +1303,7 @@ class SlotBatch:
         points = []
         for i, planner in enumerate(self.planners):
             assert planner is not None
-            points.append(planner._hit_points(truth.state[i], truth.sonar_ranges[i]))
+            points.append(planner._hit_points(truth.state[i], truth.measured_ranges[i]))
         self.spheres = _room(self.spheres, max(len(pts) for pts in points))
         for i, pts in enumerate(points):
             k = len(pts)

@@ -14,7 +14,8 @@ from gymnasium.vector import AutoresetMode
 import auvbench  # noqa: F401
 from auvbench.baselines import APF, MPF, PAPER_PARAMS, FieldParams, Planner
 from auvbench.baselines.steering import steering_action
-from auvbench.envs import AUVVectorEnv
+from auvbench.envs import AUVVectorEnv, Sonar
+from auvbench.envs.kinematics import body_to_earth
 from auvbench.envs.rollout import VehicleTruth, rollout
 from auvbench.envs.tasks import EVAL_SEEDS, make_task
 from auvbench.experiments.registry import PLANNERS, make_planner
@@ -239,3 +240,19 @@ def test_steering_action_is_rowwise() -> None:
         assert np.array_equal(one[0], rows[i])
     shared = steering_action(state, direction, 0.1, 1.0)
     assert np.array_equal(shared, steering_action(state, direction, np.full(40, 0.1), 1.0))
+
+
+def test_sonar_mode_reads_the_measured_ranges() -> None:
+    # a blanked sonar: the exact ranges show the cup, the measured ones nothing
+    env = gym.make("auvbench/UTrap-v0", randomize=False, sonar=Sonar(blank=True))
+    obs, info = env.reset(seed=0)
+    state = info["state"].copy()
+    state[:3] = (7.5, 7.5, 5.6)  # 2 m in front of the cup's mouth, facing it
+    task, scene = env.unwrapped.task, env.unwrapped.scene
+    exact = task.sonar.cast(scene.packed, state[None, :3], body_to_earth(state[3:4], state[4:5]))[0]
+    assert exact.min() < 3.0
+    for measured, trap_seen in ((None, True), (np.full(task.sonar.shape, 10.0), False)):
+        p = make_planner("mpf-vs", obstacles="sonar")
+        p.reset(task, seed=0, scene=scene)
+        p.act(obs, VehicleTruth(task, state, info["current"], 0.0, exact, scene, 0, measured))
+        assert (p.last["attenuation"] > 0.5) is trap_seen
