@@ -14,7 +14,7 @@ from auvbench.baselines.reference.optimise import _Objective, path_march
 from auvbench.baselines.reference.refine import aim_rows
 from auvbench.baselines.velocity_synthesis import velocity_synthesis
 from auvbench.envs import MeanderingJet, NoCurrent, Task, UniformCurrent, use_backend
-from auvbench.envs.current import CurrentField
+from auvbench.envs.current import CurrentField, DoubleGyre
 
 SPEED = 1.5
 FIELDS = {
@@ -22,6 +22,7 @@ FIELDS = {
     "strong jet": MeanderingJet(peak_speed=2.0, phase=0.3, length_scale=1.7, y0=0.4),
     "uniform": UniformCurrent((0.5, 0.3, 0.1)),
     "still": NoCurrent(),
+    "gyre": DoubleGyre(phase=0.7, x0=-3.0, y0=-3.0, length_scale=3.0, peak_speed=2.0),
 }
 
 
@@ -63,6 +64,15 @@ def test_march_kernel_matches_the_numpy_march(name: str, max_pitch: float | None
     # The opaque wrapper takes the numpy path: the same numbers.
     opaque = segment_march(Opaque(field), p0, p1, t0, SPEED, max_pitch, 3)
     np.testing.assert_array_equal(opaque[0], ref_tau)
+
+
+@pytest.mark.parametrize("name", list(FIELDS))
+def test_coded_field_velocity_is_the_field_velocity(name: str) -> None:
+    field = FIELDS[name]
+    rng = np.random.default_rng(2)
+    points, times = rng.uniform(-3.0, 3.0, (200, 3)), rng.uniform(0.0, 30.0, 200)
+    expected = np.stack([field.velocity(p[None], t)[0] for p, t in zip(points, times)])
+    np.testing.assert_allclose(field_code(field).velocity(points, times), expected, atol=1e-14)
 
 
 def test_march_kernel_is_the_same_source_under_the_numpy_backend() -> None:

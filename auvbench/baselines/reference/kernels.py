@@ -9,7 +9,9 @@ polylines is one call. The kernels follow the physics core's one-source pattern
 numba backend and what runs as plain numpy otherwise, and the current is the world model's own
 :func:`~auvbench.envs.current.jet_velocity` (compiled in place). They know the project's fields
 (:class:`~auvbench.envs.current.NoCurrent`, :class:`~auvbench.envs.current.UniformCurrent`,
-:class:`~auvbench.envs.current.MeanderingJet`) through :func:`field_code`; any other
+:class:`~auvbench.envs.current.MeanderingJet`, :class:`~auvbench.envs.current.DoubleGyre`, whose
+kernel :func:`~auvbench.envs.current.gyre_velocity` is compiled in place too) through
+:func:`field_code`; any other
 :class:`~auvbench.envs.current.CurrentField` takes the generic numpy path of
 :func:`auvbench.baselines.reference.common.segment_march`, which the tests check these kernels
 against.
@@ -26,9 +28,11 @@ from auvbench.baselines.velocity_synthesis import synthesize
 from auvbench.envs._backend import dual
 from auvbench.envs.current import (
     CurrentField,
+    DoubleGyre,
     MeanderingJet,
     NoCurrent,
     UniformCurrent,
+    gyre_velocity,
     jet_velocity,
 )
 
@@ -39,6 +43,8 @@ BoolArray = NDArray[np.bool_]
 UNIFORM = 0
 #: ``FieldCode.kind`` of the meandering jet.
 JET = 1
+#: ``FieldCode.kind`` of the double gyre.
+GYRE = 2
 
 
 @dataclass(frozen=True)
@@ -46,12 +52,14 @@ class FieldCode:
     """A current field as plain numbers, the form the compiled kernels take."""
 
     kind: int
-    """:data:`UNIFORM` or :data:`JET`."""
+    """:data:`UNIFORM`, :data:`JET` or :data:`GYRE`."""
     uniform: FloatArray
     """(3,) velocity of a uniform current, m/s (zeros for the jet)."""
     jet: FloatArray
-    """(11,) jet parameters ``c, k, gamma, b0, delta, omega, phase, x0, y0, L, U`` (zeros for a
-    uniform current); see :class:`~auvbench.envs.current.MeanderingJet`."""
+    """(11,) jet parameters ``c, k, gamma, b0, delta, omega, phase, x0, y0, L, U`` (see
+    :class:`~auvbench.envs.current.MeanderingJet`), or the gyre's ``eps, omega, phase, x0, y0,
+    L, U`` then zeros (:class:`~auvbench.envs.current.DoubleGyre`); zeros for a uniform
+    current."""
 
     def velocity(self, points: FloatArray, times: FloatArray) -> FloatArray:
         """Current at ``points`` (N, 3) and ``times`` (N,), m/s (as the field's ``velocity``)."""
@@ -73,6 +81,11 @@ def field_code(field: CurrentField) -> FieldCode | None:
         values = [float(getattr(field, n)) for n in names]
         jet = np.array([*values, float(field.length_scale), float(field.peak_speed)])
         return FieldCode(JET, np.zeros(3), jet)
+    if type(field) is DoubleGyre:
+        names = ("eps", "omega", "phase", "x0", "y0", "length_scale", "peak_speed")
+        gyre = np.zeros(11)
+        gyre[: len(names)] = [float(getattr(field, n)) for n in names]
+        return FieldCode(GYRE, np.zeros(3), gyre)
     return None
 
 
@@ -91,6 +104,9 @@ def current(
             points, times, phase, jet[0], jet[1], jet[2], jet[3], jet[4], jet[5], jet[7],
             jet[8], jet[9], jet[10],
         )  # fmt: skip
+    if kind == GYRE:
+        phase = np.full(n, jet[2])
+        return gyre_velocity(points, times, phase, jet[0], jet[1], jet[3], jet[4], jet[5], jet[6])
     return np.zeros((n, 3)) + uniform
 
 
