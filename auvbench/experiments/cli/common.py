@@ -7,6 +7,8 @@ import argparse
 from pathlib import Path
 from typing import Any, NoReturn
 
+from auvbench.runner import BACKENDS, available_cores
+
 
 class CliError(Exception):
     """A user error: printed as one line, exit status 2."""
@@ -38,6 +40,21 @@ def positive_int(text: str) -> int:
 
 nonnegative_int.__name__ = "non-negative integer"  # how argparse names the type in errors
 positive_int.__name__ = "positive integer"
+
+
+def add_runner_arguments(parser: argparse.ArgumentParser, unit: str = "job") -> None:
+    """``--jobs`` (default: the number of cores), ``--backend`` and ``--ray-address``: how a
+    command's jobs run (:func:`auvbench.runner.run_graph`); ``None`` for ``--jobs`` means
+    :func:`~auvbench.runner.available_cores`."""
+    parser.add_argument(
+        "--jobs",
+        type=positive_int,
+        default=None,
+        help=f"worker processes, one {unit} each (default: the number of cores, "
+        f"{available_cores()} here)",
+    )
+    parser.add_argument("--backend", choices=BACKENDS, default="local", help="job backend")
+    parser.add_argument("--ray-address", default=None, help="Ray cluster address")
 
 
 def check_task(name: str) -> str:

@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from auvbench.experiments.cli.common import CliError, check_planner, check_task, positive_int
+from auvbench.experiments.cli.common import (
+    CliError,
+    add_runner_arguments,
+    check_planner,
+    check_task,
+    positive_int,
+)
 from auvbench.runner import available_cores
 
 
@@ -25,15 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     rep.add_argument("--tasks", nargs="+", help="tasks (default: the three paper tasks)")
     rep.add_argument("--planners", nargs="+", help="methods (default: all)")
-    rep.add_argument(
-        "--jobs",
-        type=positive_int,
-        default=None,
-        help=f"worker processes, one job each (default: the number of cores, {available_cores()} "
-        "here)",
-    )
-    rep.add_argument("--backend", choices=("local", "ray"), default="local", help="job backend")
-    rep.add_argument("--ray-address", default=None, help="Ray cluster address")
+    add_runner_arguments(rep)
     rep.add_argument("--runs", default=None, help="runs folder (default runs/, runs/quick/)")
     rep.add_argument(
         "--out", default=None, help="results folder (default results/, results/quick/)"

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from auvbench.experiments.cli.common import positive_int
+from auvbench.experiments.cli.common import add_runner_arguments
 from auvbench.runner import available_cores
 
 
@@ -26,15 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("grid", help="the sweep file (YAML)")
     p.add_argument("--runs", default="runs/sweep", help="runs folder")
-    p.add_argument(
-        "--jobs",
-        type=positive_int,
-        default=None,
-        help=f"worker processes, one run each (default: the number of cores, {available_cores()} "
-        "here)",
-    )
-    p.add_argument("--backend", choices=("local", "ray"), default="local", help="job backend")
-    p.add_argument("--ray-address", default=None, help="Ray cluster address")
+    add_runner_arguments(p, unit="run")
     p.add_argument(
         "--dry-run", action="store_true", help="list the runs and their status; train nothing"
     )
