@@ -395,10 +395,9 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
     graph = job_graph(cfg)
     ran = run_graph(graph, cfg.backend, cfg.jobs, cfg.ray_address, cfg.progress, "reproduce")
     jobs = job_list(cfg)  # every agent now in place, with its digest
-    summary: dict[str, Any] = {
-        "conditions": {},
-        "jobs_run": sum(r is not None for r in ran.values()),
-    }
+    summary: dict[str, Any] = {"conditions": {}}
+    for kind in ("train", "evaluate"):  # the jobs that ran now (the rest reused earlier runs)
+        summary[f"{kind}_jobs_run"] = sum(j.kind == kind and ran[j.key] is not None for j in graph)
     methods = list(cfg.planners)
     for cond, specs in jobs.items():
         runs_dir = cfg.runs / cond

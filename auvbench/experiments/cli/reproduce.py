@@ -77,8 +77,10 @@ def run(args: argparse.Namespace) -> None:
         train=args.train,
     )
     summary = reproduce(cfg)
+    runs_total = sum(len(v) for v in summary["conditions"].values())
+    trained = summary["train_jobs_run"]
     print(
-        f"reproduce: {sum(len(v) for v in summary['conditions'].values())} runs "
-        f"({summary['jobs_run']} run now, the rest reused), "
+        f"reproduce: {runs_total} evaluation runs ({summary['evaluate_jobs_run']} run now, the "
+        f"rest reused from earlier runs){f', {trained} agents trained' if trained else ''}, "
         f"{len(summary['figures'])} figures, {summary['seconds']:.0f} s -> {cfg.out}"
     )
