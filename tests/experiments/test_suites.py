@@ -1,0 +1,248 @@
+"""Benchmark suites: definition, reference certification, jobs through the runner, tables."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from auvbench.envs.splits import scene_hash, split_scenes
+from auvbench.experiments import suites
+from auvbench.experiments.evaluate import evaluate
+from auvbench.experiments.suites import (
+    CERT_COLUMNS,
+    CERTIFIED_DIR,
+    Suite,
+    SuiteCell,
+    SuiteError,
+    SuiteMethod,
+    build_suite_results,
+    cell_scenes,
+    certify,
+    default_suite,
+    read_certification,
+    suite_jobs,
+    suite_specs,
+    write_certification,
+)
+from auvbench.runner import run_graph
+
+TINY_METHODS = (
+    SuiteMethod("mpf-vs", "mpf-vs"),
+    SuiteMethod("goal-seeker", "goal-seeker", probe=True),
+)
+TINY_CELLS = (SuiteCell("GNRON", "easy", "still"), SuiteCell("UTrap", "medium", "jet-0.7"))
+
+
+def test_default_suite_is_valid_and_covers_the_axes() -> None:
+    suite = default_suite()
+    names = [c.name for c in suite.cells]
+    assert len(names) == len(set(names)) == 39
+    for fam in ("GNRON", "UTrap", "Clutter"):
+        mine = [c for c in suite.cells if c.family == fam]
+        assert {c.level for c in mine} == {"easy", "medium", "hard", "ood"}
+        assert {c.regime for c in mine} == {"still", "paper-jet", "jet-0.3", "jet-0.7", "jet-1.1",
+                                            "gyre"}  # fmt: skip
+        assert {c.sensing for c in mine} == {"exact", "noisy", "degraded"}
+        assert {c.vehicle for c in mine} == {"paper", "rate-0.5", "rate-2"}
+    task = SuiteCell("Clutter", "medium", "jet-0.7", sensing="noisy", vehicle="rate-0.5").task()
+    assert task.max_rate == 0.5 and task.sonar.noise_std > 0 and task.split == "test"
+    assert len(suite.scene_sets()) == 27  # sensing and vehicle cells share their scene set
+    assert default_suite(quick=True).test_scenes == 3
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "named"),
+    [
+        ({"cells": ()}, "Suite.cells"),
+        ({"cells": TINY_CELLS[:1] * 2}, "Suite.cells"),
+        ({"test_scenes": 0}, "test_scenes"),
+        ({"test_scenes": 51}, "test_scenes"),
+        ({"validation_scenes": -1}, "validation_scenes"),
+        ({"methods": (SuiteMethod("ppo", "mpf-vs"),)}, "Suite.methods"),
+        ({"methods": (SuiteMethod("a__b", "mpf-vs"),)}, "Suite.methods"),
+    ],
+)
+def test_invalid_suites_name_the_field(kwargs: dict[str, Any], named: str) -> None:
+    args = {"name": "t", "cells": TINY_CELLS, **kwargs}
+    with pytest.raises(SuiteError, match=named):
+        Suite(**args)
+
+
+def test_invalid_cell_names_the_field() -> None:
+    with pytest.raises(SuiteError, match="SuiteCell.regime"):
+        SuiteCell("GNRON", "easy", "jet-9")
+    with pytest.raises(SuiteError, match="SuiteCell.sensing"):
+        SuiteCell("GNRON", "easy", "still", sensing="foggy")
+
+
+def _fake_rows(monkeypatch: pytest.MonkeyPatch, unsolved: set[int] = frozenset()) -> list:
+    """Replace the reference run by a fast fake row (real scene hash and straight time)."""
+    calls: list[tuple[str, int]] = []
+
+    def fake(family: str, level: str, regime: str, split: str, seed: int) -> dict[str, Any]:
+        calls.append((split, seed))
+        scene = suites.scene_of(family, level, regime, split, seed)
+        solved = seed not in unsolved
+        straight = scene.straight_line / 1.5
+        return {"family": family, "level": level, "regime": regime, "split": split,
+                "scene_seed": seed, "scene_hash": scene_hash(scene), "solved": solved,
+                "reference_time": 0.9 * straight if solved else math.inf,
+                "straight_time": straight, "remaining_error": 0.01}  # fmt: skip
+
+    monkeypatch.setattr(suites, "certify_scene", fake)
+    return calls
+
+
+def test_certification_round_trip_and_resume(tmp_path: Path, monkeypatch) -> None:
+    calls = _fake_rows(monkeypatch, unsolved={1_000_001})
+    splits = {"test": [1_000_000, 1_000_001, 1_000_002], "validation": [2_000_000]}
+    path = Path(certify("GNRON", "easy", "still", splits, str(tmp_path), chunk=2))
+    assert path.name == "GNRON__easy__still.csv" and len(calls) == 4
+    assert path.read_text().splitlines()[0] == ",".join(CERT_COLUMNS)
+    rows = read_certification(path)
+    assert set(rows) == {("test", 1_000_000), ("test", 1_000_001), ("test", 1_000_002),
+                         ("validation", 2_000_000)}  # fmt: skip
+    assert rows[("test", 1_000_001)]["solved"] is False
+    assert rows[("test", 1_000_001)]["reference_time"] == math.inf
+    first = rows[("test", 1_000_000)]
+    assert first["solved"] and first["reference_time"] == pytest.approx(
+        0.9 * first["straight_time"]
+    )
+    # written back as read: the round trip is exact
+    write_certification(tmp_path / "copy.csv", rows.values())
+    assert read_certification(tmp_path / "copy.csv") == rows
+    # resume: nothing to do; a stale hash (the generator changed) is redone, only that scene
+    calls.clear()
+    certify("GNRON", "easy", "still", splits, str(tmp_path))
+    assert calls == []
+    text = path.read_text().replace(first["scene_hash"], "0" * 64)
+    path.write_text(text)
+    certify("GNRON", "easy", "still", splits, str(tmp_path))
+    assert calls == [("test", 1_000_000)]
+    assert read_certification(path) == rows
+
+
+def test_an_interrupted_certification_keeps_its_finished_chunks(
+    tmp_path: Path, monkeypatch
+) -> None:
+    calls = _fake_rows(monkeypatch)
+    real = suites.certify_scene
+
+    def dies_on_the_fourth(*args: Any) -> dict[str, Any]:
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(suites, "certify_scene", dies_on_the_fourth)
+    splits = {"test": list(range(1_000_000, 1_000_005))}
+    with pytest.raises(KeyboardInterrupt):
+        certify("UTrap", "easy", "still", splits, str(tmp_path), chunk=2)
+    path = suites.cert_path(tmp_path, "UTrap", "easy", "still")
+    assert len(read_certification(path)) == 2  # the first chunk was written
+    monkeypatch.setattr(suites, "certify_scene", real)
+    certify("UTrap", "easy", "still", splits, str(tmp_path), chunk=2)
+    assert len(read_certification(path)) == 5 and len(calls) == 6  # 3 + the 3 missing
+
+
+def test_malformed_certification_names_the_file(tmp_path: Path) -> None:
+    bad = tmp_path / "x.csv"
+    bad.write_text("family,level\nGNRON,easy\n")
+    with pytest.raises(SuiteError, match="x.csv"):
+        read_certification(bad)
+
+
+def _tiny_suite(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Suite, Path]:
+    suite = Suite("tiny", TINY_CELLS, TINY_METHODS, test_scenes=3)
+    root = tmp_path / "certified"
+    _fake_rows(monkeypatch, unsolved={1_000_002})
+    for c in suite.cells:
+        certify(*c.scene_set, suite.certified_splits(c.family, c.level), str(root))
+    return suite, root
+
+
+def test_tiny_suite_through_the_job_runner(tmp_path: Path, monkeypatch) -> None:
+    suite, root = _tiny_suite(tmp_path, monkeypatch)
+    scenes = cell_scenes(suite, suite.cells[0], root)
+    assert scenes.seeds == [1_000_000, 1_000_001] and scenes.dropped == [1_000_002]
+    specs = suite_specs(suite, root, models=tmp_path / "no-models")
+    assert len(specs) == 4 and all(s["episodes"] == scenes.seeds for s in specs)
+    runs = tmp_path / "runs"
+    jobs = suite_jobs(specs, runs)
+    assert len(jobs) == 4
+    run_graph(jobs, "local", 1, None, False)
+    assert suite_jobs(specs, runs) == []  # resume: every run is complete
+    res = build_suite_results(suite, runs, specs, tmp_path / "out", root)
+    assert (tmp_path / "out" / "suites.md").read_text() == res.markdown
+    assert (tmp_path / "out" / "figures" / "suites_profile.png").is_file()
+    assert "2 uncertified" in res.markdown and "4 are certified" in res.markdown
+    # the table's success is what evaluate gives on the same certified scenes (an oracle run)
+    for cell in suite.cells:
+        seeds = cell_scenes(suite, cell, root).seeds
+        all_scenes = split_scenes(*cell.scene_set, "test")
+        chosen = [all_scenes[s - 1_000_000] for s in seeds]
+        for m in TINY_METHODS:
+            rows = evaluate(m.planner, cell.task(), seeds, scenes=chosen)
+            expected = np.mean([r["success"] for r in rows])
+            assert res.stats[(cell.name, m.label)]["success"].value == expected
+            ratios = [r["travel_time"] / (0.9 * r["straight_line"] / 1.5) for r in rows
+                      if r["success"]]  # fmt: skip
+            got = res.stats[(cell.name, m.label)]["time_ratio"].value
+            assert (not ratios and math.isnan(got)) or got == pytest.approx(
+                suites_iqm(ratios), rel=1e-9
+            )
+    lines = res.csv_text.splitlines()
+    assert len(lines) == 1 + 4 and lines[1].startswith("tiny,GNRON-easy-still,GNRON,easy,still")
+
+
+def suites_iqm(values: list[float]) -> float:
+    from scipy import stats
+
+    return float(stats.trim_mean(values, 0.25))
+
+
+def test_same_seeds_give_the_same_table(tmp_path: Path, monkeypatch) -> None:
+    suite, root = _tiny_suite(tmp_path, monkeypatch)
+    specs = suite_specs(suite, root, models=tmp_path / "no-models")
+    texts = []
+    for k in range(2):
+        runs = tmp_path / f"runs{k}"
+        run_graph(suite_jobs(specs, runs), "local", 1, None, False)
+        res = build_suite_results(suite, runs, specs, tmp_path / f"out{k}", root)
+        texts.append((res.markdown, res.csv_text))
+    assert texts[0] == texts[1]
+
+
+def test_committed_certification_covers_the_default_suite() -> None:
+    suite = default_suite()
+    for cell in suite.cells:
+        scenes = cell_scenes(suite, cell, CERTIFIED_DIR)
+        assert len(scenes.seeds) + len(scenes.dropped) == suite.test_scenes
+        rows = read_certification(suites.cert_path(CERTIFIED_DIR, *cell.scene_set))
+        held = {scene_hash(s) for s in split_scenes(*cell.scene_set, "test")}
+        assert {r["scene_hash"] for r in rows.values() if r["split"] == "test"} <= held
+
+
+def test_strong_currents_change_the_optimum_and_velocity_synthesis_matters() -> None:
+    """In jet-1.1 the reference differs from the still-water straight-line time by >= 20% on
+    most certified scenes (committed data), and MPF without velocity synthesis flies other paths
+    than MPF-VS on the same scenes."""
+    suite = default_suite()
+    for family in ("GNRON", "UTrap", "Clutter"):
+        cell = SuiteCell(family, "medium", "jet-1.1")
+        sc = cell_scenes(suite, cell, CERTIFIED_DIR)
+        d = np.array([abs(sc.reference_time[s] / sc.straight_time[s] - 1) for s in sc.seeds])
+        assert np.median(d) >= 0.20, (family, d)
+    cell = SuiteCell("Clutter", "medium", "jet-1.1")
+    seeds = cell_scenes(suite, cell, CERTIFIED_DIR).seeds[:3]
+    scenes = [suites.scene_of(*cell.scene_set, "test", s) for s in seeds]
+    a = evaluate("mpf-vs", cell.task(), seeds, scenes=scenes)
+    b = evaluate("mpf-no-vs", cell.task(), seeds, scenes=scenes)
+    diffs = [
+        abs(x["travel_time"] - y["travel_time"]) + abs(x["final_distance"] - y["final_distance"])
+        for x, y in zip(a, b, strict=True)
+    ]
+    assert min(diffs) > 1.0, diffs
