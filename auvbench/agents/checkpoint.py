@@ -272,8 +272,10 @@ def _check_state(state: dict[str, Any], steps: int, seed: int, algo: str, where:
         )
     if "log_ent_coef" in state:
         value = state["log_ent_coef"]
-        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(
-            value
+        if (
+            not isinstance(value, (int, float))
+            or isinstance(value, bool)
+            or not math.isfinite(value)
         ):
             raise SafeFormatError(f"{where}: log_ent_coef: expected a finite number, got {value!r}")
     if _count(state, "num_timesteps", where) != steps:

@@ -352,9 +352,7 @@ class OffPolicyConfig(AgentConfig):
         _positive("learning_starts", self.learning_starts, allow_zero=True)
         _unit_interval("tau", self.tau)
         if self.buffer_size > MAX_BUFFER_SIZE:
-            raise ConfigError(
-                f"buffer_size: at most {MAX_BUFFER_SIZE}, got {self.buffer_size}"
-            )
+            raise ConfigError(f"buffer_size: at most {MAX_BUFFER_SIZE}, got {self.buffer_size}")
 
 
 @dataclass(frozen=True)
@@ -435,8 +433,10 @@ def hyperparams_file(algo: str) -> Path:
     """The packaged hyperparameter file of ``algo`` (``hyperparams.yaml`` for PPO,
     ``hyperparams_<algo>.yaml`` for the others)."""
     config_class(algo)
-    return DEFAULT_HYPERPARAMS if algo == "ppo" else DEFAULT_HYPERPARAMS.with_name(
-        f"hyperparams_{algo}.yaml"
+    return (
+        DEFAULT_HYPERPARAMS
+        if algo == "ppo"
+        else DEFAULT_HYPERPARAMS.with_name(f"hyperparams_{algo}.yaml")
     )
 
 
@@ -450,9 +450,7 @@ def activation_class(name: str) -> type:
     return classes[name]
 
 
-def net_arch_problem(
-    net_arch: Any, keys: tuple[str, ...] = ("pi", "vf")
-) -> tuple[str, str] | None:
+def net_arch_problem(net_arch: Any, keys: tuple[str, ...] = ("pi", "vf")) -> tuple[str, str] | None:
     """What is wrong with an SB3 ``net_arch`` (a list of layer sizes for both the actor and the
     critic, or ``{"pi": [...], "vf": [...]}``; ``keys`` are the valid mapping keys, ``pi`` and
     ``qf`` for SAC and TD3), or ``None`` if it is a bounded one: at most

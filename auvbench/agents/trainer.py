@@ -281,9 +281,7 @@ class Trainer:
         cfg = from_mapping(record.get("config"), where=f"{run_file}: config", algo=algo)
         if timesteps is not None:
             cfg = cfg.replace(total_timesteps=timesteps)
-        checkpoint = read_checkpoint(
-            resume_point(run_dir, cfg).folder, seed, cfg.curriculum, algo
-        )
+        checkpoint = read_checkpoint(resume_point(run_dir, cfg).folder, seed, cfg.curriculum, algo)
         session.setdefault("vec", record.get("vec", "dummy"))
         return cls(task, seed, cfg, run_dir, record, command=command, checkpoint=checkpoint,
                    **session)  # fmt: skip

@@ -167,8 +167,12 @@ def evaluate(
     on ``num_envs`` (but the measured ``compute_us_per_step``: a batched call's time is shared by
     its vehicles).
 
-    :param planner: a :class:`Planner`, any object with SB3's ``predict`` (an SB3 model), or a
-        registered planner name.
+    :param planner: a :class:`Planner`, an SB3 model object (PPO, SAC, TD3, RecurrentPPO, ...,
+        trained with SB3's own API on the raw Dict observations, or with a ``VecNormalize``,
+        whose statistics are applied: it acts through
+        :func:`~auvbench.agents.planner.as_policy`, as the equivalent
+        :class:`~auvbench.agents.planner.AgentPlanner`), any object with SB3's ``predict``, or
+        a registered planner name.
     :param task_id: ``"auvbench/GNRON-v0"`` or ``"GNRON"``, any registered Gymnasium id whose
         env is an auvbench env (``"my/Scene-v0"``; its ``max_episode_steps`` cuts the episodes,
         its wrappers are not applied), or a :class:`~auvbench.envs.tasks.Task`
@@ -190,6 +194,10 @@ def evaluate(
     seeds = episode_seeds(seeds)
     if isinstance(planner, str):
         planner = make_planner(planner)
+    elif "stable_baselines3" in sys.modules:  # an SB3 model object: its policy, as a planner
+        from auvbench.agents.planner import as_policy
+
+        planner = as_policy(planner)
     task, max_steps = env_task(task_id, **env_overrides)
     if progress is None:
         progress = _PROGRESS.get()

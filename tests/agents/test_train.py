@@ -387,15 +387,16 @@ def test_cli_parses_the_documented_command() -> None:
         "train --task UTrap --seed 3 --timesteps 300000 --quick --out runs/ --vec subproc "
         "--resume".split()
     )
-    assert (args.task, args.seed, args.timesteps, args.quick) == ("UTrap", 3, 300_000, True)
+    assert (args.task, args.seed, args.n_timesteps, args.quick) == ("UTrap", 3, 300_000, True)
     assert (args.out, args.vec, args.resume) == ("runs/", "subproc", True)
     defaults = _parser().parse_args(["train", "--task", "GNRON"])
-    assert (defaults.seed, defaults.timesteps, defaults.vec, defaults.resume) == (
+    assert (defaults.seed, defaults.n_timesteps, defaults.vec, defaults.resume) == (
         0,
         None,
-        "dummy",
+        None,  # native for a new run, the run's own for a resume (chosen in run())
         False,
     )
+    assert (defaults.algo, defaults.params, defaults.verbose) == ("ppo", [], 0)
     with pytest.raises(SystemExit):
         _parser().parse_args(["train", "--task", "GNRON", "--vec", "ray"])
 

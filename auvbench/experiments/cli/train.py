@@ -1,6 +1,8 @@
-"""``auvbench train``: one PPO training run (task x seed) into ``<out>/<task>__ppo__<seed>/``.
+"""``auvbench train``: one training run (task x algorithm x seed) into
+``<out>/<task>__<algo>__<seed>/``, with rl-zoo's flags (``--algo``, ``--n-timesteps``,
+``-params key=value``, ``--tensorboard-log``, ``-v``).
 
-Wired into the console script by :func:`add_train_parser`; errors become
+Wired into the console script by :func:`add_parser`; errors become
 :class:`~auvbench.experiments.cli.common.CliError` (one line, exit status 2).
 """
 
@@ -12,6 +14,10 @@ from typing import Any
 
 from auvbench.experiments.cli.common import CliError, nonnegative_int, positive_int
 
+#: The algorithms ``--algo`` takes (:data:`auvbench.agents.config.ALGOS`, repeated here so that
+#: ``--help`` imports no learning code).
+ALGOS = ("ppo", "sac", "td3", "recurrentppo")
+
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``train`` subcommand to an ``argparse`` subparsers object.
@@ -21,35 +27,73 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """
     p = subparsers.add_parser(
         "train",
-        help="train a PPO agent on the randomised form of a task",
+        help="train an agent (PPO, SAC, TD3, RecurrentPPO) on the randomised form of a task",
         description=(
-            "Train one PPO agent (stable-baselines3, MultiInputPolicy, CPU, one torch thread) on "
-            "the randomised form of a task; hyperparameters come from the packaged "
-            "hyperparams.yaml (or --hyperparams), including the goal-tolerance curriculum of "
+            "Train one agent (stable-baselines3 PPO, SAC or TD3, sb3-contrib RecurrentPPO; "
+            "MultiInputPolicy, CPU, one torch thread) on the randomised form of a task; "
+            "hyperparameters come from the packaged YAML file of the algorithm "
+            "(hyperparams.yaml for PPO, hyperparams_<algo>.yaml for the others; or "
+            "--hyperparams), then -params overrides, including the goal-tolerance curriculum of "
             "the training episodes (evaluation always uses the task's tolerance). The run "
-            "folder <out>/<task>__ppo__<seed>/ holds run.json (config, command, git commit), "
+            "folder <out>/<task>__<algo>__<seed>/ holds run.json (config, command, git commit), "
             "TensorBoard logs, checkpoints (with the curriculum state, so --resume continues at "
             "the tolerance reached), the learning curve (evaluation seeds), the validation curve "
             "(validation seeds), and the exported agent in the safe "
-            "format (agent/: the best validated checkpoint with select: best)."
+            "format (agent/: the best validated checkpoint with select: best). The console "
+            "shows a progress bar (on a terminal) and one line per evaluation; -v adds SB3's "
+            "tables."
         ),
     )
     p.add_argument("--task", required=True, help="task name: GNRON, UTrap, Clutter or Random")
+    p.add_argument("--algo", choices=ALGOS, default="ppo", help="learning algorithm (default ppo)")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="run seed (default 0)")
     p.add_argument(
+        "--n-timesteps",
         "--timesteps",
+        dest="n_timesteps",
         type=positive_int,
         default=None,
-        help="total training steps (default: from YAML)",
+        help="total training steps, summed over envs (default: from YAML; --timesteps is an alias)",
+    )
+    p.add_argument(
+        "-params",
+        "--params",
+        dest="params",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="hyperparameter overrides, YAML literals (e.g. -params learning_rate=1e-3 "
+        "'net_arch={pi: [64, 64], qf: [64, 64]}'); each key is checked against the "
+        "algorithm's settings",
+    )
+    p.add_argument(
+        "--tensorboard-log",
+        default=None,
+        metavar="DIR",
+        help="TensorBoard folder (default <run folder>/tb)",
     )
     p.add_argument("--quick", action="store_true", help="a small budget (smoke runs, tests)")
     p.add_argument("--out", default="runs", help="parent folder of the run folder (default runs)")
     p.add_argument(
         "--vec",
-        choices=("dummy", "subproc", "native"),
-        default="dummy",
-        help="dummy: all envs in this process (default); subproc: one process per env; "
-        "native: one batched AUVSB3VecEnv (same training episodes, faster)",
+        choices=("native", "dummy", "subproc"),
+        default=None,
+        help="native: one batched AUVSB3VecEnv (the default of a new run; the same training "
+        "episodes as dummy, faster); dummy: all envs in this process; subproc: one process per "
+        "env (a resume keeps the run's own unless given)",
+    )
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="SB3's output too (-v: rollout tables and evaluations, -vv: more)",
+    )
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="SB3's progress bar (default: on when stderr is a terminal)",
     )
     p.add_argument(
         "--resume", action="store_true", help="continue the run from its latest checkpoint"
@@ -59,10 +103,46 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
+def parse_params(pairs: list[str], algo: str) -> dict[str, Any]:
+    """``-params KEY=VALUE ...`` as overrides: each value a YAML literal (``yaml.safe_load``,
+    never ``eval``; a number written ``1e-3`` is a number), each key and value checked against
+    the settings of ``algo``.
+
+    :raises CliError: no ``=``, a value that is not YAML, or a key or value the settings
+        refuse (the message names the key).
+    """
+    import yaml
+
+    from auvbench.agents.config import ConfigError, check_field, config_class
+
+    cls, out = config_class(algo), {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep or not key:
+            raise CliError(f"-params {pair!r}: expected KEY=VALUE")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise CliError(f"-params {key}: not a YAML literal ({exc})") from None
+        if isinstance(value, str):  # YAML 1.1 reads 1e-3 (no dot) as a string
+            try:
+                value = float(value)
+            except ValueError:
+                pass
+        try:
+            check_field(key, value, "-params", cls)
+        except ConfigError as exc:
+            raise CliError(str(exc)) from None
+        out[key] = value
+    return out
+
+
 def run(args: argparse.Namespace) -> None:
-    """Handler of ``auvbench train`` (prints the run folder and the final throughput)."""
+    """Handler of ``auvbench train`` (one line per evaluation, why it ended, and the run folder
+    with the throughput)."""
     from auvbench.agents.config import ConfigError
-    from auvbench.agents.train import NEAR_RADIUS, train
+    from auvbench.agents.curves import NEAR_RADIUS
+    from auvbench.agents.training import train
     from auvbench.envs.tasks import make_task
     from auvbench.experiments.runs import check_output_dir
 
@@ -72,17 +152,27 @@ def run(args: argparse.Namespace) -> None:
         raise CliError(str(exc.args[0])) from None
     if args.hyperparams is not None and not Path(args.hyperparams).is_file():
         raise CliError(f"--hyperparams {args.hyperparams}: no such file")
+    params = parse_params(args.params, args.algo)
+    if params and args.resume:
+        raise CliError("-params: a resumed run keeps its recorded settings")
     check_output_dir(args.out, "--out")  # before the envs are built
+    vec = args.vec if args.vec is not None or args.resume else "native"
     try:
         result = train(
             args.task,
             args.seed,
-            timesteps=args.timesteps,
+            timesteps=args.n_timesteps,
             quick=args.quick,
             out=args.out,
-            vec=args.vec,
+            vec=vec,
             resume=args.resume,
             hyperparams=args.hyperparams,
+            algo=args.algo,
+            params=params,
+            tensorboard_log=args.tensorboard_log,
+            verbose=args.verbose,
+            progress_bar=args.progress,
+            log=lambda line: print(line, flush=True),
         )
     except (ConfigError, FileExistsError, FileNotFoundError, ValueError) as exc:
         raise CliError(str(exc)) from None
