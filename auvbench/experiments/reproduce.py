@@ -32,6 +32,7 @@ from auvbench.agents.export import (
 )
 from auvbench.agents.safe_io import MANIFEST_FILE, sha256_file
 from auvbench.envs.tasks import EVAL_SEEDS, TRAIN_SEEDS
+from auvbench.experiments import suites
 from auvbench.experiments.jobs import (
     check_conflict,
     deferred_eval_job,
@@ -94,6 +95,10 @@ class ReproduceConfig:
     train: bool = False
     """Retrain the agents of the agent rows first (training jobs in the same job list, each
     agent's evaluations after its training job; runs in ``<runs>/agents``)."""
+    suites: bool = False
+    """Also rebuild the benchmark-suite tables (``results/suites.md``; the default suite, or the
+    quick one with ``quick``) from the committed certification (``suites/certified/``), their
+    evaluation jobs in the same job list (runs in ``<runs>/suites``)."""
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -195,6 +200,8 @@ def job_graph(cfg: ReproduceConfig, command: Sequence[str] | None = None) -> lis
     graph: list[Job] = list(trained.values())
     for cond, specs in job_list(cfg, retrained=trained).items():
         graph += eval_jobs(specs, cfg.runs / cond, command)
+    if cfg.suites:
+        graph += suites.suite_jobs(suite_specs(cfg), cfg.runs / "suites", command)
     for cond in CONDITIONS:
         for task in cfg.tasks:
             for label in (p for p in AGENT_ROWS if p in cfg.planners):
@@ -389,6 +396,12 @@ def reference_table(runs_dir: Path, tasks: Sequence[str]) -> str:
     return "\n".join(out) + "\n"
 
 
+def suite_specs(cfg: ReproduceConfig) -> list[dict[str, Any]]:
+    """The benchmark-suite jobs of a reproduction (:mod:`auvbench.experiments.suites`)."""
+    suite = suites.default_suite(cfg.quick)
+    return suites.suite_specs(suite, models=cfg.models / "suites")
+
+
 def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
     """Run every missing job, then rebuild every table and figure. Returns a summary."""
     t0 = time.perf_counter()
@@ -432,6 +445,14 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
     write_atomic(cfg.out / "summary.md", "\n".join(report) + "\n")
     if cfg.readme is not None and cfg.readme.is_file():
         update_readme(cfg.readme, cfg.out)
+    if cfg.suites:
+        suite = suites.default_suite(cfg.quick)
+        built = suites.build_suite_results(
+            suite, cfg.runs / "suites", suite_specs(cfg), cfg.out, readme=cfg.readme
+        )
+        folders = [str(job_dir(cfg.runs / "suites", s)) for s in suite_specs(cfg)]
+        summary["conditions"]["suites"] = folders
+        summary["suite_tables"] = len(built.stats)
     summary["seconds"] = time.perf_counter() - t0
     write_json_atomic(cfg.out / "build.json", build_record(cfg, jobs, summary), indent=1)
     return summary

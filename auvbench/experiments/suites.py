@@ -46,6 +46,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -454,6 +455,24 @@ def cell_scenes(suite: Suite, cell: SuiteCell, root: Path) -> CellScenes:
     return out
 
 
+def certified_cells(suite: Suite, root: Path, warn: bool = False) -> list[SuiteCell]:
+    """The cells of ``suite`` whose test scenes are all certified (``warn``: name the others on
+    stderr)."""
+    done, missing = [], []
+    for cell in suite.cells:
+        splits = {"test": suite.certified_splits(cell.family, cell.level)["test"]}
+        (missing if missing_certification(root, cell.scene_set, splits) else done).append(cell)
+    if warn and missing:
+        names = ", ".join(c.name for c in missing)
+        print(
+            f"auvbench: {len(missing)} suite cells not certified yet, left out ({names}); run "
+            "`auvbench suites certify`",
+            file=sys.stderr,
+            flush=True,
+        )
+    return done
+
+
 # --- Evaluation jobs ------------------------------------------------------------------------------
 
 
@@ -499,13 +518,14 @@ def suite_specs(
     agent (and its blanked-sonar probe) likewise, plus on ``train_scenes`` train scenes of the
     cell's scene set for the generalisation gap.
 
-    :raises SuiteError: a test scene of the suite is not certified yet.
+    Cells whose certification is incomplete are left out (one line on stderr names them; the
+    tables list them), so a partial certification still gives tables of the certified cells.
     """
     from auvbench.agents.safe_io import MANIFEST_FILE, sha256_file
     from auvbench.experiments.jobs import job_spec
 
     specs = []
-    for cell in suite.cells:
+    for cell in certified_cells(suite, root, warn=True):
         seeds = cell_scenes(suite, cell, root).seeds
         if not seeds:
             continue
@@ -599,7 +619,8 @@ def build_suite_results(
     from auvbench.experiments.tables import load_cells, run_scores, summarise
 
     cells = load_cells(Path(runs_dir), [job_dir(Path(runs_dir), s) for s in specs])
-    scenes = {c.name: cell_scenes(suite, c, root) for c in suite.cells}
+    present = certified_cells(suite, root)
+    scenes = {c.name: cell_scenes(suite, c, root) for c in present}
     for (task, _), cell in cells.items():
         ref = scenes[task].reference_time if task in scenes else {}
         for e in cell.episodes:
@@ -613,6 +634,13 @@ def build_suite_results(
     labels = [m for m in labels if any(k[1] == m for k in stats)]
     figure = _profile(suite, cells, labels, out, seed)
     md = _report(suite, stats, scenes, labels, figure)
+    missing = [c.name for c in suite.cells if c.name not in scenes]
+    if missing:
+        md += (
+            f"\nNot certified yet, so not in these tables ({len(missing)} cells): "
+            + ", ".join(missing)
+            + ".\n"
+        )
     block = _readme_block(suite, stats, labels)
     csv_text = _csv(suite, stats, scenes, labels)
     write_atomic(Path(out) / "suites.md", md)
@@ -756,6 +784,8 @@ def _strong_current(suite: Suite, stats: dict, scenes: dict) -> list[str]:
     ]
     for c in suite.cells:
         if c.level != CENTRE_LEVEL or c.sensing != "exact" or c.vehicle != "paper":
+            continue
+        if c.name not in scenes:
             continue
         sc = scenes[c.name]
         d = np.array([abs(sc.reference_time[s] / sc.straight_time[s] - 1.0) for s in sc.seeds])

@@ -14,7 +14,17 @@ import os
 import sys
 from collections.abc import Sequence
 
-from auvbench.experiments.cli import demo, evaluate, plan, plot, reproduce, sweep, train, video
+from auvbench.experiments.cli import (
+    demo,
+    evaluate,
+    plan,
+    plot,
+    reproduce,
+    suites,
+    sweep,
+    train,
+    video,
+)
 from auvbench.experiments.cli.common import (
     CliError,
     Formatter,
@@ -27,7 +37,7 @@ from auvbench.experiments.cli.common import (
 )
 
 #: The subcommands, in ``--help`` order.
-COMMANDS = (demo, plan, train, sweep, evaluate, reproduce, plot, video)
+COMMANDS = (demo, plan, train, sweep, evaluate, reproduce, suites, plot, video)
 
 __all__ = [
     "COMMANDS",

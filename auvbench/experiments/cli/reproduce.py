@@ -37,6 +37,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--out", default=None, help="results folder (default results/, results/quick/)"
     )
     rep.add_argument("--models", default="models", help="committed PPO agents")
+    rep.add_argument(
+        "--no-suites",
+        action="store_true",
+        help="skip the benchmark-suite tables (results/suites.md; their evaluation plays the "
+        "committed certified scenes of suites/certified/; also skipped with --tasks or "
+        "--planners)",
+    )
     rep.add_argument("--readme", default=None, help="README whose results block to regenerate")
     rep.set_defaults(func=run)
 
@@ -75,6 +82,8 @@ def run(args: argparse.Namespace) -> None:
         ray_address=args.ray_address,
         readme=Path(args.readme) if args.readme else None,
         train=args.train,
+        # the suite tables with a full reproduction (every task and method), not with a subset
+        suites=not args.no_suites and args.tasks is None and args.planners is None,
     )
     summary = reproduce(cfg)
     runs_total = sum(len(v) for v in summary["conditions"].values())
