@@ -14,6 +14,9 @@ or a Ray started on this machine for the call when none is running), one CPU per
 many jobs are handed out as there are workers (``jobs``; with Ray, the cluster's CPUs), so
 "running" means running, and a failure stops the handing out: the jobs already running finish
 (their results are kept), then the first error is raised. Each job runs with one torch thread.
+Jobs write their results to files, so on a Ray cluster of several machines the runs folder (and
+the agents' folder) must be on a filesystem every node sees at the same path; a local Ray's
+workers share this process's working directory.
 
 This module is below :mod:`auvbench.agents` and :mod:`auvbench.experiments`, and imports neither.
 """
