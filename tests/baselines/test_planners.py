@@ -112,10 +112,9 @@ def test_same_seed_gives_an_identical_trajectory(max_rate: float | None) -> None
 def test_sonar_mode_runs_on_every_task(task: str) -> None:
     planner = make_planner("mpf-vs", obstacles="sonar")
     info, _ = run(planner, f"auvbench/{task}-v0", EVAL_SEEDS[0])
-    assert info["success"] or info["collision"] or info["time"] > 0
     assert np.isfinite(planner.slot_planner(0).last["attenuation"])
-    if task != "Random":
-        assert info["success"] and not info["collision"]
+    # seeing only its present scan it still reaches the goal of this scene (Random's included)
+    assert info["success"] and not info["collision"]
 
 
 def test_sonar_mode_sees_only_the_present_scan() -> None:
