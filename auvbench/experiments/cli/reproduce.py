@@ -36,7 +36,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     rep.add_argument(
         "--out", default=None, help="results folder (default results/, results/quick/)"
     )
-    rep.add_argument("--models", default="models", help="committed PPO agents")
+    rep.add_argument(
+        "--models",
+        default=None,
+        help="agents folder (default models/, the committed agents; with --quick --train "
+        "runs/quick/models/, so smoke-trained agents never replace the committed ones)",
+    )
     rep.add_argument(
         "--no-suites",
         action="store_true",
@@ -72,7 +77,7 @@ def run(args: argparse.Namespace) -> None:
     cfg = ReproduceConfig(
         out=out,
         runs=runs,
-        models=Path(args.models),
+        models=Path(args.models or (f"{runs}/models" if args.quick and args.train else "models")),
         quick=args.quick,
         episodes=args.episodes,
         tasks=tasks,
