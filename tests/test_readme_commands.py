@@ -66,6 +66,7 @@ COMMANDS: dict[str, Run] = {
         writes=("runs/UTrap__ppo__3/run.json", "runs/UTrap__ppo__3/agent/manifest.json"),
         extra=("--quick", "--timesteps", "2048"),
     ),
+    "auvbench sweep sweeps/algorithms.yaml --dry-run": Run(),  # lists the 60 runs, trains none
     "auvbench reproduce --quick": Run(
         writes=("results/quick/summary.md",),
         extra=("--tasks", "GNRON", "--planners", "apf", "mpf-vs", "--episodes", "1"),
