@@ -91,7 +91,8 @@ def test_every_readme_command_is_covered() -> None:
 
 
 def test_readme_commands_run_in_a_fresh_folder(tmp_path: Path) -> None:
-    shutil.copytree(ROOT / "examples", tmp_path / "examples")  # shipped with the repository
+    for shipped in ("examples", "sweeps"):  # files of the repository the commands read
+        shutil.copytree(ROOT / shipped, tmp_path / shipped)
     ran = 0
     for command in readme_commands():
         run = COMMANDS[command]
