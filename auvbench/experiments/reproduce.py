@@ -45,7 +45,10 @@ from auvbench.records import EVALUATION, atomic_file, git_commit, write_atomic, 
 from auvbench.runner import Job, run_graph
 
 PAPER_TASKS = ("GNRON", "UTrap", "Clutter")
-SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs")
+#: The scripted rows; ``mpf-paper-b`` is MPF-VS with the paper's memoryless B(X) as printed.
+SCRIPTED = (
+    "apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs", "mpf-paper-b",
+)  # fmt: skip
 CONDITIONS = {
     "paper": {"randomize": False, "max_rate": None},
     "vehicle": {"randomize": False},
