@@ -38,6 +38,7 @@ evaluated like the PPO agents (:func:`algorithm_specs`).
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -50,12 +51,18 @@ import numpy as np
 from auvbench.agents.curves import CURVE_FILE, read_curve
 from auvbench.agents.export import TRAINING_JSON, VALIDATION_JSON, export_agent
 from auvbench.agents.run_folder import RUN_FILE, VALIDATION_DIR
-from auvbench.agents.safe_io import MANIFEST_FILE, read_json
+from auvbench.agents.safe_io import MANIFEST_FILE, read_json, sha256_file
 from auvbench.agents.train_job import train_dir
 from auvbench.experiments.jobs import job_spec
-from auvbench.experiments.stats import Estimate, aggregate_iqm, bootstrap_runs
-from auvbench.experiments.tables import Cell, attach_reference, cell_generator, summarise
-from auvbench.records import atomic_file
+from auvbench.experiments.stats import OVER_EPISODES, Estimate, aggregate_iqm, bootstrap_runs
+from auvbench.experiments.tables import (
+    Cell,
+    attach_reference,
+    cell_generator,
+    format_estimate,
+    summarise,
+)
+from auvbench.records import atomic_file, write_atomic
 
 #: Validation success that counts as "reached" for steps-to-threshold.
 THRESHOLD = 0.9
@@ -277,13 +284,12 @@ def format_steps(steps: StepsEstimate) -> str:
 
 
 def _fmt_estimate(est: Estimate | None, digits: int, percent: bool = False) -> str:
-    if est is None or math.isnan(est.value):
+    """The main tables' format, ``-`` for no evaluation, ``†`` for an interval over one run's
+    episodes (a single seed)."""
+    if est is None:
         return "-"
-    scale, unit, digits = (100.0, "%", 0) if percent else (1.0, "", digits)
-    text = f"{scale * est.value:.{digits}f}{unit}"
-    if est.has_interval:
-        text += f" [{scale * est.low:.{digits}f}, {scale * est.high:.{digits}f}]"
-    return text
+    mark = "†" if est.over == OVER_EPISODES and est.has_interval else ""
+    return format_estimate(est, digits, percent) + mark
 
 
 def algorithm_rows(
@@ -339,7 +345,8 @@ def algorithm_table(rows: Sequence[Mapping[str, Any]], heading: str = "####") ->
         "task, with 95% bootstrap intervals over seeds. Steps to 90%: the first evaluation at "
         "which a seed's validation success reaches 90%, IQM over seeds with a 95% bootstrap "
         "interval over seeds; a seed that never reaches 90% counts as later than the budget, "
-        'so an IQM or bound it enters reads "> budget" (not reached).',
+        'so an IQM or bound it enters reads "> budget" (not reached). †: one seed, its interval '
+        "is over its own evaluation episodes (Wilson), scene sampling only.",
         "",
         "| task | algorithm | seeds | success | time / ref | steps to 90% | seeds at 90% |",
         "|---|---|---|---|---|---|---|",
@@ -357,7 +364,6 @@ def algorithm_table(rows: Sequence[Mapping[str, Any]], heading: str = "####") ->
 def algorithm_csv(rows: Sequence[Mapping[str, Any]]) -> str:
     """The rows of :func:`algorithm_rows` as CSV (value, low, high of each estimate; a steps
     value beyond the budget written empty, with ``steps_to_90_reached`` saying which)."""
-    import io
 
     def num(v: float) -> Any:
         return "" if v is None or math.isnan(v) else round(v, 6)
@@ -458,8 +464,6 @@ def algorithm_specs(
 ) -> list[dict[str, Any]]:
     """Evaluation job specs of every agent of :func:`algorithm_agents` on ``tasks`` (the
     randomised task on ``episodes``), labelled by algorithm; the manifest's digest pins each."""
-    from auvbench.agents.safe_io import sha256_file
-
     specs = []
     for (task, algo), seeds in algorithm_agents(models).items():
         if task not in tasks:
@@ -485,3 +489,46 @@ def export_sweep_agents(
         dest = Path(models) / spec["task"] / spec["algo"] / f"seed{spec['seed']}"
         done.append(export_agent(run_dir, dest))
     return done
+
+
+#: Files of the algorithm comparison under ``results/``.
+ALGORITHMS_MD = "algorithms.md"
+ALGORITHMS_CSV = "algorithms.csv"
+
+
+def build_algorithm_results(
+    models: str | Path,
+    cells: Mapping[tuple[str, str], Cell],
+    tasks: Sequence[str],
+    out: str | Path,
+    seed: int = 0,
+) -> tuple[str, list[Path]]:
+    """The algorithm table and the sample-efficiency figures of the agents in ``models``
+    (:func:`algorithm_agents`) on ``tasks``: writes ``<out>/algorithms.md``, ``algorithms.csv``
+    and ``<out>/figures/sample_efficiency_<task>.png``; with no agent, removes a stale table.
+
+    :param cells: their evaluation cells keyed (task, algo) and the reference's cells
+        (``tables.load_cells`` of the invocation's folders).
+    :return: ``(markdown, figures)``; ``("", [])`` without agents.
+    """
+    out = Path(out)
+    runs = [
+        read_learning_run(path)
+        for (task, _), seeds in algorithm_agents(models).items()
+        if task in tasks
+        for path in seeds.values()
+    ]
+    if not runs:
+        for name in (ALGORITHMS_MD, ALGORITHMS_CSV):
+            (out / name).unlink(missing_ok=True)
+        return "", []
+    rows = algorithm_rows(runs, cells, seed)
+    md = algorithm_table(rows)
+    write_atomic(out / ALGORITHMS_MD, md)
+    write_atomic(out / ALGORITHMS_CSV, algorithm_csv(rows))
+    curves = sample_efficiency(runs, seed)
+    figures = [
+        sample_efficiency_figure(curves, task, out / "figures" / f"sample_efficiency_{task}.png")
+        for task in tasks
+    ]
+    return md, [f for f in figures if f is not None]

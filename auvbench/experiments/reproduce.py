@@ -32,7 +32,7 @@ from auvbench.agents.export import (
 )
 from auvbench.agents.safe_io import MANIFEST_FILE, sha256_file
 from auvbench.envs.tasks import EVAL_SEEDS, TRAIN_SEEDS
-from auvbench.experiments import suites
+from auvbench.experiments import learning, suites
 from auvbench.experiments.jobs import (
     check_conflict,
     deferred_eval_job,
@@ -203,6 +203,7 @@ def job_graph(cfg: ReproduceConfig, command: Sequence[str] | None = None) -> lis
     graph: list[Job] = list(trained.values())
     for cond, specs in job_list(cfg, retrained=trained).items():
         graph += eval_jobs(specs, cfg.runs / cond, command)
+    graph += eval_jobs(algorithm_specs(cfg), cfg.runs / ALGORITHM_RUNS, command)
     if cfg.suites:
         graph += suites.suite_jobs(suite_specs(cfg), cfg.runs / "suites", command)
     for cond in CONDITIONS:
@@ -399,6 +400,36 @@ def reference_table(runs_dir: Path, tasks: Sequence[str]) -> str:
     return "\n".join(out) + "\n"
 
 
+#: Runs folder (under ``cfg.runs``) of the algorithm comparison's evaluations.
+ALGORITHM_RUNS = "algorithms"
+
+
+def algorithm_specs(cfg: ReproduceConfig) -> list[dict[str, Any]]:
+    """The evaluation jobs of the algorithm comparison's agents
+    (``models/algorithms/<task>/<algo>/seed<k>/``, :mod:`auvbench.experiments.learning`) on the
+    ``eval`` condition's episodes; none while no such agent exists."""
+    _, episodes, _ = _condition(cfg, "eval")
+    return learning.algorithm_specs(cfg.models / learning.ALGORITHMS_DIR, cfg.tasks, episodes)
+
+
+def algorithm_results(
+    cfg: ReproduceConfig, eval_specs: Sequence[dict[str, Any]]
+) -> tuple[str, list[Path]]:
+    """Rebuild ``results/algorithms.md`` / ``.csv`` and the sample-efficiency figures from the
+    comparison's agents and their evaluation folders (the ``eval`` condition's reference runs
+    give time / reference); returns the table's Markdown (``""`` without agents) and the
+    figures."""
+    runs_dir = cfg.runs / ALGORITHM_RUNS
+    specs = algorithm_specs(cfg)
+    cells = load_cells(runs_dir, [job_dir(runs_dir, s) for s in specs]) if specs else {}
+    refs = [job_dir(cfg.runs / "eval", s) for s in eval_specs if s["planner"] == "reference"]
+    if specs and refs:
+        cells.update(load_cells(cfg.runs / "eval", refs))
+    return learning.build_algorithm_results(
+        cfg.models / learning.ALGORITHMS_DIR, cells, cfg.tasks, cfg.out
+    )
+
+
 def suite_specs(cfg: ReproduceConfig) -> list[dict[str, Any]]:
     """The benchmark-suite jobs of a reproduction (:mod:`auvbench.experiments.suites`)."""
     suite = suites.default_suite(cfg.quick)
@@ -431,8 +462,10 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
         write_atomic(cfg.out / "ppo_training.md", training_md)
     else:
         (cfg.out / "ppo_training.md").unlink(missing_ok=True)  # no agents: no stale table
+    algorithms_md, algorithm_figures = algorithm_results(cfg, jobs["eval"])
     figures = [trajectory_figure(cfg, t, c) for c in FIGURE_CONDITIONS for t in cfg.tasks]
     figures.append(learning_curves_figure(cfg))
+    figures += algorithm_figures
     summary["figures"] = [str(f) for f in figures if f is not None]
     report = ["# auvbench results", ""]
     report.append(
@@ -443,6 +476,8 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
         report += ["", (cfg.out / f"{cond}.md").read_text().rstrip()]
     if training_md:
         report += ["", training_md.rstrip()]
+    if algorithms_md:
+        report += ["", algorithms_md.rstrip()]
     for f in summary["figures"]:
         report += ["", f"![{Path(f).stem}](figures/{Path(f).name})"]
     write_atomic(cfg.out / "summary.md", "\n".join(report) + "\n")
@@ -500,8 +535,9 @@ def update_readme(readme: Path, out: Path) -> None:
         md = (out / f"{cond}.md").read_text()
         # the summary table of each condition: heading, note and first table only
         body.append(md.split("\n### ")[0].strip().replace("## ", "#### ", 1))
-    if (out / "ppo_training.md").is_file():
-        body.append((out / "ppo_training.md").read_text().strip())
+    for name in ("ppo_training.md", learning.ALGORITHMS_MD):
+        if (out / name).is_file():
+            body.append((out / name).read_text().strip())
     block = f"{README_START}\n" + "\n\n".join(body) + f"\n{README_END}"
     pattern = re.compile(re.escape(README_START) + ".*?" + re.escape(README_END), re.S)
     write_atomic(readme, pattern.sub(lambda _: block, text))

@@ -241,7 +241,7 @@ MARKS = {OVER_RUNS: "", OVER_EPISODES: "†", NO_INTERVAL: " det."}
 KIND_LABELS = {OVER_RUNS: "runs", OVER_EPISODES: "episodes†", NO_INTERVAL: "det."}
 
 
-def _fmt(est: Estimate, digits: int, percent: bool = False) -> str:
+def format_estimate(est: Estimate, digits: int, percent: bool = False) -> str:
     """``value [low, high]``, or ``value`` alone without an interval; ``-`` for no value."""
     if math.isnan(est.value):
         return "-"
@@ -326,7 +326,7 @@ def build_tables(
     md.append("|---|" + "---|" * len(tasks))
     for m in methods:
         cols = [
-            _fmt(stats[(t, m)]["success"], 0, True) + MARKS[stats[(t, m)]["interval"]]
+            format_estimate(stats[(t, m)]["success"], 0, True) + MARKS[stats[(t, m)]["interval"]]
             if (t, m) in stats
             else "-"
             for t in tasks
@@ -345,9 +345,9 @@ def build_tables(
         for m in present:
             s = stats[(t, m)]
             cols = [m, str(s["n_seeds"]), str(s["n_episodes"]), KIND_LABELS[s["interval"]]]
-            cols += [_fmt(s["success"], 0, True), _fmt(s["success_near"], 0, True)]
+            cols += [format_estimate(s[k], 0, True) for k in ("success", "success_near")]
             cols.append(f"{100 * s['collision']:.0f}%")
-            cols += [_fmt(s[c], d) for c, _, _, d in CONTINUOUS]
+            cols += [format_estimate(s[c], d) for c, _, _, d in CONTINUOUS]
             md.append("| " + " | ".join(cols) + " |")
             rows_csv.append(_csv_row(s))
         if (t, learned) in cells:

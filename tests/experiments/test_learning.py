@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
+from auvbench.envs import EVAL_SEEDS
 from auvbench.experiments import learning
 from auvbench.experiments.learning import LearningRun
 from auvbench.experiments.tables import Cell, build_tables, load_cells, summarise
@@ -164,7 +165,7 @@ def test_figure_has_one_line_per_algorithm(tmp_path: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, dict]:
     """A quick PPO run of a sweep spec, trained once for the reader and export tests."""
     import torch
 
@@ -177,11 +178,11 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
         "GNRON", 0, quick=True, vec="native", overrides={"net_arch": {"pi": [8], "vf": [8]}}
     )
     run_train_job(spec, str(runs), ["test"])
-    return train_dir(runs, spec), spec
+    return runs, train_dir(runs, spec), spec
 
 
 def test_run_folder_and_exported_agent_read_the_same(trained, tmp_path: Path) -> None:
-    run_dir, spec = trained
+    runs, run_dir, spec = trained
     from_run = learning.read_learning_run(run_dir)
     assert (from_run.task, from_run.algo, from_run.seed, from_run.budget) == (
         "GNRON",
@@ -190,7 +191,6 @@ def test_run_folder_and_exported_agent_read_the_same(trained, tmp_path: Path) ->
         1024,
     )
     assert from_run.timesteps.tolist() == [512, 1024] and from_run.trained == 1024
-    runs = run_dir.parent.parent if spec["overrides"] else run_dir.parent
     (dest,) = learning.export_sweep_agents(runs, [spec], tmp_path / "models")
     assert dest == tmp_path / "models" / "GNRON" / "ppo" / "seed0"
     from_agent = learning.read_learning_run(dest)
@@ -219,3 +219,42 @@ def test_run_folder_and_exported_agent_read_the_same(trained, tmp_path: Path) ->
     (unfinished / "run.json").write_text(rec)
     with pytest.raises(ValueError, match="has not finished"):
         learning.read_learning_run(unfinished)
+
+
+def test_reproduce_evaluates_the_comparison_agents_and_builds_their_table(
+    trained, tmp_path: Path
+) -> None:
+    """An agent under models/algorithms/ gets an evaluation job in reproduce's graph; its table
+    row's success is evaluate()'s on the same episodes (oracle), the figure and the README block
+    are written, and a rerun reuses the evaluation and writes the same table."""
+    import auvbench
+    from auvbench.agents import AgentPlanner
+    from auvbench.experiments.reproduce import ReproduceConfig, reproduce
+
+    runs, _, spec = trained
+    models = tmp_path / "models"
+    (dest,) = learning.export_sweep_agents(runs, [spec], models / "algorithms")
+    readme = tmp_path / "README.md"
+    readme.write_text("x\n<!-- results:start -->\nold\n<!-- results:end -->\ny\n")
+    cfg = ReproduceConfig(
+        out=tmp_path / "results",
+        runs=tmp_path / "runs",
+        models=models,
+        tasks=("GNRON",),
+        planners=("reference",),
+        episodes=3,
+        progress=False,
+        readme=readme,
+    )
+    first = reproduce(cfg)
+    md = (tmp_path / "results" / "algorithms.md").read_text()
+    rows = auvbench.evaluate(AgentPlanner(dest), "auvbench/GNRON-v0", seeds=EVAL_SEEDS[:3])
+    want = 100 * np.mean([r["success"] for r in rows])
+    assert f"| GNRON | ppo | 1 | {want:.0f}% [" in md and "]† |" in md  # one seed: episodes
+    assert "| 0/1 |" in md  # a 1024-step run never reaches 90%
+    assert (tmp_path / "results" / "figures" / "sample_efficiency_GNRON.png").is_file()
+    assert md.strip() in readme.read_text() and "old" not in readme.read_text()
+    assert first["evaluate_jobs_run"] == 4  # reference x 3 conditions + the agent
+    again = reproduce(cfg)
+    assert again["evaluate_jobs_run"] == 0
+    assert (tmp_path / "results" / "algorithms.md").read_text() == md
