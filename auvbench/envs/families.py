@@ -23,41 +23,46 @@ GNRON family (goal next to an obstacle):
 | level | clearance of the goal, m | target size, m | side angle, deg | other obstacles |
 |---|---|---|---|---|
 | easy | 0.6-1.0 | 0.5-1.0 | 0-90 | 0 |
-| medium | 0.3-0.6 | 0.5-1.5 | 0-180 | 0-3 |
-| hard | 0.1-0.3 | 0.5-2.0 | 60-180 | 2-5 |
+| medium | 0.3-0.6 | 0.8-1.5 | 150-180 | 0-3 |
+| hard | 0.1-0.3 | 1.0-2.0 | 150-180 | 2-5 |
 | ood | 0.05-0.1 | 2.0-3.0 | 120-180 | 3-6 |
 
 The target is a sphere (radius in the size range) or, with probability 0.4, an oriented cuboid
 (largest half extent in the size range); the side angle is between the approach (start to goal)
 and the direction from the goal to the target: 0 puts the target beyond the goal, 180 between
-start and goal (the paper's GNRON scene: 153 deg, clearance 0.72 m, radius 0.5 m).
+start and goal (the paper's GNRON scene: 153 deg, clearance 0.72 m, radius 0.5 m). From
+medium up the target lies behind the goal as seen from the start (150-180 deg, target larger
+than the clearance), so the straight route runs into it: an obstacle-blind goal-seeker fails.
 
 U-trap family (cups of the paper's size 4 x 4 x 4 m, wall 0.3 m, scaled):
 
-| level | cups | scale | mouth angle, deg | steep routes |
-|---|---|---|---|---|
-| easy | 1 | 0.5-1.0 | 0-15 | 0 |
-| medium | 1 | 1.0-2.5 | 0-40 | 25% |
-| hard | 2 | 1.0-2.0 | 0-45 | 25% |
-| ood | 1 | 2.5-3.0 | 45-60 | 50% |
+| level | cups | scale | mouth angle, deg | steep routes | cavity along the route |
+|---|---|---|---|---|---|
+| easy | 1 | 0.75-1.0 | 0-15 | 0 | 60-80% |
+| medium | 1 | 1.0-2.0 | 0-40 | 25% | 50-80% |
+| hard | 2 | 1.0-2.0 | 0-45 | 25% | 20-40%, 60-80% |
+| ood | 1 | 2.5-3.0 | 45-60 | 50% | 30-70% |
 
 The mouth angle is between the cup's opening direction and the direction back along the route
-(0: the mouth faces the approach); the cavity's centre lies on the straight route at 30-70% of
-its length (one cup) or at 20-40% and 60-80% (two cups). A steep route descends or climbs at
+(0: the mouth faces the approach); the cavity's centre lies on the straight route at the fraction of
+its length as the table says (a cup near the start leaves the vehicle less room to turn
+after its random initial heading). A steep route descends or climbs at
 40-55 deg (the pitch limit is 60 deg): the vertical approach.
 
 Clutter family (spheres and cuboids in a cylinder of radius 8 m round the route):
 
-| level | density, per 1000 m^3 | smallest gap, m | cuboid share |
-|---|---|---|---|
-| easy | 0.4-0.8 | 6.0 | 0 |
-| medium | 1.2-1.8 | 4.5 | 0.3 |
-| hard | 2.2-2.8 | 3.0 | 0.5 |
-| ood | 3.0-3.5 | 2.5 | 0.5 |
+| level | density, per 1000 m^3 | smallest gap, m | cuboid share | on the route |
+|---|---|---|---|---|
+| easy | 0.4-0.8 | 6.0 | 0 | 0 |
+| medium | 1.2-1.8 | 4.5 | 0.3 | 2-3 |
+| hard | 2.2-2.8 | 3.0 | 0.5 | 3-5 |
+| ood | 3.0-3.5 | 2.5 | 0.5 | 3-5 |
 
 The count is the density times the cylinder's volume, rounded; the gap between any two
 obstacles' bounding spheres is at least the level's smallest gap (3 m is the vehicle's turning
 diameter, 2 speed / max_rate). Spheres have radii 0.5-1.5 m, cuboids half extents 0.3-1.0 m.
+"On the route": that many of the obstacles are centred on the straight start-goal line (at
+15-85% of its length), so from medium up the straight route is blocked.
 """
 
 from __future__ import annotations
@@ -148,9 +153,15 @@ class UTrapParams:
     """Probability of a steep route (40-55 deg elevation, the vertical approach)."""
     min_distance: float = 18.0
     """Smallest start-goal distance, m."""
+    position: tuple[float, float] = (0.3, 0.7)
+    """Range of the cavity centre's place along the straight route, as a fraction of its
+    length from the start (one cup; two cups take 0.2-0.4 and 0.6-0.8)."""
 
     def __post_init__(self) -> None:
         check_fields(self)
+        _check_range("UTrapParams", "position", self.position)
+        if self.position[1] > 1.0:
+            raise ValueError(f"UTrapParams.position must lie in [0, 1], got {self.position}")
         if self.cups not in (1, 2):
             raise ValueError(f"UTrapParams.cups must be 1 or 2, got {self.cups!r}")
         _check_range("UTrapParams", "scale", self.scale, 0.1)
@@ -177,10 +188,13 @@ class ClutterParams:
     """Range of cuboid half extents, m."""
     min_distance: float = 25.0
     """Smallest start-goal distance, m."""
+    on_route: tuple[int, int] = (0, 0)
+    """Range [low, high] (inclusive) of the obstacles (of the count) centred on the straight
+    route, at 15-85% of its length: the route is blocked there."""
 
     def __post_init__(self) -> None:
         check_fields(self)
-        for name in ("density", "sphere_radius", "half_extent"):
+        for name in ("density", "sphere_radius", "half_extent", "on_route"):
             _check_range("ClutterParams", name, getattr(self, name))
         if not self.min_gap > 0.0:
             raise ValueError(f"ClutterParams.min_gap must be > 0, got {self.min_gap!r}")
@@ -196,21 +210,21 @@ FamilyParams = GNRONParams | UTrapParams | ClutterParams
 PARAMS: dict[str, dict[str, Any]] = {
     "GNRON": {
         "easy": GNRONParams((0.6, 1.0), (0.5, 1.0), (0.0, 90.0), (0, 0)),
-        "medium": GNRONParams((0.3, 0.6), (0.5, 1.5), (0.0, 180.0), (0, 3)),
-        "hard": GNRONParams((0.1, 0.3), (0.5, 2.0), (60.0, 180.0), (2, 5)),
+        "medium": GNRONParams((0.3, 0.6), (0.8, 1.5), (150.0, 180.0), (0, 3)),
+        "hard": GNRONParams((0.1, 0.3), (1.0, 2.0), (150.0, 180.0), (2, 5)),
         "ood": GNRONParams((0.05, 0.1), (2.0, 3.0), (120.0, 180.0), (3, 6)),
     },
     "UTrap": {
-        "easy": UTrapParams(1, (0.5, 1.0), (0.0, 15.0), 0.0),
-        "medium": UTrapParams(1, (1.0, 2.5), (0.0, 40.0), 0.25),
+        "easy": UTrapParams(1, (0.75, 1.0), (0.0, 15.0), 0.0, position=(0.6, 0.8)),
+        "medium": UTrapParams(1, (1.0, 2.0), (0.0, 40.0), 0.25, position=(0.5, 0.8)),
         "hard": UTrapParams(2, (1.0, 2.0), (0.0, 45.0), 0.25, min_distance=26.0),
         "ood": UTrapParams(1, (2.5, 3.0), (45.0, 60.0), 0.5),
     },
     "Clutter": {
         "easy": ClutterParams((0.4, 0.8), 6.0, 0.0),
-        "medium": ClutterParams((1.2, 1.8), 4.5, 0.3),
-        "hard": ClutterParams((2.2, 2.8), 3.0, 0.5),
-        "ood": ClutterParams((3.0, 3.5), 2.5, 0.5),
+        "medium": ClutterParams((1.2, 1.8), 4.5, 0.3, on_route=(2, 3)),
+        "hard": ClutterParams((2.2, 2.8), 3.0, 0.5, on_route=(3, 5)),
+        "ood": ClutterParams((3.0, 3.5), 2.5, 0.5, on_route=(3, 5)),
     },
 }
 
@@ -384,7 +398,7 @@ def _at_clearance(target: Sphere | Cuboid, goal: FloatArray, side: FloatArray, g
 
 def _utrap(p: UTrapParams, rng: np.random.Generator, room: tuple) -> tuple:
     """Start, goal and cups of a U-trap-family scene."""
-    spots = [(0.3, 0.7)] if p.cups == 1 else [(0.2, 0.4), (0.6, 0.8)]
+    spots = [p.position] if p.cups == 1 else [(0.2, 0.4), (0.6, 0.8)]
     for _ in range(MAX_DRAWS):
         start, goal = draw_route(rng, p.min_distance, steep=rng.random() < p.steep_probability)
         back = _unit(start - goal)
@@ -420,13 +434,17 @@ def _clutter(p: ClutterParams, rng: np.random.Generator, room: tuple) -> tuple:
         n = p.count(float(rng.uniform(*p.density)), float(np.linalg.norm(line)))
         u = _unit(np.cross(axis, rotate_away(axis, math.pi / 2, rng)))
         v = np.cross(axis, u)
+        blocking = min(n, int(rng.integers(p.on_route[0], p.on_route[1] + 1)))
         placed: list[Obstacle] = []
         for _ in range(200 * n):
             if len(placed) == n:
                 break
-            r = p.corridor_radius * math.sqrt(rng.random())
-            phi = rng.uniform(0.0, 2.0 * math.pi)
-            center = start + rng.random() * line + r * (math.cos(phi) * u + math.sin(phi) * v)
+            if len(placed) < blocking:  # first the obstacles on the route
+                center = start + rng.uniform(0.15, 0.85) * line
+            else:
+                r = p.corridor_radius * math.sqrt(rng.random())
+                phi = rng.uniform(0.0, 2.0 * math.pi)
+                center = start + rng.random() * line + r * (math.cos(phi) * u + math.sin(phi) * v)
             cuboid = rng.random() < p.cuboid_fraction
             ob = draw_primitive(rng, center, cuboid, p.sphere_radius, p.half_extent)
             if fits(ob, placed, p.min_gap, (start, goal), room):

@@ -4,15 +4,20 @@ A **cell** is a task family at a level in a current regime, with a sensing and a
 (:class:`SuiteCell`); a **suite** is cells x methods as data (:class:`Suite`). The full cross
 (3 families x 4 levels x 6 current regimes x 4 sensing x 5 vehicle regimes) is far more than a
 2-core machine evaluates in minutes, so the default suite (:func:`default_suite`) takes four
-axes through one centre cell per family (level ``medium``, regime ``jet-0.7``, exact sonar,
+axes through one centre cell per family (level ``medium``, regime ``paper-jet``, exact sonar,
 the paper's vehicle):
 
 | axis | cells per family | varies |
 |---|---|---|
-| levels | 4 | easy, medium, hard, ood at ``jet-0.7`` (a moving regime the route crosses) |
-| current regimes | 5 more | still, paper-jet, jet-0.3, jet-1.1, gyre at level medium |
-| sensing | 2 more | sonar ``noisy``, ``degraded`` (medium, jet-0.7) |
-| vehicle | 2 more | turn rate 0.5 and 2 rad/s (medium, jet-0.7) |
+| levels | 4 | easy, medium, hard, ood at ``paper-jet`` (a mild moving current) |
+| current regimes | 5 more | still, jet-0.3, jet-0.7, jet-1.1, gyre at level medium |
+| sensing | 2 more | sonar ``noisy``, ``degraded`` (medium, paper-jet) |
+| vehicle | 2 more | turn rate 0.5 and 2 rad/s (medium, paper-jet) |
+
+The level axis sits in the mild paper jet so that the levels measure geometry: in the strong
+jets MPF-VS often ends circling the goal (its approach guard against drift with the 0.02 m goal
+tolerance), a method result that the current-regime axis shows, but that on the level axis
+would mix a second difficulty into every level.
 
 that is 13 cells per family, 39 in all. Methods: APF, APF-VS, MPF-VS (map and sonar perception),
 MPF without velocity synthesis, MPF-VS with the paper's memoryless B(X) (``mpf-paper-b``), the
@@ -77,7 +82,7 @@ SUITE_MODELS = Path("models") / "suites"
 GENERALIST_DIR = "all"
 #: The centre of the axes: level, current regime.
 CENTRE_LEVEL = "medium"
-CENTRE_REGIME = "jet-0.7"
+CENTRE_REGIME = "paper-jet"
 #: Columns of a certification file, in order.
 CERT_COLUMNS = (
     "family",
@@ -243,7 +248,7 @@ class Suite:
 def axis_cells(
     families: Sequence[str] = FAMILIES,
     levels: Sequence[str] = (*LEVELS, OOD_LEVEL),
-    regimes: Sequence[str] = ("still", "paper-jet", "jet-0.3", "jet-1.1", "gyre"),
+    regimes: Sequence[str] = ("still", "jet-0.3", "jet-0.7", "jet-1.1", "gyre"),
     sensing: Sequence[str] = ("noisy", "degraded"),
     vehicles: Sequence[str] = ("rate-0.5", "rate-2"),
 ) -> tuple[SuiteCell, ...]:
@@ -695,7 +700,8 @@ def _pivot(
 
 
 def _axis_tables(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:
-    """Success pivots: levels (jet-0.7), current regimes (medium), sensing and vehicle."""
+    """Success pivots: levels (:data:`CENTRE_REGIME`), current regimes (medium), sensing and
+    vehicle."""
     by = {c.name: c for c in suite.cells}
     centre = [c for c in suite.cells if c.sensing == "exact" and c.vehicle == "paper"]
     levels = [(f"{c.family} {c.level}", c) for c in centre if c.regime == CENTRE_REGIME]

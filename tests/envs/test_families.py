@@ -87,6 +87,9 @@ def test_gnron_goal_at_the_stated_clearance_and_side(level: str) -> None:
         assert p.side_angle[0] - 1e-6 <= side <= p.side_angle[1] + 1e-6, side
         if isinstance(target, Sphere):
             size = target.radius
+            if p.side_angle[0] >= 150.0 and size > p.clearance[1]:
+                # behind the goal as seen from the start: the straight route runs into it
+                assert segment_hits(pack((target,)), start[None], goal[None])[0]
         else:
             assert isinstance(target, Cuboid)
             size = max(target.half_extents)
@@ -113,7 +116,8 @@ def test_utrap_cups_size_mouth_and_place(level: str) -> None:
             cavity = np.asarray(cup.center) + 0.5 * PAPER_WALL * np.asarray(cup.opening)
             assert cup.contains_in_envelope(cavity[None])[0]
             s = float((cavity - start) @ (goal - start) / np.sum((goal - start) ** 2))
-            assert 0.2 - TOL <= s <= 0.8 + TOL
+            lo, hi = p.position if p.cups == 1 else (0.2, 0.8)
+            assert lo - TOL <= s <= hi + TOL, s
             off_line = np.linalg.norm(cavity - start - s * (goal - start))
             assert off_line < 1e-9
 
@@ -143,10 +147,17 @@ def test_clutter_density_gaps_and_mixed_shapes(level: str) -> None:
         length = float(np.linalg.norm(goal - start))
         n = len(scene.obstacles)
         assert p.count(p.density[0], length) <= n <= p.count(p.density[1], length)
+        on_route = 0
         for ob in scene.obstacles:
             s, r = _segment_distance(np.asarray(ob.centroid), start, goal)
             assert 0.0 <= s <= 1.0 and r <= p.corridor_radius + TOL
+            if r < 1e-9:  # centred on the route (a random centre is never exactly on it)
+                assert 0.15 - TOL <= s <= 0.85 + TOL
+                on_route += 1
             kinds.add(type(ob))
+        assert p.on_route[0] <= on_route <= p.on_route[1], on_route
+        if on_route:  # the straight route is blocked
+            assert segment_hits(scene.packed, start[None], goal[None])[0]
         # the true gap (surface points of one obstacle against the others' distance)
         for i, ob in enumerate(scene.obstacles):
             others = scene.obstacles[:i] + scene.obstacles[i + 1 :]
@@ -170,6 +181,15 @@ def test_levels_grow_harder_and_ood_lies_outside_the_training_ranges() -> None:
     assert u["ood"].scale[0] >= max(u[lv].scale[1] for lv in LEVELS)
     assert u["ood"].mouth_angle[0] >= max(u[lv].mouth_angle[1] for lv in LEVELS)
     assert u["hard"].cups == 2
+    # from medium up the blind straight route meets the obstacles: GNRON's target lies behind
+    # the goal, Clutter has obstacles centred on the route
+    for lv in ("medium", "hard"):
+        assert g[lv].side_angle[0] >= 150.0 and g[lv].target_size[0] > g[lv].clearance[1]
+        assert c[lv].on_route[0] >= 2
+    assert [c[lv].on_route[1] for lv in LEVELS] == sorted(c[lv].on_route[1] for lv in LEVELS)
+    # easy cups are smaller and farther along the route than medium ones
+    assert u["easy"].scale[1] <= u["medium"].scale[0]
+    assert u["easy"].position[0] > u["medium"].position[0]
     assert [c[lv].density[0] for lv in LEVELS] == sorted(c[lv].density[0] for lv in LEVELS)
     assert c["ood"].density[0] >= max(c[lv].density[1] for lv in LEVELS)
     assert c["ood"].min_gap < min(c[lv].min_gap for lv in LEVELS)
