@@ -390,13 +390,7 @@ def certify(
     """
     path = cert_path(Path(root), family, level, regime)
     rows = read_certification(path)
-    todo = []
-    for split, seeds in splits.items():
-        for seed in seeds:
-            row = rows.get((split, int(seed)))
-            scene = scene_of(family, level, regime, split, int(seed))
-            if row is None or row["scene_hash"] != scene_hash(scene):
-                todo.append((split, int(seed)))
+    todo = outdated_certification(Path(root), (family, level, regime), splits)
     for k, (split, seed) in enumerate(todo, start=1):
         rows[(split, seed)] = certify_scene(family, level, regime, split, seed)
         if k % chunk == 0 or k == len(todo):
@@ -404,12 +398,29 @@ def certify(
     return str(path)
 
 
+def outdated_certification(
+    root: Path, scene_set: tuple[str, str, str], splits: dict[str, Sequence[int]]
+) -> list[tuple[str, int]]:
+    """The ``(split, seed)`` of ``splits`` without a certification row or whose row's scene
+    hash is not the generator's present one (the levels were recalibrated)."""
+    rows = read_certification(cert_path(root, *scene_set))
+    out = []
+    for split, seeds in splits.items():
+        for seed in seeds:
+            row = rows.get((split, int(seed)))
+            scene = scene_of(*scene_set, split, int(seed))
+            if row is None or row["scene_hash"] != scene_hash(scene):
+                out.append((split, int(seed)))
+    return out
+
+
 def certification_jobs(suite: Suite, root: Path) -> list[Job]:
-    """One runner job per scene set of ``suite`` whose certification is incomplete."""
+    """One runner job per scene set of ``suite`` whose certification is incomplete or stale
+    (a scene hash that the generator no longer gives)."""
     jobs = []
     for family, level, regime in suite.scene_sets():
         splits = suite.certified_splits(family, level)
-        if not missing_certification(root, (family, level, regime), splits):
+        if not outdated_certification(root, (family, level, regime), splits):
             continue
         args = (family, level, regime, {k: list(v) for k, v in splits.items()}, str(root))
         key = str(cert_path(root, family, level, regime))

@@ -21,6 +21,7 @@ from auvbench.experiments.suites import (
     SuiteMethod,
     build_suite_results,
     cell_scenes,
+    certification_jobs,
     certify,
     default_suite,
     read_certification,
@@ -121,9 +122,13 @@ def test_certification_round_trip_and_resume(tmp_path: Path, monkeypatch) -> Non
     assert calls == []
     text = path.read_text().replace(first["scene_hash"], "0" * 64)
     path.write_text(text)
+    # the job list sees the stale hash too (not only missing rows)
+    one = Suite("one", (SuiteCell("GNRON", "easy", "still"),), test_scenes=3)
+    assert certification_jobs(one, tmp_path) != []
     certify("GNRON", "easy", "still", splits, str(tmp_path))
     assert calls == [("test", 1_000_000)]
     assert read_certification(path) == rows
+    assert certification_jobs(one, tmp_path) == []
 
 
 def test_an_interrupted_certification_keeps_its_finished_chunks(
