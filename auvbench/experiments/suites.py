@@ -355,8 +355,17 @@ def certify_scene(family: str, level: str, regime: str, split: str, seed: int) -
 
     task = family_task(family, level, regime, split)
     scene = scene_of(family, level, regime, split, seed)
-    result = reference_time(task, scene)
-    solved = bool(result.success and math.isfinite(result.time))
+    try:
+        result = reference_time(task, scene)
+    except RuntimeError as err:  # the reference's own failure: the scene stays uncertified
+        print(
+            f"auvbench: reference failed on {family}-{level}-{regime} {split} scene {seed} "
+            f"({err}); not certified",
+            file=sys.stderr,
+            flush=True,
+        )
+        result = None
+    solved = bool(result is not None and result.success and math.isfinite(result.time))
     return {
         "family": family,
         "level": level,
@@ -367,7 +376,7 @@ def certify_scene(family: str, level: str, regime: str, split: str, seed: int) -
         "solved": solved,
         "reference_time": float(result.time) if solved else math.inf,
         "straight_time": float(scene.straight_line / task.speed),
-        "remaining_error": float(result.remaining_error),
+        "remaining_error": float(result.remaining_error) if result is not None else math.inf,
     }
 
 
