@@ -340,7 +340,8 @@ def algorithm_table(rows: Sequence[Mapping[str, Any]], heading: str = "####") ->
         "",
         f"Budget {' / '.join(f'{b:,}' for b in budgets)} environment steps per run (the same for "
         "every algorithm; a run stops early after two validations in a row at 100%); "
-        f"{hours:.1f} hours of training in all. Success and time / reference: the seeds' "
+        f"{hours:.1f} hours of training in all (the runs' wall clock, evaluations included). "
+        "Success and time / reference: the seeds' "
         "agents (each its best validated checkpoint) on the evaluation seeds of the randomised "
         "task, with 95% bootstrap intervals over seeds. Steps to 90%: the first evaluation at "
         "which a seed's validation success reaches 90%, IQM over seeds with a 95% bootstrap "
