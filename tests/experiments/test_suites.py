@@ -256,3 +256,17 @@ def test_strong_currents_change_the_optimum_and_velocity_synthesis_matters() -> 
         for x, y in zip(a, b, strict=True)
     ]
     assert min(diffs) > 1.0, diffs
+
+
+def test_a_reference_failure_leaves_the_scene_uncertified(monkeypatch, capsys) -> None:
+    import auvbench.baselines.reference as reference
+
+    def raises(*args: Any, **kwargs: Any) -> Any:
+        raise RuntimeError("lattice edge infeasible on re-integration")
+
+    monkeypatch.setattr(reference, "reference_time", raises)
+    row = suites.certify_scene("GNRON", "easy", "still", "test", 1_000_000)
+    assert row["solved"] is False and row["reference_time"] == math.inf
+    assert row["scene_hash"] == scene_hash(suites.scene_of("GNRON", "easy", "still", "test",
+                                                           1_000_000))  # fmt: skip
+    assert "test scene 1000000" in capsys.readouterr().err
