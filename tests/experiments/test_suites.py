@@ -233,8 +233,9 @@ def test_committed_certification_covers_the_default_suite() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured on the committed certification: median |ref/straight - 1| in jet-1.1 is "
-    "21% GNRON, 19% UTrap (below 20%): the regime is a little weak for UTrap (issue 12)",
+    reason="measured on the committed certification (levels recalibrated): median "
+    "|ref/straight - 1| in jet-1.1 is 22% GNRON, 14% UTrap (below 20%), 27% Clutter: the "
+    "regime is too weak for UTrap (issue 12)",
 )
 def test_strong_currents_change_the_optimum_and_velocity_synthesis_matters() -> None:
     """In jet-1.1 the reference differs from the still-water straight-line time by >= 20% on
