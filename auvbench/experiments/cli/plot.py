@@ -33,7 +33,6 @@ def run(args: argparse.Namespace) -> None:
     """Trajectory figures of one run folder, or tables and figures of a runs folder."""
     import json
 
-
     from auvbench.envs.auv_env import AUVEnv
     from auvbench.envs.render import plot_paths
     from auvbench.envs.scenes import env_task
