@@ -53,7 +53,7 @@ from auvbench.baselines.potentials import (
     distance_factor,
     max_repulsive_force,
     modified_attractive_force,
-    modified_repulsive_terms,
+    modified_repulsive_force,
     repulsive_force,
 )
 from auvbench.baselines.steering import steering_action
@@ -371,23 +371,13 @@ def goal_attraction(
 
 
 @jit
-def goal_powers(r: float, model: int, a: float) -> tuple[float, float]:
-    """``(|d_XG|^a, |d_XG|^(a-1))`` of the MPF's repulsion (eq. 9-10) at a point ``r`` metres
-    from the goal, computed once for all its obstacles; ``(0, 0)`` for the APF (unused)."""
-    if model == _APF:
-        return 0.0, 0.0
-    return r**a, r ** (a - 1.0)
-
-
-@jit
 def sphere_repulsion(
     px: float,
     py: float,
     pz: float,
     spheres: FloatArray,
     i: int,
-    ra: float,
-    ra1: float,
+    r: float,
     model: int,
     l2: float,
     a: float,
@@ -395,7 +385,7 @@ def sphere_repulsion(
     """The repulsion of ball ``i`` at X: eq. (5) of eq. (4) (APF) or ``F_rep1 + F_rep2`` of eq.
     (10) (MPF) within its d_o.
 
-    :param ra: ``|d_XG|^a``, ``ra1``: ``|d_XG|^(a-1)`` (:func:`goal_powers`; MPF only).
+    :param r: ``|d_XG|``, m.
     :return: ``(within d_o, F along n_OX as (x, y, z), F_rep2's coefficient along n_XG)``; the
         coefficient is 0 for the APF.
     """
@@ -405,29 +395,6 @@ def sphere_repulsion(
     d_o = spheres[i, 4]
     if d >= d_o:
         return False, 0.0, 0.0, 0.0, 0.0
-    fx, fy, fz, cg = sphere_force(ox, oy, oz, dc, d, d_o, ra, ra1, model, l2, a)
-    return True, fx, fy, fz, cg
-
-
-@jit
-def sphere_force(
-    ox: float,
-    oy: float,
-    oz: float,
-    dc: float,
-    d: float,
-    d_o: float,
-    ra: float,
-    ra1: float,
-    model: int,
-    l2: float,
-    a: float,
-) -> tuple[float, float, float, float]:
-    """:func:`sphere_repulsion` of a ball whose surface lies ``d < d_o`` metres from X, given
-    the offset ``X - centre`` (``ox, oy, oz``) of length ``dc``.
-
-    :return: ``(F along n_OX as (x, y, z), F_rep2's coefficient along n_XG)``.
-    """
     if d < 1e-9:
         d = 1e-9
     if dc == 0.0:
@@ -436,8 +403,8 @@ def sphere_force(
     if model == _APF:
         c, cg = repulsive_force(d, l2, d_o), 0.0
     else:
-        c, cg = modified_repulsive_terms(d, ra, ra1, l2, d_o, a)
-    return c * ux, c * uy, c * uz, cg
+        c, cg = modified_repulsive_force(d, r, l2, d_o, a)
+    return True, c * ux, c * uy, c * uz, cg
 
 
 @jit
@@ -451,8 +418,7 @@ def group_repulsion(
     ux: float,
     uy: float,
     uz: float,
-    ra: float,
-    ra1: float,
+    r: float,
     model: int,
     l2: float,
     a: float,
@@ -477,7 +443,7 @@ def group_repulsion(
     if model == _APF:
         c, cg = repulsive_force(d, l2, d_o), 0.0
     else:
-        c, cg = modified_repulsive_terms(d, ra, ra1, l2, d_o, a)
+        c, cg = modified_repulsive_force(d, r, l2, d_o, a)
     return True, c * ux, c * uy, c * uz, cg
 
 
@@ -519,9 +485,8 @@ def field_force(
     if r == 0.0:
         return 0.0, 0.0, 0.0
     goal_pull = 0.0  # sum of the F_rep2 components along n_XG (stays +0.0 for the APF)
-    ra, ra1 = goal_powers(r, model, a)
     for i in range(spheres.shape[0]):
-        hit, ax, ay, az, cg = sphere_repulsion(px, py, pz, spheres, i, ra, ra1, model, l2, a)
+        hit, ax, ay, az, cg = sphere_repulsion(px, py, pz, spheres, i, r, model, l2, a)
         if hit:
             fx, fy, fz, goal_pull = fx + ax, fy + ay, fz + az, goal_pull + cg
     for g in range(groups.shape[0]):
@@ -529,7 +494,7 @@ def field_force(
             px, py, pz, box_c, box_r, box_h, int(groups[g, 0]), int(groups[g, 1])
         )
         hit, ax, ay, az, cg = group_repulsion(
-            px, py, pz, groups, g, d, ux, uy, uz, ra, ra1, model, l2, a, u_repmax
+            px, py, pz, groups, g, d, ux, uy, uz, r, model, l2, a, u_repmax
         )
         if hit:
             fx, fy, fz, goal_pull = fx + ax, fy + ay, fz + az, goal_pull + cg
@@ -650,9 +615,7 @@ def predict_path(
     in the same order, so the two agree bit for bit: ``tests/baselines/test_potentials.py``):
     compiled, a call of a function that loops over arrays costs numba's reference counting
     of them on every call, which was most of a step's time. Obstacles that cannot reach the
-    path's first points are skipped there (:func:`first_steps`; they would add nothing), and
-    an obstacle found out of reach at point k is skipped up to the first point that may lie
-    within it (the same bound from point k: consecutive points lie ``step`` apart).
+    path's first points are skipped there (:func:`first_steps`; they would add nothing).
 
     :param out: (n_steps + 1, 3), ``out[0]`` the start X.
     :param judge: also return H judged over the path's first ``judge`` points (0: none;
@@ -677,23 +640,12 @@ def predict_path(
             fx, fy, fz = 0.0, 0.0, 0.0
         else:
             goal_pull = 0.0
-            ra, ra1 = -1.0, 0.0  # goal_powers, computed when an obstacle first acts here
             for i in range(spheres.shape[0]):
                 if k < first_s[i]:
                     continue
-                # sphere_repulsion(...); out of reach, the ball is next looked at where the
-                # path may first be within its d_o (points lie one step apart)
-                ox, oy, oz = px - spheres[i, 0], py - spheres[i, 1], pz - spheres[i, 2]
-                dc = math.sqrt(ox * ox + oy * oy + oz * oz)
-                d = dc - spheres[i, 3]
-                d_o = spheres[i, 4]
-                if d >= d_o:
-                    first_s[i] = k + 1 + _first_step(d - d_o - slack, step, n_steps)
-                    continue
-                if ra < 0.0:
-                    ra, ra1 = goal_powers(r, model, a)
-                ax, ay, az, cg = sphere_force(ox, oy, oz, dc, d, d_o, ra, ra1, model, l2, a)
-                fx, fy, fz, goal_pull = fx + ax, fy + ay, fz + az, goal_pull + cg
+                hit, ax, ay, az, cg = sphere_repulsion(px, py, pz, spheres, i, r, model, l2, a)
+                if hit:
+                    fx, fy, fz, goal_pull = fx + ax, fy + ay, fz + az, goal_pull + cg
             for g in range(groups.shape[0]):
                 if k < first_g[g]:
                     continue
@@ -706,29 +658,15 @@ def predict_path(
                     inner = cx * cx + cy * cy + cz * cz < groups[g, 6] * groups[g, 6]
                 reach = groups[g, 5] + slack
                 d, ux, uy, uz = math.inf, 1.0, 0.0, 0.0
-                low = math.inf  # a lower bound of the group's distance (slab bounds included)
                 for j in range(int(groups[g, 0]), int(groups[g, 1])):
                     rx, ry, rz, lx, ly, lz = box_frame(px, py, pz, box_c, box_r, j)
-                    if not inner:
-                        bound = box_gap(lx, ly, lz, box_h, j) * shrink
-                        if bound > reach:
-                            low = min(low, bound)
-                            continue
+                    if not inner and box_gap(lx, ly, lz, box_h, j) * shrink > reach:
+                        continue
                     dist, ex, ey, ez = box_distance(rx, ry, rz, lx, ly, lz, box_r, box_h, j)
                     if dist < d:
                         d, ux, uy, uz = dist, ex, ey, ez
-                if not inner and d >= groups[g, 5]:  # group_repulsion: no force here
-                    # next looked at where the path may reach d_o or the inner radius
-                    nxt = _first_step(min(low, d) - groups[g, 5] - slack, step, n_steps)
-                    if model == _MPF and groups[g, 6] > 0.0:
-                        gap = math.sqrt(cx * cx + cy * cy + cz * cz) - groups[g, 6] - slack
-                        nxt = min(nxt, _first_step(gap, step, n_steps))
-                    first_g[g] = k + 1 + nxt
-                    continue
-                if ra < 0.0:
-                    ra, ra1 = goal_powers(r, model, a)
                 hit, ax, ay, az, cg = group_repulsion(
-                    px, py, pz, groups, g, d, ux, uy, uz, ra, ra1, model, l2, a, u_repmax
+                    px, py, pz, groups, g, d, ux, uy, uz, r, model, l2, a, u_repmax
                 )
                 if hit:
                     fx, fy, fz, goal_pull = fx + ax, fy + ay, fz + az, goal_pull + cg

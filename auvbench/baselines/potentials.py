@@ -126,20 +126,8 @@ def modified_repulsive_force(
     """
     if d_xo >= d_o:
         return 0.0, 0.0
-    return modified_repulsive_terms(d_xo, d_xg**a, d_xg ** (a - 1.0), l2, d_o, a)
-
-
-@jit
-def modified_repulsive_terms(
-    d_xo: float, d_xg_a: float, d_xg_a1: float, l2: float, d_o: float, a: float
-) -> tuple[float, float]:
-    """:func:`modified_repulsive_force` (eq. 9-10, ``|d_XO| < d_o``) given the goal-distance
-    powers ``|d_XG|^a`` and ``|d_XG|^(a-1)``: the planners compute them once per point for all
-    obstacles (two ``pow`` calls per acting obstacle were most of a predicted path's time); the
-    products are the same, in the same order, so the result is the same to the bit.
-    """
     w = 1.0 / d_xo - 1.0 / d_o
-    return l2 * w / (d_xo * d_xo) * d_xg_a, 0.5 * a * l2 * w * w * d_xg_a1
+    return l2 * w / (d_xo * d_xo) * d_xg**a, 0.5 * a * l2 * w * w * d_xg ** (a - 1.0)
 
 
 @jit

@@ -17,7 +17,6 @@ from auvbench.baselines.potential_field import (
     cycle_force,
     field_force,
     first_steps,
-    goal_powers,
     group_repulsion,
     nearest_box_group,
     predict_path,
@@ -358,15 +357,13 @@ def test_first_steps_bounds_where_an_obstacle_can_act() -> None:
             u = RNG.normal(size=3)
             p = x + u / np.linalg.norm(u) * RNG.uniform(0, 1) * step * n_steps
             k = np.linalg.norm(p - x) / step  # p could be path point ceil(k) or later
-            ra, ra1 = goal_powers(float(np.linalg.norm(goal - p)), _MPF, 0.5)
+            r = float(np.linalg.norm(goal - p))
             for i in np.flatnonzero(first_s > k):
-                assert not sphere_repulsion(*p, arrays.spheres, i, ra, ra1, _MPF, 3.0, 0.5)[0]
+                assert not sphere_repulsion(*p, arrays.spheres, i, r, _MPF, 3.0, 0.5)[0]
             for g in range(len(arrays.groups)):
                 first, end = arrays.groups[g, :2].astype(int)
                 d, ux, uy, uz = nearest_box_group(*p, *boxes, first, end)
-                hit = group_repulsion(
-                    *p, arrays.groups, g, d, ux, uy, uz, ra, ra1, _MPF, 3.0, 0.5, 30.0
-                )
+                hit = group_repulsion(*p, arrays.groups, g, d, ux, uy, uz, r, _MPF, 3.0, 0.5, 30.0)
                 inner = np.linalg.norm(p - arrays.groups[g, 2:5]) < arrays.groups[g, 6]
                 assert not (first_g[g] > k and (hit[0] or inner))
     # the slab bound of box_gap is a lower bound of box_offset's distance
