@@ -6,7 +6,13 @@ from auvbench.envs.current import DoubleGyre, MeanderingJet, NoCurrent, UniformC
 from auvbench.envs.current_regimes import REGIMES
 from auvbench.envs.kinematics import Vehicle
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
-from auvbench.envs.scenes import env_task, task_from_dict, task_from_yaml, task_to_dict, task_to_yaml
+from auvbench.envs.scenes import (
+    env_task,
+    task_from_dict,
+    task_from_yaml,
+    task_to_dict,
+    task_to_yaml,
+)
 from auvbench.envs.sonar import Sonar
 from auvbench.envs.splits import FAMILY_TASKS, FamilyTask, family_task, scene_hash, split_seeds
 from auvbench.envs.tasks import (

@@ -71,7 +71,7 @@ def test_coded_field_velocity_is_the_field_velocity(name: str) -> None:
     field = FIELDS[name]
     rng = np.random.default_rng(2)
     points, times = rng.uniform(-3.0, 3.0, (200, 3)), rng.uniform(0.0, 30.0, 200)
-    expected = np.stack([field.velocity(p[None], t)[0] for p, t in zip(points, times)])
+    expected = np.stack([field.velocity(p[None], t)[0] for p, t in zip(points, times, strict=True)])
     np.testing.assert_allclose(field_code(field).velocity(points, times), expected, atol=1e-14)
 
 
