@@ -15,6 +15,7 @@ plugin); an mp4 is streamed to disk, a gif is kept in memory until it is written
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -111,6 +112,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     :return: the file, frame count, frame rate and the episode's outcome.
     """
     import gymnasium as gym
+    from tqdm import tqdm
 
     import auvbench  # noqa: F401  (registers the ids)
     from auvbench.envs.rollout import rollout
@@ -147,7 +149,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     with atomic_file(out) as tmp:
         writer = _writer(tmp, fps)
         try:
-            for frame in _frames(task, ep, steps, title):
+            frames = tqdm(_frames(task, ep, steps, title), total=len(steps), unit="frame",
+                          desc=f"{out.name}", file=sys.stderr, disable=None)  # fmt: skip
+            for frame in frames:  # a bar on a terminal (disable=None: none when piped)
                 writer.append_data(frame)
         finally:
             writer.close()
