@@ -107,6 +107,58 @@ def agent_params(args: argparse.Namespace) -> dict[str, Any]:
     return params
 
 
+def add_episode_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of one planner episode (``plan``, ``video``): planner, vehicle, perception,
+    seed, scene form and the agent to load."""
+    parser.add_argument("--planner", default="mpf-vs", help="planner name (apf, mpf-vs, ...)")
+    parser.add_argument(
+        "--point-mass", action="store_true", help="the paper's point-mass vehicle (max_rate=None)"
+    )
+    parser.add_argument(
+        "--obstacles", default="map", help="scripted planners' perception: map or sonar"
+    )
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="env and planner seed")
+    parser.add_argument(
+        "--randomize", action="store_true", help="a randomised scene (default: paper-exact)"
+    )
+    parser.add_argument("--model", default=None, help="PPO agent folder (with --planner ppo)")
+    parser.add_argument(
+        "--trust-pickle", action="store_true", help="allow loading a raw SB3 zip (runs its code)"
+    )
+
+
+def episode_planner(args: argparse.Namespace) -> tuple[str, Any]:
+    """The planner of :func:`add_episode_arguments`'s options, and its name.
+
+    :raises CliError: an unknown planner or perception mode, ``--obstacles sonar`` with the
+        reference (which knows the whole map), or a missing ``--model``.
+    """
+    from auvbench.experiments.registry import make_planner
+
+    name = check_planner(args.planner)
+    if args.obstacles not in ("map", "sonar"):
+        raise CliError(f"--obstacles must be map or sonar, got {args.obstacles!r}")
+    params: dict[str, Any] = {}
+    if name == "ppo":
+        params = agent_params(args)
+    elif name != "reference":
+        params["obstacles"] = args.obstacles
+    elif args.obstacles != "map":
+        raise CliError(
+            "the reference planner knows the whole map; --obstacles sonar does not apply"
+        )
+    return name, make_planner(name, **params)
+
+
+def episode_env_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The task overrides of :func:`add_episode_arguments`'s ``--randomize`` and
+    ``--point-mass``."""
+    overrides: dict[str, Any] = {"randomize": bool(args.randomize)}
+    if args.point_mass:
+        overrides["max_rate"] = None
+    return overrides
+
+
 class Formatter(argparse.RawDescriptionHelpFormatter):
     """``--help`` shows each option's default (where it has one worth saying) and keeps the
     description's line breaks."""

@@ -16,10 +16,10 @@ from typing import Any
 
 from auvbench.experiments.cli.common import (
     CliError,
-    agent_params,
-    check_planner,
+    add_episode_arguments,
     check_task_id,
-    nonnegative_int,
+    episode_env_overrides,
+    episode_planner,
 )
 
 #: Labels of the paths in the picture (the keys of ``auvbench.envs.render.PATH_COLOURS``).
@@ -41,21 +41,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     plan.add_argument(
         "--scene", default=None, help="a YAML scene file instead of --task (auvbench.envs.scenes)"
     )
-    plan.add_argument("--planner", default="mpf-vs", help="planner name (apf, mpf-vs, ...)")
-    plan.add_argument(
-        "--point-mass", action="store_true", help="the paper's point-mass vehicle (max_rate=None)"
-    )
-    plan.add_argument(
-        "--obstacles", default="map", help="scripted planners' perception: map or sonar"
-    )
-    plan.add_argument("--seed", type=nonnegative_int, default=0, help="env and planner seed")
-    plan.add_argument(
-        "--randomize", action="store_true", help="a randomised scene (default: paper-exact)"
-    )
-    plan.add_argument("--model", default=None, help="PPO agent folder (with --planner ppo)")
-    plan.add_argument(
-        "--trust-pickle", action="store_true", help="allow loading a raw SB3 zip (runs its code)"
-    )
+    add_episode_arguments(plan)
     plan.add_argument("--plot", default=None, help="PNG to write (default: no picture)")
     plan.set_defaults(func=run)
     return plan
@@ -71,7 +57,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from auvbench.envs.auv_env import AUVEnv
     from auvbench.envs.rollout import rollout
     from auvbench.envs.scenes import env_task, task_from_yaml
-    from auvbench.experiments.registry import make_planner
     from auvbench.experiments.runs import check_output_file
 
     if args.scene is not None:
@@ -83,23 +68,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         task = env_task(check_task_id(args.task))[0]
     if args.plot:
         check_output_file(args.plot, "--plot")  # before the episode runs
-    planner_name = check_planner(args.planner)
-    if args.obstacles not in ("map", "sonar"):
-        raise CliError(f"--obstacles must be map or sonar, got {args.obstacles!r}")
-    params: dict[str, Any] = {}
-    if planner_name == "ppo":
-        params = agent_params(args)
-    elif planner_name != "reference":
-        params["obstacles"] = args.obstacles
-    elif args.obstacles != "map":
-        raise CliError(
-            "the reference planner knows the whole map; --obstacles sonar does not apply"
-        )
-    planner = make_planner(planner_name, **params)
-    env_kw: dict[str, Any] = {"randomize": bool(args.randomize)}
-    if args.point_mass:
-        env_kw["max_rate"] = None
-    env = AUVEnv(task, **env_kw)
+    planner_name, planner = episode_planner(args)
+    env = AUVEnv(task, **episode_env_overrides(args))
     core = env.unwrapped
     (ep,) = rollout(planner, env, [args.seed])
     info, steps, compute = ep.info, ep.steps, ep.compute_s

@@ -24,10 +24,10 @@ import numpy as np
 
 from auvbench.experiments.cli.common import (
     CliError,
-    agent_params,
-    check_planner,
+    add_episode_arguments,
     check_task,
-    nonnegative_int,
+    episode_env_overrides,
+    episode_planner,
     positive_int,
 )
 
@@ -43,21 +43,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """
     video = subparsers.add_parser("video", help="write an mp4 or gif of one planner episode")
     video.add_argument("--task", default="GNRON", help="task name (GNRON, UTrap, Clutter, Random)")
-    video.add_argument("--planner", default="mpf-vs", help="planner name (apf, mpf-vs, ...)")
-    video.add_argument(
-        "--point-mass", action="store_true", help="the paper's point-mass vehicle (max_rate=None)"
-    )
-    video.add_argument(
-        "--obstacles", default="map", help="scripted planners' perception: map or sonar"
-    )
-    video.add_argument("--seed", type=nonnegative_int, default=0, help="env and planner seed")
-    video.add_argument(
-        "--randomize", action="store_true", help="a randomised scene (default: paper-exact)"
-    )
-    video.add_argument("--model", default=None, help="PPO agent folder (with --planner ppo)")
-    video.add_argument(
-        "--trust-pickle", action="store_true", help="allow loading a raw SB3 zip (runs its code)"
-    )
+    add_episode_arguments(video)
     video.add_argument("--out", default="episode.mp4", help="video file (.mp4 or .gif)")
     video.add_argument("--fps", type=positive_int, default=None,
                        help="frames per second (default: real time, 1 / (dt * every))")  # fmt: skip
@@ -116,7 +102,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
     import auvbench  # noqa: F401  (registers the ids)
     from auvbench.envs.rollout import rollout
-    from auvbench.experiments.registry import make_planner
     from auvbench.experiments.runs import check_output_dir
     from auvbench.records import atomic_file
 
@@ -125,19 +110,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if out.is_dir() or out.suffix.lower() not in VIDEO_SUFFIXES:
         raise CliError(f"--out {out}: give a {' or '.join(VIDEO_SUFFIXES)} file name")
     check_output_dir(out.parent, "the folder of --out")
-    planner_name = check_planner(args.planner)
-    if args.obstacles not in ("map", "sonar"):
-        raise CliError(f"--obstacles must be map or sonar, got {args.obstacles!r}")
-    params: dict[str, Any] = {}
-    if planner_name == "ppo":
-        params = agent_params(args)
-    elif planner_name != "reference":
-        params["obstacles"] = args.obstacles
-    planner = make_planner(planner_name, **params)
-    env_kw: dict[str, Any] = {"randomize": bool(args.randomize)}
-    if args.point_mass:
-        env_kw["max_rate"] = None
-    env = gym.make(f"auvbench/{task_name}-v0", **env_kw)
+    planner_name, planner = episode_planner(args)
+    env = gym.make(f"auvbench/{task_name}-v0", **episode_env_overrides(args))
     task = env.unwrapped.task
     (ep,) = rollout(planner, env, [args.seed], max_steps=args.max_steps)
     env.close()
