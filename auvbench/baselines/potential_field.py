@@ -371,6 +371,20 @@ def goal_attraction(
 
 
 @jit
+def repulsion(
+    d: float, r: float, model: int, l2: float, d_o: float, a: float
+) -> tuple[float, float]:
+    """An obstacle's repulsion ``d < d_o`` metres away, ``r`` from the goal: eq. (5) of eq. (4)
+    (``model`` APF) or ``F_rep1 + F_rep2`` of eq. (10) (MPF).
+
+    :return: ``(component along n_OX, F_rep2's coefficient along n_XG)`` (0 for the APF).
+    """
+    if model == _APF:
+        return repulsive_force(d, l2, d_o), 0.0
+    return modified_repulsive_force(d, r, l2, d_o, a)
+
+
+@jit
 def sphere_repulsion(
     px: float,
     py: float,
@@ -400,10 +414,7 @@ def sphere_repulsion(
     if dc == 0.0:
         ox, oy, oz, dc = 1.0, 0.0, 0.0, 1.0
     ux, uy, uz = ox / dc, oy / dc, oz / dc
-    if model == _APF:
-        c, cg = repulsive_force(d, l2, d_o), 0.0
-    else:
-        c, cg = modified_repulsive_force(d, r, l2, d_o, a)
+    c, cg = repulsion(d, r, model, l2, d_o, a)
     return True, c * ux, c * uy, c * uz, cg
 
 
@@ -440,10 +451,7 @@ def group_repulsion(
             return True, c * ux, c * uy, c * uz, 0.0
     if d >= d_o:
         return False, 0.0, 0.0, 0.0, 0.0
-    if model == _APF:
-        c, cg = repulsive_force(d, l2, d_o), 0.0
-    else:
-        c, cg = modified_repulsive_force(d, r, l2, d_o, a)
+    c, cg = repulsion(d, r, model, l2, d_o, a)
     return True, c * ux, c * uy, c * uz, cg
 
 
