@@ -86,15 +86,7 @@ class Planner(ABC):
             vehicle's observation.
         :raises ValueError: no ``truth``, or one of another size than the observation.
         """
-        if truth is None:
-            raise ValueError(
-                f"{self.name} is a scripted planner and reads the true state: pass "
-                "truth=env.unwrapped.truth() (or run it with auvbench.rollout)"
-            )
-        n = len(truth)
-        batched = np.ndim(observation["sonar"]) == len(truth.task.sonar.shape) + 1
-        if batched and len(observation["sonar"]) != n:
-            raise ValueError(f"observation has {len(observation['sonar'])} rows, truth has {n}")
+        n, batched = self._batch_shape(observation, truth)
         slots: list[Planner | None] = getattr(self, "_slots", None) or []
         if len(slots) != n:
             slots = [None] * n
@@ -110,6 +102,24 @@ class Planner(ABC):
             obs = {k: v[i] for k, v in observation.items()} if batched else observation
             actions[i] = slots[i].act(obs, vehicle)
         return (actions if batched else actions[0]), None
+
+    def _batch_shape(
+        self, observation: dict[str, np.ndarray], truth: Truth | None
+    ) -> tuple[int, bool]:
+        """``(N, whether the observation is batched)`` of a :meth:`predict` call.
+
+        :raises ValueError: no ``truth``, or one of another size than the observation.
+        """
+        if truth is None:
+            raise ValueError(
+                f"{self.name} is a scripted planner and reads the true state: pass "
+                "truth=env.unwrapped.truth() (or run it with auvbench.rollout)"
+            )
+        n = len(truth)
+        batched = np.ndim(observation["sonar"]) == len(truth.task.sonar.shape) + 1
+        if batched and len(observation["sonar"]) != n:
+            raise ValueError(f"observation has {len(observation['sonar'])} rows, truth has {n}")
+        return n, batched
 
     def episode_record(self, slot: int = 0) -> dict[str, Any]:
         """:meth:`record` of slot ``slot``'s present episode (``{}`` before its first step)."""

@@ -1069,10 +1069,7 @@ class PotentialFieldPlanner(Planner):
             self._batch = None  # the per-slot copies of Planner.predict hold the state
         if truth is None or not self.vectorised:  # (no truth: Planner.predict raises)
             return super().predict(observation, state, episode_start, deterministic, truth)
-        n = len(truth)
-        batched = np.ndim(observation["sonar"]) == len(truth.task.sonar.shape) + 1
-        if batched and len(observation["sonar"]) != n:
-            raise ValueError(f"observation has {len(observation['sonar'])} rows, truth has {n}")
+        n, batched = self._batch_shape(observation, truth)
         batch = self._batch
         if batch is None or batch.n != n:
             batch = self._batch = SlotBatch(n)
