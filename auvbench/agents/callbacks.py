@@ -102,6 +102,11 @@ class SeededEvalCallback(EvalCallback):
         self._episodes: list[Episode] = []
         self._load_evaluations()
 
+    def _on_training_start(self) -> None:
+        # Count calls from the run's first step, so a resumed run evaluates at the steps the
+        # uninterrupted run does (SB3 counts from the session's first step).
+        self.n_calls = self.model.num_timesteps // self.training_env.num_envs
+
     def _load_evaluations(self) -> None:
         """Continue SB3's ``evaluations.npz`` of a resumed run (rewound to its checkpoint)."""
         if self.log_path is None or not Path(self.log_path + ".npz").is_file():

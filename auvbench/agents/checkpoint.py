@@ -394,17 +394,65 @@ def _read_optimizers(path: Path, algo: str) -> dict[str, Any]:
     return states
 
 
+#: What a resumed model's ``_last_obs`` holds until its session starts: not ``None``, so SB3's
+#: ``_setup_learn`` does not reset the envs (that reset would update the normalisation
+#: statistics once more than the uninterrupted run did); :func:`start_session` resets them.
+SESSION_PENDING = "session pending"
+
+
+def start_session(model: Any, seed: int, steps: int) -> None:
+    """Start the training session at ``steps``, in an uninterrupted run (right after its
+    checkpoint at ``steps``) and in a run resumed from that checkpoint alike: global random
+    streams re-seeded with :func:`~auvbench.agents.seeding.session_seed`, training seeds
+    re-keyed on ``steps`` (:func:`~auvbench.agents.venvs.rekey_train_venv`, the envs seeded as
+    SB3 seeds them at the start), every env reset, a recurrent policy's state cleared. After
+    it, the run depends only on what the checkpoint holds, so a resume is the uninterrupted
+    run, bit for bit (on-policy algorithms; an off-policy run's replay buffer is not kept).
+
+    :param model: the SB3 model being trained (its ``env`` is the training ``VecNormalize``).
+    :param seed: the run seed.
+    :param steps: the step count the session starts at.
+    """
+    import torch
+    from stable_baselines3.common.utils import set_random_seed
+
+    from auvbench.agents.seeding import session_seed
+    from auvbench.agents.venvs import rekey_train_venv
+
+    env = model.env
+    derived = session_seed(seed, steps)
+    set_random_seed(derived)
+    model.action_space.seed(derived)
+    rekey_train_venv(env, seed, steps)
+    env.seed(seed)  # as the model's construction seeds them (``set_random_seed(seed)``)
+    model._last_obs = env.reset()
+    model._last_episode_starts = np.ones((env.num_envs,), dtype=bool)
+    normalizer = model.get_vec_normalize_env()
+    if normalizer is not None:
+        model._last_original_obs = normalizer.get_original_obs()
+    lstm = getattr(model, "_last_lstm_states", None)
+    if lstm is not None:  # RecurrentPPO: every env starts a new episode
+        with torch.no_grad():
+            for state in (*lstm.pi, *lstm.vf):
+                state.zero_()
+
+
 def checkpoint_callback_class() -> type:
     """The SB3 callback class (built on first use, so importing this module needs no SB3)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
-    class SafeCheckpointCallback(BaseCallback):
-        """Every ``save_freq`` calls (per env, as SB3's ``CheckpointCallback`` counts: every
-        ``save_freq * n_envs`` steps) writes :func:`save_checkpoint` of the model, its
-        ``VecNormalize`` and the curriculum.
+    class SessionCallback(BaseCallback):
+        """Checkpoints at session boundaries: at the first rollout start at or after every
+        multiple of ``checkpoint_freq`` steps (with nothing collected and not trained on, so the
+        checkpoint holds the whole state of an on-policy run), :func:`save_checkpoint` of the
+        model, its ``VecNormalize`` and the curriculum, then :func:`start_session` there. A
+        resumed run (``start > 0``) starts its session at its first rollout start, without
+        saving. ``checkpoint_freq=0``: no checkpoints, only the resumed session's start.
 
         :param folder: the run's ``checkpoints`` folder.
-        :param save_freq: calls between checkpoints.
+        :param checkpoint_freq: steps (over all envs) between checkpoints, or 0.
+        :param seed: the run seed.
+        :param start: the step count the run (re)starts at: 0, or the checkpoint's.
         :param curriculum: the run's curriculum, or ``None``.
         :param verbose: 2: print each checkpoint's folder.
         """
@@ -412,21 +460,39 @@ def checkpoint_callback_class() -> type:
         def __init__(
             self,
             folder: str | Path,
-            save_freq: int,
+            checkpoint_freq: int,
+            seed: int,
+            start: int = 0,
             curriculum: ToleranceCurriculum | None = None,
             verbose: int = 0,
         ) -> None:
             super().__init__(verbose)
             self.folder = Path(folder)
-            self.save_freq = save_freq
+            self.checkpoint_freq = checkpoint_freq
+            self.seed = seed
             self.curriculum = curriculum
+            self._pending = start > 0
+            self._next = self._after(start)
 
-        def _on_step(self) -> bool:
-            if self.n_calls % self.save_freq == 0:
+        def _after(self, steps: int) -> int | None:
+            freq = self.checkpoint_freq
+            return None if freq <= 0 else (steps // freq + 1) * freq
+
+        def _on_rollout_start(self) -> None:
+            steps = self.model.num_timesteps
+            if self._pending:
+                self._pending = False
+            elif self._next is not None and steps >= self._next:
                 venv = self.model.get_vec_normalize_env()
                 path = save_checkpoint(self.folder, self.model, venv, self.curriculum)
                 if self.verbose >= 2:
                     print(f"Saving checkpoint to {path}")
+            else:
+                return
+            self._next = self._after(steps)
+            start_session(self.model, self.seed, steps)
+
+        def _on_step(self) -> bool:
             return True
 
-    return SafeCheckpointCallback
+    return SessionCallback

@@ -37,7 +37,8 @@ default:
   select: best
   stop_success: 1.0
   stop_patience: 2
-  checkpoint_freq: 50000
+  checkpoint_freq: 50000     # a resume point at the first rollout start after every 50,000
+                            # steps: a run killed later and resumed gives the same agent
   env: {}
   # Goal-tolerance curriculum of the training episodes (evaluation always uses the task's own
   # 0.02 m): start at 1.5 m, multiply by 0.7 whenever 80% of the last 50 training episodes at

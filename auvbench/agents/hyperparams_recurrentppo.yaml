@@ -39,7 +39,8 @@ default:
   select: best
   stop_success: 1.0
   stop_patience: 2
-  checkpoint_freq: 50000
+  checkpoint_freq: 50000     # a resume point at the first rollout start after every 50,000
+                            # steps: a run killed later and resumed gives the same agent
   env: {}
   curriculum: {start: 1.5, end: 0.02, factor: 0.7, promote_at: 0.8, window: 50}
 

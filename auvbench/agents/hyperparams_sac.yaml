@@ -38,7 +38,8 @@ default:
   select: best
   stop_success: 1.0
   stop_patience: 2
-  checkpoint_freq: 50000
+  checkpoint_freq: 50000     # a resume point every 50,000 steps (the replay buffer is not
+                            # kept: a resumed run refills it, so its agent differs)
   env: {}
   curriculum: {start: 1.5, end: 0.02, factor: 0.7, promote_at: 0.8, window: 50}
 

@@ -12,7 +12,9 @@ One run = one task x one algorithm x one seed, in one folder ``<out>/<task>__<al
                         :mod:`auvbench.agents.checkpoint`): policy.pt and optimizer.pt
                         (state_dicts), vecnormalize.npz (statistics), state.json (step
                         count, update count, ...), curriculum.json with a curriculum,
-                        manifest.json (SHA-256 of each); every checkpoint_freq steps and at
+                        manifest.json (SHA-256 of each); at the first rollout start at or
+                        after every multiple of checkpoint_freq steps (each starts a training
+                        session: :func:`auvbench.agents.checkpoint.start_session`) and at
                         the end, each written under <N>.tmp and renamed when complete
     eval/               evaluations.npz (SB3 EvalCallback) and eval_curve.csv (ours,
                         :mod:`auvbench.agents.curves`) on the evaluation seeds: the learning

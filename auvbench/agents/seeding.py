@@ -48,6 +48,12 @@ class TrainSeeds(gym.Wrapper):
         self._rng = np.random.default_rng(np.random.SeedSequence(self._entropy))
         self.episode_seed: int | None = None
 
+    def set_salt(self, salt: int) -> None:
+        """Re-key the generator with ``salt`` as its last entropy integer (the step count a
+        training session starts at), as a wrapper made with that salt is keyed."""
+        self._entropy = (*self._entropy[:-1], int(salt))
+        self._rng = np.random.default_rng(np.random.SeedSequence(self._entropy))
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
@@ -65,6 +71,15 @@ class TrainSeeds(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(action)
         info["episode_seed"] = self.episode_seed
         return obs, reward, terminated, truncated, info
+
+
+def session_seed(seed: int, steps: int) -> int:
+    """The seed of Python's, NumPy's and torch's global generators (and the action space) in
+    the training session that starts at ``steps``
+    (:func:`auvbench.agents.checkpoint.start_session`): a function of the run seed and the step
+    count only, so an uninterrupted run and one resumed at ``steps`` draw the same numbers from
+    there on."""
+    return int(np.random.SeedSequence((int(seed), int(steps))).generate_state(1)[0] >> 1)
 
 
 class EvalSeeds(gym.Wrapper):

@@ -31,8 +31,17 @@ file by file before anything is built
 model is built as a fresh run builds it (:func:`make_model`, seeded with the run seed) and the
 checkpoint's state loaded into it, which is what SB3's ``PPO.load`` did with the pickle
 checkpoints of earlier versions, random streams included; those pickles
-(``checkpoints/ppo_<N>_steps.zip``) are never read. The resumed session's envs start new
-episodes with fresh training seeds (keyed on ``N``).
+(``checkpoints/ppo_<N>_steps.zip``) are never read.
+
+Sessions. A run is a chain of sessions, one per checkpoint: checkpoints are taken at the first
+rollout start at or after every multiple of ``checkpoint_freq`` (nothing collected, nothing
+trained on), and each starts a session
+(:func:`~auvbench.agents.checkpoint.start_session`): global random streams re-seeded from the
+run seed and the step count, training seeds re-keyed on it, every env reset. A run resumed from
+the checkpoint at ``N`` starts the same session at ``N`` and evaluates at the same steps, so a
+run killed anywhere and resumed gives the agent of the uninterrupted run, bit for bit (PPO and
+RecurrentPPO; SAC's and TD3's replay buffer is not in the checkpoint, so their resumed runs
+start with an empty one).
 """
 
 from __future__ import annotations
@@ -52,6 +61,7 @@ from stable_baselines3.common.utils import set_random_seed
 from auvbench.agents.algos import build_model
 from auvbench.agents.callbacks import CurriculumCallback, SeededEvalCallback
 from auvbench.agents.checkpoint import (
+    SESSION_PENDING,
     Checkpoint,
     SavedCheckpoint,
     checkpoint_callback_class,
@@ -341,14 +351,15 @@ class Trainer:
         callbacks: list[BaseCallback] = []
         if self.curriculum is not None:
             callbacks.append(CurriculumCallback(self.curriculum, verbose=self.verbose))
-        if self.cfg.checkpoint_freq > 0:
-            callbacks.append(
-                checkpoint_callback_class()(
-                    self.run_dir / CHECKPOINTS_DIR,
-                    save_freq=max(self.cfg.checkpoint_freq // self.cfg.n_envs, 1),
-                    curriculum=self.curriculum,
-                )
+        callbacks.append(
+            checkpoint_callback_class()(
+                self.run_dir / CHECKPOINTS_DIR,
+                checkpoint_freq=self.cfg.checkpoint_freq,
+                seed=self.seed,
+                start=0 if self.checkpoint is None else self.checkpoint.steps,
+                curriculum=self.curriculum,
             )
+        )
         if self.cfg.eval_freq > 0 and self.cfg.n_eval_episodes > 0:
             self.eval_cb, self.val_cb = self._eval_callbacks()
             callbacks += [self.eval_cb, self.val_cb]
@@ -397,6 +408,8 @@ class Trainer:
         self.start_steps = self.model.num_timesteps
         self.seconds_before = self.record.get("seconds", 0.0)
         self.learn_start = time.perf_counter()
+        if self.checkpoint is not None:
+            self.model._last_obs = SESSION_PENDING  # the session callback resets the envs
         self.model.learn(
             total_timesteps=self.cfg.total_timesteps - self.start_steps,
             callback=CallbackList(self.callbacks),

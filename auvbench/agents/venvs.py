@@ -163,3 +163,21 @@ def make_eval_venv(
     if native:
         venv = VecMonitor(venv)
     return vec_normalize(venv, cfg, training=False)
+
+
+def rekey_train_venv(venv: Any, seed: int, salt: int) -> None:
+    """Re-key the training seeds of a training ``VecEnv`` (any layout of
+    :func:`make_train_venv`, normalised or not) as if it had been made with ``salt``: the envs'
+    next episodes are those of a resumed run that starts at step ``salt``.
+
+    :param venv: the training ``VecEnv`` (``VecNormalize`` and ``VecMonitor`` unwrapped here).
+    :param seed: the run seed.
+    :param salt: the step count the session starts at.
+    """
+    raw = venv
+    while isinstance(raw, (VecNormalize, VecMonitor)):
+        raw = raw.venv
+    if isinstance(raw, AUVSB3VecEnv):
+        raw.vector_env.episode_seeds = NativeTrainSeeds(seed, raw.num_envs, salt)
+    else:
+        raw.env_method("set_salt", salt)

@@ -349,11 +349,17 @@ def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) ->
     assert steps == [256, 512, 768, 1024]
     with np.load(run / "eval" / "evaluations.npz") as npz:
         assert npz["timesteps"].tolist() == steps
-    # The resumed session draws fresh training seeds, not a replay of the first session's.
-    first_seeds = (run / "monitor" / "train_0_0.monitor.csv").read_text().splitlines()[2:]
-    resumed = (run / "monitor" / "train_256_0.monitor.csv").read_text().splitlines()[2:]
-    seed_of = lambda line: line.split(",")[3]  # noqa: E731
-    assert {seed_of(x) for x in first_seeds}.isdisjoint({seed_of(x) for x in resumed})
+    # Each session draws its own training seeds, keyed on its first step: the resumed session
+    # at 256 runs the episodes of the first run's session at 256 (the end of its monitor file),
+    # none of the session at 0.
+    def seeds(name: str) -> list[int]:
+        lines = (run / "monitor" / name).read_text().splitlines()[2:]
+        return [int(line.split(",")[3]) for line in lines]
+
+    first, resumed = seeds("train_0_0.monitor.csv"), seeds("train_256_0.monitor.csv")
+    at = first.index(resumed[0])  # where the first run's session at 256 begins
+    assert 0 < at < len(first) and first[at:] == resumed[: len(first) - at]
+    assert set(first[:at]).isdisjoint(resumed)
     assert PPOPlanner(second.agent_dir).meta["training"]["timesteps"] == 1024
 
 

@@ -1,5 +1,6 @@
 """Training sweeps: the sweep file is checked field by field, run folders are named from the spec,
-Ray trains the same agents as one process, a killed sweep rerun finishes with the same agents,
+Ray trains the same agents as one process, a sweep killed in the middle of a run and rerun
+finishes with the same agents,
 and reproduce --train evaluates each agent after its training job."""
 
 from __future__ import annotations
@@ -20,14 +21,14 @@ import yaml
 from auvbench.agents.train_job import TrainConflictError, train_dir, train_spec, variant_name
 from auvbench.experiments.sweep import SweepError, read_sweep, run_sweep, sweep_specs
 
-#: Two tiny runs: 512 steps of the quick settings (two PPO updates), one evaluation at the end,
-#: no mid-run checkpoint (so a run killed part-way starts again, and gives the same agent).
+#: Two tiny runs: 768 steps of the quick settings (three PPO updates), checkpoints at 256 and
+#: 512 (a run killed after one resumes from it), one evaluation at the end.
 GRID = {
     "tasks": ["GNRON"],
     "seeds": [0, 1],
     "quick": True,
-    "timesteps": 512,
-    "overrides": {"n_eval_episodes": 1, "eval_freq": 512, "checkpoint_freq": 512},
+    "timesteps": 768,
+    "overrides": {"n_eval_episodes": 1, "eval_freq": 768, "checkpoint_freq": 256},
 }
 
 
@@ -63,7 +64,7 @@ def serial(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, Any]]:
     specs = sweep_specs(GRID)
     rows = run_sweep(specs, runs, jobs=1, progress=False)
     assert [r["status"] for r in rows] == ["finished", "finished"]
-    assert [r["num_timesteps"] for r in rows] == [512, 512]
+    assert [r["num_timesteps"] for r in rows] == [768, 768]
     policies = _policies(runs, specs)
     assert not _same(policies[:1], policies[1:])  # two seeds, two agents: the check can fail
     return policies
@@ -78,7 +79,7 @@ def test_a_sweep_is_every_combination_in_folders_named_from_the_spec() -> None:
     specs = sweep_specs(grid)
     assert len(specs) == 1 * 2 * 2 * 1  # tasks x seeds x learning rates x epochs
     names = sorted(str(train_dir("runs", s)) for s in specs)
-    v = "checkpoint_freq=512__eval_freq=512__learning_rate={}__n_epochs=4__n_eval_episodes=1"
+    v = "checkpoint_freq=256__eval_freq=768__learning_rate={}__n_epochs=4__n_eval_episodes=1"
     assert names == sorted(
         f"runs/{v.format(lr)}/GNRON__ppo__{seed}" for lr in ("0.0001", "0.0003") for seed in (0, 1)
     )
@@ -142,11 +143,11 @@ def test_ray_trains_the_same_agents_as_one_process(
         rows = run_sweep(specs, tmp_path, backend="ray", progress=False)
     finally:
         ray.shutdown()
-    assert [r["num_timesteps"] for r in rows] == [512, 512]
+    assert [r["num_timesteps"] for r in rows] == [768, 768]
     assert _same(_policies(tmp_path, specs), serial)
 
 
-def test_a_killed_sweep_rerun_finishes_with_the_same_agents(
+def test_a_sweep_killed_in_a_run_and_rerun_finishes_with_the_same_agents(
     tmp_path: Path, serial: list[dict[str, Any]]
 ) -> None:
     grid = tmp_path / "grid.yaml"
@@ -154,27 +155,30 @@ def test_a_killed_sweep_rerun_finishes_with_the_same_agents(
     runs = tmp_path / "runs"
     specs = read_sweep(grid)
     first, second = (train_dir(runs, s) / "run.json" for s in specs)
+    checkpoint = second.parent / "checkpoints" / "256" / "manifest.json"
     cmd = [sys.executable, "-m", "auvbench.experiments.cli", "sweep", str(grid), "--runs",
            str(runs), "--jobs", "1"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)  # fmt: skip
     deadline = time.time() + 300
-    while time.time() < deadline and proc.poll() is None:
-        if first.is_file() and json.loads(first.read_text()).get("finished"):
-            break
-        time.sleep(0.02)
-    os.killpg(proc.pid, signal.SIGKILL)  # killed with the first run done, the second begun
+    while time.time() < deadline and proc.poll() is None and not checkpoint.is_file():
+        time.sleep(0.01)
+    # killed with the first run done and the second in its session at 256
+    os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert json.loads(first.read_text())["finished"], "the first run never finished"
-    assert not (second.is_file() and json.loads(second.read_text()).get("finished"))
+    assert checkpoint.is_file(), "the second run never reached its first checkpoint"
+    assert not json.loads(second.read_text())["finished"]
     stamp = first.stat().st_mtime_ns
     res = subprocess.run([*cmd[:-2], "--jobs", "2"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert "1 of 2 runs reused" in res.stderr
     assert first.stat().st_mtime_ns == stamp  # the finished run was not trained again
+    resumes = json.loads(second.read_text())["resumes"]
+    assert [r["from_timesteps"] for r in resumes] in ([256], [512])  # resumed mid-run
     assert _same(_policies(runs, specs), serial)
     rows = (runs / "sweep.csv").read_text().splitlines()
-    assert len(rows) == 3 and all(",finished,512," in r for r in rows[1:])
+    assert len(rows) == 3 and all(",finished,768," in r for r in rows[1:])
 
 
 # --------------------------------------------------------------------------- reproduce --train
