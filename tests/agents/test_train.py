@@ -349,6 +349,7 @@ def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) ->
     assert steps == [256, 512, 768, 1024]
     with np.load(run / "eval" / "evaluations.npz") as npz:
         assert npz["timesteps"].tolist() == steps
+
     # Each session draws its own training seeds, keyed on its first step: the resumed session
     # at 256 runs the episodes of the first run's session at 256 (the end of its monitor file),
     # none of the session at 0.
