@@ -146,7 +146,7 @@ def committed_agent_jobs(
     runs: str | Path | None = None,
     seeds: Sequence[int] = TRAIN_SEEDS,
     hyperparams: str | Path | None = None,
-    vec: str = "dummy",
+    vec: str = "native",
     retrain: bool = False,
     command: Sequence[str] | None = None,
 ) -> tuple[dict[tuple[str, int], Job], dict[str, dict[int, Path]]]:
@@ -207,7 +207,7 @@ def train_committed_agents(
     runs: str | Path | None = None,
     seeds: Sequence[int] = TRAIN_SEEDS,
     hyperparams: str | Path | None = None,
-    vec: str = "dummy",
+    vec: str = "native",
     verbose: int = 0,
     retrain: bool = False,
     jobs: int = 1,

@@ -47,7 +47,7 @@ def train_spec(
     timesteps: int | None = None,
     hyperparams: str | Path | None = None,
     overrides: dict[str, Any] | None = None,
-    vec: str = "dummy",
+    vec: str = "native",
     export: str | Path | None = None,
 ) -> dict[str, Any]:
     """The spec of one training run (plain JSON data).

@@ -10,7 +10,7 @@ A sweep file (YAML, literal values only)::
     timesteps: 200000              # steps per run (default: the hyperparameter file's)
     hyperparams: my_ppo.yaml       # a hyperparameter file (relative to this file), or
                                    # algo -> file (default: the packaged one of each algo)
-    vec: dummy                     # env layout: dummy, subproc or native
+    vec: native                    # env layout: native (the default), dummy or subproc
     overrides: {n_envs: 8}         # settings of every run
     grid:                          # every combination of these settings' values
       learning_rate: [3.0e-4, 1.0e-4]
@@ -112,7 +112,7 @@ def sweep_specs(data: Any, where: str = "sweep", base: Path = Path(".")) -> list
     timesteps = data.get("timesteps")
     if timesteps is not None and (type(timesteps) is not int or timesteps < 1):
         raise fail("timesteps", f"expected an integer >= 1, got {timesteps!r}")
-    vec = data.get("vec", "dummy")
+    vec = data.get("vec", "native")
     if vec not in VEC_LAYOUTS:
         raise fail("vec", f"expected one of {list(VEC_LAYOUTS)}, got {vec!r}")
     files = _hyperparams(data.get("hyperparams"), algos, base, fail)
