@@ -11,9 +11,9 @@ Each side runs the real ``auvbench sweep`` command (one process, the sweep's run
 the runner) on the same sweep file: ``--jobs 1`` (every run in that one process) and ``--jobs N``
 (a pool of N worker processes, one torch thread each). Prints both wall times, the speed-up and
 whether both sides trained the same agents (their ``policy.pt`` files, byte for byte), with the
-CPU seconds of each side (the command and its workers). The
-committed ``models/`` and ``runs/`` are not touched. On a shared machine the numbers vary with
-the load, which is printed before and after.
+CPU seconds of each side (the command and its workers). The committed ``models/`` and ``runs/``
+are not touched (unless ``--keep`` names a folder there). On a shared machine the numbers vary
+with the load, which is printed before and after.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -60,6 +61,11 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="the quick budget")
     parser.add_argument("--timesteps", type=int, default=None, help="steps per run")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes of the parallel side")
+    parser.add_argument(
+        "--keep", type=Path, default=None,
+        help="copy the parallel side's runs folder here (e.g. runs/agents, where reproduce "
+        "--train finds them finished and exports them)",
+    )  # fmt: skip
     args = parser.parse_args()
     grid = {"tasks": args.tasks, "seeds": args.seeds, "quick": args.quick}
     if args.timesteps is not None:
@@ -71,6 +77,8 @@ def main() -> None:
         serial, serial_cpu = sweep(path, Path(tmp) / "serial", 1)
         parallel, parallel_cpu = sweep(path, Path(tmp) / "parallel", args.jobs)
         same = policies(Path(tmp) / "serial") == policies(Path(tmp) / "parallel")
+        if args.keep is not None:
+            shutil.copytree(Path(tmp) / "parallel", args.keep, dirs_exist_ok=True)
     n = len(args.tasks) * len(args.seeds)
     print(f"load after: {os.getloadavg()[0]:.1f}")
     print(
