@@ -18,7 +18,10 @@ reads it during training. A second evaluation, on the first ``n_eval_episodes`` 
 :data:`~auvbench.envs.tasks.VALIDATION_SEEDS`, chooses the exported checkpoint
 (``select: best``) and stops early (``stop_success``), so no choice made in training ever sees
 an evaluation episode. Neither evaluation touches the training's random streams: the agents are
-the same with or without them.
+the same with or without them. A family task (:mod:`auvbench.envs.splits`) trains on its
+``train`` split; its learning curve plays its ``test`` scenes and its validation its
+``validation`` scenes (:func:`~auvbench.agents.venvs.held_out_task`), so held-out scenes, not
+only held-out seeds, keep them apart.
 
 Curriculum. With ``config.curriculum`` the training envs start at its ``start`` tolerance and
 tighten it as the training success rate allows (:mod:`auvbench.agents.curriculum`); the
@@ -97,7 +100,13 @@ from auvbench.agents.run_folder import (
     write_run_record,
 )
 from auvbench.agents.safe_io import ObsNormalizer, SafeFormatError, save_safe
-from auvbench.agents.venvs import build_task, make_eval_venv, make_train_venv, vec_normalize
+from auvbench.agents.venvs import (
+    build_task,
+    held_out_task,
+    make_eval_venv,
+    make_train_venv,
+    vec_normalize,
+)
 from auvbench.envs.tasks import EVAL_SEEDS, VALIDATION_SEEDS, Task
 from auvbench.records import atomic_folder, finish_record, git_commit, versions
 
@@ -339,8 +348,9 @@ class Trainer:
             rewind_run(run_dir, checkpoint.steps)
         self.record["finished"] = False
         write_run_record(run_dir, self.record)
-        self.eval_venv = make_eval_venv(self.eval_task, cfg, self.vec, EVAL_SEEDS)
-        self.val_venv = make_eval_venv(self.eval_task, cfg, self.vec, VALIDATION_SEEDS)
+        curve_task, val_task = (held_out_task(self.eval_task, s) for s in ("test", "validation"))
+        self.eval_venv = make_eval_venv(curve_task, cfg, self.vec, EVAL_SEEDS)
+        self.val_venv = make_eval_venv(val_task, cfg, self.vec, VALIDATION_SEEDS)
 
     def build_model(self) -> None:
         """The PPO model (a resume's state loaded into it) and the callbacks of ``learn``."""

@@ -25,6 +25,7 @@ from auvbench.agents.curriculum import GoalTolerance
 from auvbench.agents.sb3_vec_env import AUVSB3VecEnv
 from auvbench.agents.seeding import EvalSeeds, NativeTrainSeeds, TrainSeeds
 from auvbench.envs.auv_env import AUVEnv
+from auvbench.envs.splits import FamilyTask, MixedFamilyTask
 from auvbench.envs.tasks import VALIDATION_SEEDS, RewardWeights, Task, make_task
 
 
@@ -61,6 +62,15 @@ def build_task(task: str | Task, cfg: AgentConfig) -> Task:
     if not built.randomize:
         raise ConfigError(f"env.randomize: {built.name} must be trained in the randomised form")
     return built
+
+
+def held_out_task(task: Task, split: str) -> Task:
+    """The task an evaluation during training plays: a family task's scenes of ``split``
+    (``test`` for the learning curve, ``validation`` for the checkpoint choice), or any other
+    task itself (its evaluation and validation seeds keep those episodes apart)."""
+    if isinstance(task, FamilyTask | MixedFamilyTask):
+        return task.replace(split=split)
+    return task
 
 
 #: Step-info keys that the Monitor writes into the per-episode CSV.

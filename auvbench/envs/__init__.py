@@ -14,7 +14,15 @@ from auvbench.envs.scenes import (
     task_to_yaml,
 )
 from auvbench.envs.sonar import Sonar
-from auvbench.envs.splits import FAMILY_TASKS, FamilyTask, family_task, scene_hash, split_seeds
+from auvbench.envs.splits import (
+    FAMILY_TASKS,
+    MIXED_TASKS,
+    FamilyTask,
+    MixedFamilyTask,
+    family_task,
+    scene_hash,
+    split_seeds,
+)
 from auvbench.envs.tasks import (
     EVAL_SEEDS,
     TASKS,
@@ -35,6 +43,8 @@ __all__ = [
     "Cuboid",
     "DoubleGyre",
     "FAMILY_TASKS",
+    "MIXED_TASKS",
+    "MixedFamilyTask",
     "FamilyTask",
     "EVAL_SEEDS",
     "MeanderingJet",
@@ -75,7 +85,7 @@ def register_envs() -> None:
     ``vector_entry_point``."""
     import gymnasium as gym
 
-    for name in (*TASKS, *FAMILY_TASKS):
+    for name in (*TASKS, *FAMILY_TASKS, *MIXED_TASKS):
         env_id = f"auvbench/{name}-v0"
         if env_id in gym.registry:
             continue

@@ -201,20 +201,84 @@ class FamilyTask(Task):
         :param rng: the env's generator (``env.np_random``).
         """
         args = (self.family, self.level, self.regime)
+        if self.scene_seed is None:
+            return draw_scene(*args, self.split, rng)
         if self.split == "train":
-            if self.scene_seed is not None:
-                scene = train_scene(*args, self.scene_seed)
-                if scene is None:
-                    raise ValueError(f"{self.name}.scene_seed: a held-out scene's hash")
+            scene = train_scene(*args, self.scene_seed)
+            if scene is None:
+                raise ValueError(f"{self.name}.scene_seed: a held-out scene's hash")
+            return scene
+        return make_scene(*args, self.scene_seed)
+
+
+def draw_scene(
+    family: str, level: str, current: str, split: str, rng: np.random.Generator
+) -> Scene:
+    """A scene of a split drawn from ``rng``: a training scene seed uniformly in
+    ``[0, TRAIN_SCENE_LIMIT)`` (skipping held-out hashes), or a held-out scene uniformly among
+    the split's."""
+    if split == "train":
+        while True:  # a held-out hash is all but impossible, so this ends at once
+            scene = train_scene(family, level, current, int(rng.integers(TRAIN_SCENE_LIMIT)))
+            if scene is not None:
                 return scene
-            while True:  # a held-out hash is all but impossible, so this ends at once
-                scene = train_scene(*args, int(rng.integers(TRAIN_SCENE_LIMIT)))
-                if scene is not None:
-                    return scene
-        if self.scene_seed is not None:
-            return make_scene(*args, self.scene_seed)
-        scenes = split_scenes(*args, self.split)
-        return scenes[int(rng.integers(len(scenes)))]
+    scenes = split_scenes(family, level, current, split)
+    return scenes[int(rng.integers(len(scenes)))]
+
+
+#: The current regime the suite agents train in (the centre of the suites' axes): a native
+#: vector env steps one current field for all its envs, so one regime, not a mix; the other
+#: regimes are conditions the agents never trained in.
+MIXED_REGIME = "paper-jet"
+
+
+@dataclass(frozen=True)
+class MixedFamilyTask(Task):
+    """The scenes of one or more families with every level mixed (what the suite agents train
+    on): each reset draws a family and a level uniformly, then a scene of the split in
+    ``regime`` (:func:`draw_scene`). ``split="validation"`` or ``"test"`` draws held-out
+    scenes the same way (the agents' checkpoint choice and learning curve). Fields as in
+    :class:`FamilyTask`.
+    """
+
+    name: str = "GNRONFamily-mixed"
+    domain_low: tuple[float, float, float] = DOMAIN_LOW
+    domain_high: tuple[float, float, float] = DOMAIN_HIGH
+    families: tuple[str, ...] = ("GNRON",)
+    """Task families mixed."""
+    levels: tuple[str, ...] = LEVELS
+    """Levels mixed (``ood`` has test scenes only, so it is never one)."""
+    regime: str = MIXED_REGIME
+    """Current regime (:data:`~auvbench.envs.current_regimes.REGIMES`)."""
+    split: str = "train"
+    """Split whose scenes the resets draw: ``train``, ``validation`` or ``test``."""
+
+    def __post_init__(self) -> None:
+        n = self.name if isinstance(self.name, str) else "MixedFamilyTask"
+        for name in ("families", "levels"):
+            value = getattr(self, name)
+            if not isinstance(value, tuple | list) or not value:
+                raise ValueError(f"{n}.{name}: expected a non-empty tuple, got {value!r}")
+            object.__setattr__(self, name, tuple(value))
+        if OOD_LEVEL in self.levels:
+            raise ValueError(f"{n}.levels: {OOD_LEVEL!r} has test scenes only")
+        for fam in self.families:
+            for lv in self.levels:
+                family_params(fam, lv)
+        if self.split not in SPLITS:
+            raise ValueError(f"{n}.split: unknown split {self.split!r}; known: {list(SPLITS)}")
+        object.__setattr__(self, "current", regime(self.regime).field)
+        super().__post_init__()
+
+    def longest_straight_line(self) -> float:
+        """The longest start-goal distance of a scene: the diagonal of the area, m."""
+        return float(np.linalg.norm(np.subtract(AREA_HIGH, AREA_LOW)))
+
+    def sample(self, rng: np.random.Generator) -> Scene:
+        """A scene of the split: family, level, then the scene, each drawn from ``rng``."""
+        family = self.families[int(rng.integers(len(self.families)))]
+        level = self.levels[int(rng.integers(len(self.levels)))]
+        return draw_scene(family, level, self.regime, self.split, rng)
 
 
 def family_name(family: str, level: str) -> str:
@@ -255,3 +319,18 @@ FAMILY_TASKS = {
     for lv in (*LEVELS, OOD_LEVEL)
 }
 EXTRA_TASKS.update(FAMILY_TASKS)
+
+#: Name of the task that mixes every family (the suite generalist's).
+ALL_FAMILIES = "AllFamilies-mixed"
+#: The suite agents' training tasks by name: ``<Family>Family-mixed`` (one family, every level)
+#: and ``AllFamilies-mixed`` (every family and level), registered like the family tasks.
+MIXED_TASKS = {
+    **{
+        f"{f}Family-mixed": functools.partial(
+            MixedFamilyTask, name=f"{f}Family-mixed", families=(f,)
+        )
+        for f in FAMILIES
+    },
+    ALL_FAMILIES: functools.partial(MixedFamilyTask, name=ALL_FAMILIES, families=FAMILIES),
+}
+EXTRA_TASKS.update(MIXED_TASKS)

@@ -536,6 +536,45 @@ def suite_agents(models: Path, family: str) -> dict[str, dict[int, Path]]:
     return out
 
 
+def suite_agent_dir(task: str) -> str:
+    """The folder under :data:`SUITE_MODELS` of the agents trained on a mixed task: the family
+    of ``<Family>Family-mixed``, :data:`GENERALIST_DIR` for ``AllFamilies-mixed``.
+
+    :raises SuiteError: not a suite agent's training task.
+    """
+    from auvbench.envs.splits import ALL_FAMILIES, MIXED_TASKS
+
+    short = task.removeprefix("auvbench/").removesuffix("-v0")
+    if short not in MIXED_TASKS:
+        raise SuiteError(
+            f"task: {task!r} is not a suite agent's task; known: {sorted(MIXED_TASKS)}"
+        )
+    return GENERALIST_DIR if short == ALL_FAMILIES else short.removesuffix("Family-mixed")
+
+
+def export_suite_agents(
+    runs_dir: str | Path, specs: Sequence[dict[str, Any]], models: str | Path = SUITE_MODELS
+) -> list[Path]:
+    """Export each finished run of the suite agents' sweep (``sweep.read_sweep`` of
+    ``sweeps/suites.yaml``, trained in ``runs_dir``) to ``<models>/<family>/seed<k>/`` or
+    ``<models>/all/seed<k>/`` (:func:`~auvbench.agents.export.export_agent`); unfinished runs
+    are skipped. Returns the folders written."""
+    from auvbench.agents.export import export_agent
+    from auvbench.agents.run_folder import RUN_FILE
+    from auvbench.agents.safe_io import read_json
+    from auvbench.agents.train_job import train_dir
+
+    done = []
+    for spec in specs:
+        run_dir = train_dir(runs_dir, dict(spec))
+        record = run_dir / RUN_FILE
+        if not record.is_file() or not read_json(record).get("finished"):
+            continue
+        dest = Path(models) / suite_agent_dir(spec["task"]) / f"seed{spec['seed']}"
+        done.append(export_agent(run_dir, dest))
+    return done
+
+
 def suite_specs(
     suite: Suite, root: Path = CERTIFIED_DIR, models: Path = SUITE_MODELS
 ) -> list[dict[str, Any]]:

@@ -50,6 +50,7 @@ from auvbench.agents.train_job import (
     train_spec,
     variant_name,
 )
+from auvbench.envs.splits import MIXED_TASKS
 from auvbench.envs.tasks import TASKS, TRAIN_SEED_LIMIT
 from auvbench.records import write_atomic
 from auvbench.runner import run_graph
@@ -102,8 +103,9 @@ def sweep_specs(data: Any, where: str = "sweep", base: Path = Path(".")) -> list
             raise fail(str(key), f"unknown key; valid: {list(SWEEP_KEYS)}")
     tasks = _names(data.get("tasks"), "tasks", fail, required=True)
     for task in tasks:
-        if task.removeprefix("auvbench/").removesuffix("-v0") not in TASKS:
-            raise fail("tasks", f"unknown task {task!r}; known: {sorted(TASKS)}")
+        if task.removeprefix("auvbench/").removesuffix("-v0") not in {**TASKS, **MIXED_TASKS}:
+            known = sorted(TASKS) + sorted(MIXED_TASKS)
+            raise fail("tasks", f"unknown task {task!r}; known: {known}")
     seeds = _seeds(data.get("seeds"), fail)
     algos = _names(data.get("algos", [DEFAULT_ALGO]), "algos", fail, required=True)
     quick = data.get("quick", False)

@@ -17,8 +17,11 @@ from auvbench.envs.obstacles import Sphere
 from auvbench.envs.rollout import rollout
 from auvbench.envs.splits import (
     FAMILY_TASKS,
+    MIXED_REGIME,
+    MIXED_TASKS,
     SPLIT_SIZES,
     FamilyTask,
+    MixedFamilyTask,
     family_task,
     held_out_hashes,
     scene_hash,
@@ -154,3 +157,62 @@ def test_apf_runs_on_every_family_and_level(family: str, level: str) -> None:
         assert ep.steps >= 1 and np.all(np.isfinite(ep.positions))
         held = scene_hash(ep.scene) in held_out_hashes(family, level, regime)
         assert held == (level == OOD_LEVEL)  # ood draws its test split, the others train
+
+
+# --------------------------------------------------------------------------- mixed tasks
+
+
+def test_mixed_tasks_draw_every_family_and_level_and_never_a_held_out_scene() -> None:
+    task = make_task("AllFamilies-mixed")
+    assert isinstance(task, MixedFamilyTask) and task.regime == MIXED_REGIME
+    assert task.current == REGIMES[MIXED_REGIME].field and task.randomize
+    held = {(f, lv): held_out_hashes(f, lv, MIXED_REGIME) for f in FAMILIES for lv in LEVELS}
+    rng = np.random.default_rng(1)
+    seen = set()
+    for _ in range(60):
+        scene = task.sample(rng)
+        h = scene_hash(scene)
+        assert not any(h in hs for hs in held.values())
+        seen.add(len(scene.obstacles))
+    assert len(seen) > 3  # scenes of several families and levels (1 obstacle to dense clutter)
+    one = make_task("UTrapFamily-mixed")
+    assert one.families == ("UTrap",) and one.levels == LEVELS
+    # the held-out splits: only that split's scenes, of the task's families
+    val = one.replace(split="validation")
+    pool = {scene_hash(s) for lv in LEVELS for s in split_scenes("UTrap", lv, MIXED_REGIME,
+                                                                 "validation")}  # fmt: skip
+    drawn = {scene_hash(val.sample(rng)) for _ in range(40)}
+    assert drawn <= pool and len(drawn) > 20
+    # the same generator state gives the same scene
+    assert task.sample(np.random.default_rng(5)) == task.sample(np.random.default_rng(5))
+
+
+def test_mixed_task_ids_and_bad_fields() -> None:
+    assert set(MIXED_TASKS) == {"GNRONFamily-mixed", "UTrapFamily-mixed", "ClutterFamily-mixed",
+                                "AllFamilies-mixed"}  # fmt: skip
+    for name in MIXED_TASKS:
+        assert f"auvbench/{name}-v0" in gym.registry
+    env = gym.make("auvbench/ClutterFamily-mixed-v0")
+    env.reset(seed=2)
+    with pytest.raises(ValueError, match="levels"):
+        MixedFamilyTask(levels=("easy", OOD_LEVEL))
+    with pytest.raises(ValueError, match="level"):
+        MixedFamilyTask(levels=("brutal",))
+    with pytest.raises(ValueError, match="family"):
+        MixedFamilyTask(families=("Maze",))
+    with pytest.raises(ValueError, match="split"):
+        MixedFamilyTask(split="dev")
+    with pytest.raises(ValueError, match="families"):
+        MixedFamilyTask(families=())
+
+
+def test_training_evaluates_a_family_task_on_its_held_out_splits() -> None:
+    from auvbench.agents.venvs import held_out_task
+
+    mixed = make_task("GNRONFamily-mixed")
+    assert held_out_task(mixed, "validation").split == "validation"
+    assert held_out_task(mixed, "test").split == "test"
+    fam = family_task("Clutter", "hard", "still")
+    assert held_out_task(fam, "validation") == fam.replace(split="validation")
+    paper = make_task("GNRON")
+    assert held_out_task(paper, "validation") is paper  # seeds keep a paper task's apart

@@ -271,3 +271,47 @@ def test_a_reference_failure_leaves_the_scene_uncertified(monkeypatch, capsys) -
     assert row["scene_hash"] == scene_hash(suites.scene_of("GNRON", "easy", "still", "test",
                                                            1_000_000))  # fmt: skip
     assert "test scene 1000000" in capsys.readouterr().err
+
+
+def test_suite_agents_train_on_mixed_tasks_export_and_get_their_rows(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """The suite agents' path end to end: a sweep of two tiny runs on ``GNRONFamily-mixed`` and
+    one on ``AllFamilies-mixed``, exported to ``<models>/GNRON/`` and ``<models>/all/``; the
+    suite then evaluates each agent on the test scenes, with its sonar blanked and on train
+    scenes, and the tables hold those rows with intervals over the training seeds."""
+    from auvbench.experiments.sweep import run_sweep, sweep_specs
+
+    grid = {"tasks": ["GNRONFamily-mixed", "AllFamilies-mixed"], "seeds": [0, 1], "quick": True,
+            "timesteps": 256, "overrides": {"n_eval_episodes": 1, "eval_freq": 256}}  # fmt: skip
+    specs = [s for s in sweep_specs(grid) if not (s["task"] == "AllFamilies-mixed" and s["seed"])]
+    run_sweep(specs, tmp_path / "train", jobs=1, progress=False)
+    models = tmp_path / "models"
+    done = suites.export_suite_agents(tmp_path / "train", specs, models)
+    assert sorted(str(p.relative_to(models)) for p in done) == [
+        "GNRON/seed0", "GNRON/seed1", "all/seed0"
+    ]  # fmt: skip
+    assert suites.suite_agent_dir("auvbench/UTrapFamily-mixed-v0") == "UTrap"
+    with pytest.raises(SuiteError, match="task"):
+        suites.suite_agent_dir("GNRON")
+    suite, root = _tiny_suite(tmp_path, monkeypatch)
+    suite = Suite("tiny", suite.cells[:1], TINY_METHODS[:1], test_scenes=3, train_scenes=2)
+    specs = suite_specs(suite, root, models=models)
+    rows = {(s["label"], s["task"], s["env"]["sensing"], s.get("seed")) for s in specs}
+    cell = suite.cells[0].name
+    for label, seeds in (("ppo", (0, 1)), ("ppo-generalist", (0,))):
+        for seed in seeds:
+            assert (label, cell, "exact", seed) in rows
+            assert (label + "-blanked", cell, "blanked", seed) in rows
+            assert (label, f"{cell}-train", "exact", seed) in rows
+    runs = tmp_path / "runs"
+    run_graph(suite_jobs(specs, runs), "local", 1, None, False)
+    res = build_suite_results(suite, runs, specs, tmp_path / "out", root)
+    assert "ppo-generalist-blanked" in res.markdown
+    # two training seeds: an interval over runs; a deterministic planner's is over its scenes
+    from auvbench.experiments.stats import OVER_EPISODES, OVER_RUNS
+
+    assert res.stats[(cell, "ppo")]["interval"] == OVER_RUNS
+    assert res.stats[(cell, "ppo")]["n_seeds"] == 2
+    assert res.stats[(cell, "mpf-vs")]["interval"] == OVER_EPISODES
+    assert (f"{cell}-train", "ppo") in res.stats
