@@ -18,6 +18,7 @@ from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 from auvbench.agents.curriculum import ToleranceCurriculum
 from auvbench.agents.curves import NEAR_RADIUS, append_curve_row, read_curve
+from auvbench.agents.venvs import rewind_eval_venv
 
 #: One evaluation episode as :class:`SeededEvalCallback` keeps it:
 #: ``(seed, success, collision, closest approach)``.
@@ -150,7 +151,7 @@ class SeededEvalCallback(EvalCallback):
     def _on_step(self) -> bool:
         if not (self.eval_freq > 0 and self.n_calls % self.eval_freq == 0):
             return super()._on_step()
-        self.eval_env.env_method("rewind")
+        rewind_eval_venv(self.eval_env)
         self._episodes = []
         start = time.perf_counter()
         keep_going = super()._on_step()

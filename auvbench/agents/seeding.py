@@ -140,3 +140,28 @@ class NativeTrainSeeds:
 
     def __call__(self, i: int) -> int:
         return draw_train_seed(self._rngs[i])
+
+
+class NativeEvalSeeds:
+    """The evaluation seeds of :class:`EvalSeeds` for a native vector env: slot ``i`` resets
+    with ``chunks[i]`` in order (cycling), as an ``EvalSeeds`` env of that chunk does;
+    :meth:`rewind` starts every slot over.
+
+    :param chunks: the seeds of each slot (:func:`~auvbench.agents.venvs.eval_seed_chunks`).
+    """
+
+    def __init__(self, chunks: Sequence[Sequence[int]]) -> None:
+        if not chunks or not all(chunks):
+            raise ValueError("NativeEvalSeeds needs at least one seed per slot")
+        self.chunks = tuple(tuple(int(s) for s in c) for c in chunks)
+        self._next = [0] * len(self.chunks)
+
+    def rewind(self) -> None:
+        """The next reset of every slot uses its first seed."""
+        self._next = [0] * len(self.chunks)
+
+    def __call__(self, i: int) -> int:
+        chunk = self.chunks[i]
+        seed = chunk[self._next[i] % len(chunk)]
+        self._next[i] += 1
+        return seed

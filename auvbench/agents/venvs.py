@@ -23,7 +23,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMoni
 from auvbench.agents.config import AgentConfig, ConfigError
 from auvbench.agents.curriculum import GoalTolerance
 from auvbench.agents.sb3_vec_env import AUVSB3VecEnv
-from auvbench.agents.seeding import EvalSeeds, NativeTrainSeeds, TrainSeeds
+from auvbench.agents.seeding import EvalSeeds, NativeEvalSeeds, NativeTrainSeeds, TrainSeeds
 from auvbench.envs.auv_env import AUVEnv
 from auvbench.envs.splits import FamilyTask, MixedFamilyTask
 from auvbench.envs.tasks import VALIDATION_SEEDS, RewardWeights, Task, make_task
@@ -164,15 +164,29 @@ def make_eval_venv(
     :data:`MAX_EVAL_ENVS` envs, each running its share of the seeds in order (so the episodes do
     not depend on the number of envs), normalised with statistics that
     :class:`~auvbench.agents.callbacks.SeededEvalCallback` copies from training (never
-    updated). With ``vec="native"`` the envs are wrapped like the training ones (a
-    ``VecMonitor``), as SB3's statistics sync requires."""
+    updated). With ``vec="native"`` the envs are one batched
+    :class:`~auvbench.agents.sb3_vec_env.AUVSB3VecEnv` (slot ``i`` running chunk ``i`` by
+    :class:`~auvbench.agents.seeding.NativeEvalSeeds`: the same episodes, faster), wrapped like
+    the training envs (a ``VecMonitor``), as SB3's statistics sync requires."""
     seeds = tuple(seeds[: max(cfg.n_eval_episodes, 1)])
     chunks = eval_seed_chunks(seeds, min(len(seeds), MAX_EVAL_ENVS))
-    native = vec == "native"
-    venv = DummyVecEnv([functools.partial(make_eval_env, task, c, not native) for c in chunks])
-    if native:
-        venv = VecMonitor(venv)
+    if vec == "native":
+        native = AUVSB3VecEnv(task, len(chunks), episode_seeds=NativeEvalSeeds(chunks))
+        return vec_normalize(VecMonitor(native), cfg, training=False)
+    venv = DummyVecEnv([functools.partial(make_eval_env, task, c) for c in chunks])
     return vec_normalize(venv, cfg, training=False)
+
+
+def rewind_eval_venv(venv: Any) -> None:
+    """Start every env of an evaluation ``VecEnv`` (:func:`make_eval_venv`) over at its first
+    seed."""
+    raw = venv
+    while isinstance(raw, (VecNormalize, VecMonitor)):
+        raw = raw.venv
+    if isinstance(raw, AUVSB3VecEnv):
+        raw.vector_env.episode_seeds.rewind()
+    else:
+        raw.env_method("rewind")
 
 
 def rekey_train_venv(venv: Any, seed: int, salt: int) -> None:

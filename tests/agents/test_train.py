@@ -266,6 +266,46 @@ def test_native_training_env_matches_dummy_envs() -> None:
     assert ends >= 6
 
 
+def test_native_evaluation_env_plays_the_episodes_of_the_dummy_one() -> None:
+    """``make_eval_venv(vec="native")`` (one batched env, :class:`NativeEvalSeeds`) plays the
+    episodes of the DummyVecEnv of ``EvalSeeds`` envs: the same seeds per env, in order, and
+    after a rewind the same again; observations, rewards and ends bit for bit."""
+    from auvbench.agents.venvs import (
+        MAX_EVAL_ENVS,
+        eval_seed_chunks,
+        make_eval_venv,
+        rewind_eval_venv,
+    )
+
+    seeds = tuple(range(100, 112))  # 10 envs: eight run one seed, two run two
+    cfg = quick_config(n_eval_episodes=len(seeds))
+    chunks = eval_seed_chunks(seeds, MAX_EVAL_ENVS)
+    assert [len(c) for c in chunks] == [1] * 8 + [2, 2]
+    venvs = [make_eval_venv(tiny_task(), cfg, vec, seeds) for vec in ("dummy", "native")]
+    for venv in venvs:  # raw observations (no statistics synced from a training env)
+        venv.norm_obs = False
+    rng = np.random.default_rng(1)
+    for _ in range(2):  # a rewind starts every env over
+        for venv in venvs:
+            rewind_eval_venv(venv)
+        od, on = (v.reset() for v in venvs)
+        assert all(np.array_equal(od[k], on[k]) for k in od)
+        ended: list[tuple[int, int]] = []
+        for _ in range(300):
+            actions = rng.uniform(-1, 1, (MAX_EVAL_ENVS, 2)).astype(np.float32)
+            (od, rd, dd, infd), (on, rn, dn, infn) = (v.step(actions) for v in venvs)
+            assert all(np.array_equal(od[k], on[k]) for k in od)
+            assert np.array_equal(rd, rn) and np.array_equal(dd, dn)
+            for i in np.flatnonzero(dd):
+                assert infd[i]["episode_seed"] == infn[i]["episode_seed"]
+                assert infd[i]["is_success"] == infn[i]["is_success"]
+                ended.append((int(i), int(infn[i]["episode_seed"])))
+        # env i runs its chunk of the seeds in order, cycling
+        for i, chunk in enumerate(chunks):
+            mine = [s for j, s in ended if j == i]
+            assert len(mine) >= 2 and mine == [chunk[k % len(chunk)] for k in range(len(mine))]
+
+
 def test_native_training_runs_with_the_curriculum(tmp_path: Path) -> None:
     """The curriculum reaches a native vector env: it starts at 10 m (the goal is 6 m away, so
     every episode succeeds at once and the tolerance must tighten), and every ended episode
