@@ -200,9 +200,10 @@ class Suite:
     """The scripted rows (agent rows are added where agents exist)."""
     test_scenes: int = 10
     """Test scenes per cell (the first of the split; uncertified ones are dropped)."""
-    validation_scenes: int = 0
-    """Validation scenes certified per scene set (those agents select checkpoints on; none
-    while the suite has no agents of its own)."""
+    validation_scenes: int = 50
+    """Validation scenes certified per scene set the suite agents validate on (levels easy,
+    medium and hard in :data:`~auvbench.envs.splits.MIXED_REGIME`: their checkpoint choice
+    draws from all 50)."""
     train_scenes: int = 20
     """Train scenes per cell for the agents' generalisation gap (not certified)."""
 
@@ -235,11 +236,16 @@ class Suite:
         """The distinct ``(family, level, regime)`` of the cells, in order."""
         return list(dict.fromkeys(c.scene_set for c in self.cells))
 
-    def certified_splits(self, family: str, level: str) -> dict[str, tuple[int, ...]]:
-        """The scene seeds certified for a scene set, per split (``ood`` has no validation
-        split)."""
+    def certified_splits(
+        self, family: str, level: str, regime: str | None = None
+    ) -> dict[str, tuple[int, ...]]:
+        """The scene seeds certified for a scene set, per split: its test scenes, and the
+        validation scenes where the suite agents validate (``regime`` the agents' training
+        regime, not ``ood``)."""
+        from auvbench.envs.splits import MIXED_REGIME
+
         out = {"test": split_seeds(family, level, "test")[: self.test_scenes]}
-        if level != OOD_LEVEL and self.validation_scenes:
+        if level != OOD_LEVEL and regime == MIXED_REGIME and self.validation_scenes:
             val = split_seeds(family, level, "validation")
             out["validation"] = val[: self.validation_scenes]
         return out
@@ -428,7 +434,7 @@ def certification_jobs(suite: Suite, root: Path) -> list[Job]:
     (a scene hash that the generator no longer gives)."""
     jobs = []
     for family, level, regime in suite.scene_sets():
-        splits = suite.certified_splits(family, level)
+        splits = suite.certified_splits(family, level, regime)
         if not outdated_certification(root, (family, level, regime), splits):
             continue
         args = (family, level, regime, {k: list(v) for k, v in splits.items()}, str(root))

@@ -28,7 +28,7 @@ BUDGET = {"total_timesteps": 1280, "checkpoint_freq": 500, "eval_freq": 384, "n_
 #: Where the killed run dies: in the middle of a rollout, after the checkpoint at 1024 and
 #: the evaluation at 1152 (which a resume must not repeat or lose).
 KILL_AT = 1200
-#: (the dummy layout trains the same agents as native: tests/agents/test_train.py)
+#: (the dummy layout steps the same episodes as native: tests/agents/test_train.py)
 CASES = {
     "ppo-native": ("ppo", "native", {}),
     "recurrentppo": (

@@ -229,6 +229,20 @@ def test_committed_certification_covers_the_default_suite() -> None:
         rows = read_certification(suites.cert_path(CERTIFIED_DIR, *cell.scene_set))
         held = {scene_hash(s) for s in split_scenes(*cell.scene_set, "test")}
         assert {r["scene_hash"] for r in rows.values() if r["split"] == "test"} <= held
+    # every validation scene the suite agents choose their checkpoints on is certified
+    from auvbench.envs.splits import MIXED_REGIME, VALIDATION_SCENE_BASE
+
+    validated = 0
+    for family, level, regime in suite.scene_sets():
+        val = suite.certified_splits(family, level, regime).get("validation", ())
+        assert bool(val) == (regime == MIXED_REGIME and level != "ood")
+        rows = read_certification(suites.cert_path(CERTIFIED_DIR, family, level, regime))
+        scenes = split_scenes(family, level, regime, "validation")
+        for seed in val:
+            row = rows[("validation", seed)]
+            assert row["scene_hash"] == scene_hash(scenes[seed - VALIDATION_SCENE_BASE])
+        validated += len(val)
+    assert validated == 3 * 3 * 50  # families x levels x the whole validation split
 
 
 @pytest.mark.xfail(
