@@ -236,6 +236,8 @@ def test_committed_certification_covers_the_default_suite() -> None:
     for family, level, regime in suite.scene_sets():
         val = suite.certified_splits(family, level, regime).get("validation", ())
         assert bool(val) == (regime == MIXED_REGIME and level != "ood")
+        if not val:
+            continue
         rows = read_certification(suites.cert_path(CERTIFIED_DIR, family, level, regime))
         scenes = split_scenes(family, level, regime, "validation")
         for seed in val:
