@@ -131,12 +131,11 @@ def test_a_run_killed_mid_way_and_resumed_is_the_uninterrupted_run(
     assert [r["timesteps"] for r in _curve(run_dir, "validation")] == [384, 768, 1152]
 
 
+@pytest.mark.parametrize("uninterrupted", ["ppo-native"], indirect=True)
 def test_sessions_are_not_vacuous(uninterrupted: tuple[str, Path], tmp_path: Path) -> None:
     """The control: with another session seed the agent differs, so the equality above is one
     that can fail (the sessions' draws reach the policy)."""
     case, whole = uninterrupted
-    if case != "ppo-native":
-        pytest.skip("one control is enough")
     algo, vec, extra = CASES[case]
     seeding = importlib.import_module("auvbench.agents.seeding")
     with pytest.MonkeyPatch.context() as mp:
