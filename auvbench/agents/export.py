@@ -15,7 +15,7 @@ from __future__ import annotations
 import functools
 import shutil
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -105,6 +105,23 @@ def export_agent(run_dir: str | Path, dest: str | Path) -> Path:
     shutil.copyfile(agent / MANIFEST_FILE, dest / MANIFEST_FILE)
     verify(dest)
     return dest
+
+
+def export_finished_runs(
+    runs_dir: str | Path,
+    specs: Sequence[Mapping[str, Any]],
+    dest_of: Callable[[Mapping[str, Any]], Path],
+) -> list[Path]:
+    """Export each finished run of a sweep (``sweep.read_sweep`` specs, trained in
+    ``runs_dir``) to ``dest_of(spec)`` (:func:`export_agent`: the safe agent, its curves and
+    totals); unfinished runs are skipped. Returns the folders written."""
+    done = []
+    for spec in specs:
+        run_dir = train_dir(runs_dir, dict(spec))
+        record = run_dir / RUN_FILE
+        if record.is_file() and read_json(record).get("finished"):
+            done.append(export_agent(run_dir, dest_of(spec)))
+    return done
 
 
 def run_train_job(spec: dict[str, Any], runs_dir: str, command: Sequence[str]) -> str:

@@ -49,10 +49,9 @@ from typing import Any
 import numpy as np
 
 from auvbench.agents.curves import CURVE_FILE, read_curve
-from auvbench.agents.export import TRAINING_JSON, VALIDATION_JSON, export_agent
+from auvbench.agents.export import TRAINING_JSON, VALIDATION_JSON, export_finished_runs
 from auvbench.agents.run_folder import RUN_FILE, VALIDATION_DIR
 from auvbench.agents.safe_io import MANIFEST_FILE, read_json, sha256_file
-from auvbench.agents.train_job import train_dir
 from auvbench.experiments.jobs import job_spec
 from auvbench.experiments.stats import OVER_EPISODES, Estimate, aggregate_iqm, bootstrap_runs
 from auvbench.experiments.tables import (
@@ -481,15 +480,9 @@ def export_sweep_agents(
     """Export each finished run of a sweep (``sweep.read_sweep`` specs, trained in
     ``runs_dir``) to ``<models>/<task>/<algo>/seed<k>/`` (:func:`export_agent`: the safe agent,
     its curves and totals); unfinished runs are skipped. Returns the folders written."""
-    done = []
-    for spec in specs:
-        run_dir = train_dir(runs_dir, dict(spec))
-        record = run_dir / RUN_FILE
-        if not record.is_file() or not read_json(record).get("finished"):
-            continue
-        dest = Path(models) / spec["task"] / spec["algo"] / f"seed{spec['seed']}"
-        done.append(export_agent(run_dir, dest))
-    return done
+    return export_finished_runs(
+        runs_dir, specs, lambda s: Path(models) / s["task"] / s["algo"] / f"seed{s['seed']}"
+    )
 
 
 #: Files of the algorithm comparison under ``results/``.

@@ -565,20 +565,11 @@ def export_suite_agents(
     ``sweeps/suites.yaml``, trained in ``runs_dir``) to ``<models>/<family>/seed<k>/`` or
     ``<models>/all/seed<k>/`` (:func:`~auvbench.agents.export.export_agent`); unfinished runs
     are skipped. Returns the folders written."""
-    from auvbench.agents.export import export_agent
-    from auvbench.agents.run_folder import RUN_FILE
-    from auvbench.agents.safe_io import read_json
-    from auvbench.agents.train_job import train_dir
+    from auvbench.agents.export import export_finished_runs
 
-    done = []
-    for spec in specs:
-        run_dir = train_dir(runs_dir, dict(spec))
-        record = run_dir / RUN_FILE
-        if not record.is_file() or not read_json(record).get("finished"):
-            continue
-        dest = Path(models) / suite_agent_dir(spec["task"]) / f"seed{spec['seed']}"
-        done.append(export_agent(run_dir, dest))
-    return done
+    return export_finished_runs(
+        runs_dir, specs, lambda s: Path(models) / suite_agent_dir(s["task"]) / f"seed{s['seed']}"
+    )
 
 
 def suite_specs(
