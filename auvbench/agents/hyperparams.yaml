@@ -26,7 +26,8 @@ default:
   norm_reward: true
   clip_obs: 10.0
   clip_reward: 10.0
-  n_envs: 16                # DummyVecEnv in one process: batched policy inference, one core
+  n_envs: 16                # all in one process (the native batched env by default): batched
+                            # policy inference, one core
   total_timesteps: 1000000   # per run at most (the issue's budget); most runs stop earlier
   eval_freq: 20000
   n_eval_episodes: 20       # per evaluation: EVAL_SEEDS (learning curve) and VALIDATION_SEEDS

@@ -177,12 +177,17 @@ def make_eval_venv(
     return vec_normalize(venv, cfg, training=False)
 
 
+def _unwrapped(venv: Any) -> Any:
+    """The ``VecEnv`` inside the ``VecNormalize`` and ``VecMonitor`` wrappers of ``venv``."""
+    while isinstance(venv, (VecNormalize, VecMonitor)):
+        venv = venv.venv
+    return venv
+
+
 def rewind_eval_venv(venv: Any) -> None:
     """Start every env of an evaluation ``VecEnv`` (:func:`make_eval_venv`) over at its first
     seed."""
-    raw = venv
-    while isinstance(raw, (VecNormalize, VecMonitor)):
-        raw = raw.venv
+    raw = _unwrapped(venv)
     if isinstance(raw, AUVSB3VecEnv):
         raw.vector_env.episode_seeds.rewind()
     else:
@@ -198,9 +203,7 @@ def rekey_train_venv(venv: Any, seed: int, salt: int) -> None:
     :param seed: the run seed.
     :param salt: the step count the session starts at.
     """
-    raw = venv
-    while isinstance(raw, (VecNormalize, VecMonitor)):
-        raw = raw.venv
+    raw = _unwrapped(venv)
     if isinstance(raw, AUVSB3VecEnv):
         raw.vector_env.episode_seeds = NativeTrainSeeds(seed, raw.num_envs, salt)
     else:

@@ -143,6 +143,29 @@ def train_scene(family: str, level: str, current: str, scene_seed: int) -> Scene
     return None if scene_hash(scene) in held_out_hashes(family, level, current) else scene
 
 
+def area_diagonal() -> float:
+    """The diagonal of the families' area, m: the longest start-goal distance of any scene."""
+    return float(np.linalg.norm(np.subtract(AREA_HIGH, AREA_LOW)))
+
+
+def _set_regime_current(task: Task, name: str) -> None:
+    """Set a family task's ``current`` to its regime's field (in ``__post_init__``); a current
+    passed directly, other than a regime's field (what ``replace`` carries over), is refused.
+
+    :raises ValueError: a direct current, or an unknown regime (naming the field).
+    """
+    field = regime(task.regime).field if isinstance(task.regime, str) else None
+    if field is None:
+        return
+    if task.current != MeanderingJet() and task.current != field:
+        if not any(task.current == r.field for r in REGIMES.values()):
+            raise ValueError(
+                f"{name}.current: a family task's current is set by its regime "
+                f"({sorted(REGIMES)}), not directly"
+            )
+    object.__setattr__(task, "current", field)
+
+
 @dataclass(frozen=True)
 class FamilyTask(Task):
     """A task family at one level, in one current regime, drawing the scenes of one split.
@@ -171,15 +194,7 @@ class FamilyTask(Task):
 
     def __post_init__(self) -> None:
         n = self.name if isinstance(self.name, str) else "FamilyTask"
-        field = regime(self.regime).field if isinstance(self.regime, str) else None
-        if field is not None and self.current != MeanderingJet() and self.current != field:
-            if not any(self.current == r.field for r in REGIMES.values()):
-                raise ValueError(
-                    f"{n}.current: a family task's current is set by its regime "
-                    f"({sorted(REGIMES)}), not directly"
-                )
-        if field is not None:
-            object.__setattr__(self, "current", field)
+        _set_regime_current(self, n)
         super().__post_init__()
         family_params(self.family, self.level)
         _check_split(self.level, self.split)
@@ -193,7 +208,7 @@ class FamilyTask(Task):
 
     def longest_straight_line(self) -> float:
         """The longest start-goal distance of a scene: the diagonal of the area, m."""
-        return float(np.linalg.norm(np.subtract(AREA_HIGH, AREA_LOW)))
+        return area_diagonal()
 
     def sample(self, rng: np.random.Generator) -> Scene:
         """A scene of the split, drawn from ``rng`` (or the scene of ``scene_seed``).
@@ -267,12 +282,12 @@ class MixedFamilyTask(Task):
                 family_params(fam, lv)
         if self.split not in SPLITS:
             raise ValueError(f"{n}.split: unknown split {self.split!r}; known: {list(SPLITS)}")
-        object.__setattr__(self, "current", regime(self.regime).field)
+        _set_regime_current(self, n)
         super().__post_init__()
 
     def longest_straight_line(self) -> float:
         """The longest start-goal distance of a scene: the diagonal of the area, m."""
-        return float(np.linalg.norm(np.subtract(AREA_HIGH, AREA_LOW)))
+        return area_diagonal()
 
     def sample(self, rng: np.random.Generator) -> Scene:
         """A scene of the split: family, level, then the scene, each drawn from ``rng``."""

@@ -204,6 +204,9 @@ def test_mixed_task_ids_and_bad_fields() -> None:
         MixedFamilyTask(split="dev")
     with pytest.raises(ValueError, match="families"):
         MixedFamilyTask(families=())
+    with pytest.raises(ValueError, match="current"):
+        MixedFamilyTask(current=UniformCurrent((0.3, 0.0, 0.0)))
+    assert make_task("GNRONFamily-mixed", regime="still").current == REGIMES["still"].field
 
 
 def test_training_evaluates_a_family_task_on_its_held_out_splits() -> None:
