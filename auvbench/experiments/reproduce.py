@@ -351,7 +351,9 @@ def training_table(cfg: ReproduceConfig) -> str:
             val = f"{100 * at[0]['success_rate']:.0f}%" if at else "-"
             seconds = float(tr.get("seconds") or 0.0)
             total_s += seconds
-            setups.add(f"{tr.get('n_envs', '?')} envs in a {VEC_NAMES.get(tr.get('vec'), '?')}")
+            name = VEC_NAMES.get(tr.get("vec"), "?")
+            article = "an" if name[0] in "AEIOU" else "a"
+            setups.add(f"{tr.get('n_envs', '?')} envs in {article} {name}")
             lines.append(
                 f"| {task} | {seed} | {tr['num_timesteps']:,} | "
                 f"{'yes' if tr.get('stopped_early') else 'no'} | "

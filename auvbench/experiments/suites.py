@@ -576,8 +576,10 @@ def suite_specs(
     suite: Suite, root: Path = CERTIFIED_DIR, models: Path = SUITE_MODELS
 ) -> list[dict[str, Any]]:
     """The job specs of a suite: every method on every cell's certified test scenes; each suite
-    agent (and its blanked-sonar probe) likewise, plus on ``train_scenes`` train scenes of the
-    cell's scene set for the generalisation gap.
+    agent likewise, and on the level cells (:func:`is_level_cell`: every family and level, the
+    centre regimes) also with its sonar blanked (the perception probe) and on ``train_scenes``
+    train scenes of the cell's scene set (the generalisation gap; not at level ``ood``, which
+    has no train split).
 
     Cells whose certification is incomplete are left out (one line on stderr names them; the
     tables list them), so a partial certification still gives tables of the certified cells.
@@ -594,19 +596,27 @@ def suite_specs(
         for m in suite.methods:
             specs.append(job_spec(cell.name, m.planner, seeds, params=dict(m.params), env=env,
                                   label=m.label))  # fmt: skip
-        train = [s for s in range(suite.train_scenes)] if cell.level != OOD_LEVEL else []
+        probe = is_level_cell(cell)
+        train = list(range(suite.train_scenes)) if probe and cell.level != OOD_LEVEL else []
         for label, runs in suite_agents(models, cell.family).items():
             for seed, path in runs.items():
                 params = {"model": str(path), "manifest_sha256": sha256_file(path / MANIFEST_FILE)}
                 variants = [(cell.name, label, env, seeds)]
-                variants.append((cell.name, label + BLANKED_SUFFIX, {**env, "sensing": "blanked"},
-                                 seeds))  # fmt: skip
+                if probe:
+                    variants.append((cell.name, label + BLANKED_SUFFIX,
+                                     {**env, "sensing": "blanked"}, seeds))  # fmt: skip
                 if train:
                     variants.append((f"{cell.name}-train", label, {**env, "split": "train"}, train))
                 for task, lab, e, eps in variants:
                     specs.append(job_spec(task, "ppo", eps, seed=seed, params=params, env=e,
                                           label=lab))  # fmt: skip
     return specs
+
+
+def is_level_cell(cell: SuiteCell) -> bool:
+    """Whether a cell is on the level axis: a family at a level in :data:`CENTRE_REGIME`, exact
+    sensing, the paper's vehicle (where the blind probes and the generalisation gap are run)."""
+    return cell.regime == CENTRE_REGIME and cell.sensing == "exact" and cell.vehicle == "paper"
 
 
 def suite_jobs(
@@ -747,6 +757,8 @@ def _pivot(
     head = "| method | " + " | ".join(h for h, _ in columns) + " |"
     lines = [head, "|---|" + "---|" * len(columns)]
     for m in labels:
+        if not any((c.name, m) in stats for _, c in columns):
+            continue  # e.g. a blanked probe outside the level cells
         cols = []
         for _, c in columns:
             s = stats.get((c.name, m))

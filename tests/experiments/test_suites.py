@@ -311,15 +311,23 @@ def test_suite_agents_train_on_mixed_tasks_export_and_get_their_rows(
     with pytest.raises(SuiteError, match="task"):
         suites.suite_agent_dir("GNRON")
     suite, root = _tiny_suite(tmp_path, monkeypatch)
-    suite = Suite("tiny", suite.cells[:1], TINY_METHODS[:1], test_scenes=3, train_scenes=2)
+    # a level cell (paper-jet, exact sensing, paper vehicle) and one off the level axis (still)
+    level = SuiteCell("GNRON", "easy", "paper-jet")
+    certify(*level.scene_set, suite.certified_splits("GNRON", "easy"), str(root))
+    suite = Suite("tiny", (level, suite.cells[0]), TINY_METHODS[:1], test_scenes=3,
+                  train_scenes=2)  # fmt: skip
     specs = suite_specs(suite, root, models=models)
     rows = {(s["label"], s["task"], s["env"]["sensing"], s.get("seed")) for s in specs}
-    cell = suite.cells[0].name
+    cell, off_axis = level.name, suite.cells[1].name
     for label, seeds in (("ppo", (0, 1)), ("ppo-generalist", (0,))):
         for seed in seeds:
             assert (label, cell, "exact", seed) in rows
             assert (label + "-blanked", cell, "blanked", seed) in rows
             assert (label, f"{cell}-train", "exact", seed) in rows
+            # off the level axis: the agent's test row only, no probe or gap rows
+            assert (label, off_axis, "exact", seed) in rows
+            assert (label + "-blanked", off_axis, "blanked", seed) not in rows
+            assert (label, f"{off_axis}-train", "exact", seed) not in rows
     runs = tmp_path / "runs"
     run_graph(suite_jobs(specs, runs), "local", 1, None, False)
     res = build_suite_results(suite, runs, specs, tmp_path / "out", root)
