@@ -811,6 +811,32 @@ def _aggregates(suite: Suite, stats: dict, labels: Sequence[str], seed: int = 0)
     return lines
 
 
+def _improvement(suite: Suite, stats: dict, labels: Sequence[str], seed: int = 0) -> list[str]:
+    """Probability of improvement of each agent row over each other ranked method (success,
+    run level, over the cells both ran; rliable's stratified independent bootstrap)."""
+    from auvbench.experiments.stats import probability_of_improvement_runs
+
+    names = [c.name for c in suite.cells]
+    ranked = _ranked(suite, labels)
+    agents = [m for m in ranked if m in AGENT_LABELS]
+    lines = ["| method X | method Y | cells | P(X > Y) |", "|---|---|---|---|"]
+    for x in agents:
+        for y in ranked:
+            if y == x:
+                continue
+            both = [t for t in names if (t, x) in stats and (t, y) in stats]
+            if not both:
+                continue
+            est = probability_of_improvement_runs(
+                [stats[(t, x)]["run_scores"] for t in both],
+                [stats[(t, y)]["run_scores"] for t in both],
+                np.random.default_rng(seed),
+                n_resamples=2000,
+            )
+            lines.append(f"| {x} | {y} | {len(both)} | {_num(est, 2)} |")
+    return lines if len(lines) > 2 else []
+
+
 def _calibration(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:
     """Success per method per level (mean over families) and the blind probe's verdicts."""
     levels = [lv for lv in (*LEVELS, OOD_LEVEL)]
@@ -935,6 +961,12 @@ def _report(
     md = ["# Benchmark suites", "", _legend(suite, scenes)]
     md += _axis_tables(suite, stats, labels)
     md += ["", "### Aggregates over all cells (success)", "", *_aggregates(suite, stats, labels)]
+    improvement = _improvement(suite, stats, labels)
+    if improvement:
+        md += ["", "### Probability of improvement (success, run level)", "",
+               "P(X > Y): the probability that a run of X scores higher than a run of Y on a "
+               "cell (ties count half), averaged over the cells both ran; [a, b] a 95% "
+               "bootstrap over the runs of each, within each cell.", "", *improvement]  # fmt: skip
     md += ["", f"### Calibration of the levels (success at {CENTRE_REGIME}, mean of the families)"]
     md += _calibration(suite, stats, labels)
     md += ["", "### Strong currents: reference vs still-water straight line, MPF-VS vs MPF-no-VS"]

@@ -339,3 +339,11 @@ def test_suite_agents_train_on_mixed_tasks_export_and_get_their_rows(
     assert res.stats[(cell, "ppo")]["n_seeds"] == 2
     assert res.stats[(cell, "mpf-vs")]["interval"] == OVER_EPISODES
     assert (f"{cell}-train", "ppo") in res.stats
+    # probability of improvement at run level: P(ppo run > mpf-vs run) over the pairs of each
+    # cell (ties half), averaged over the two cells both ran
+    expected = []
+    for c in (cell, off_axis):
+        x, y = res.stats[(c, "ppo")]["run_scores"], res.stats[(c, "mpf-vs")]["run_scores"]
+        expected.append(np.mean([(a > b) + 0.5 * (a == b) for a in x for b in y]))
+    line = next(ln for ln in res.markdown.splitlines() if ln.startswith("| ppo | mpf-vs | 2 |"))
+    assert line.split("|")[4].split()[0] == f"{np.mean(expected):.2f}"
