@@ -51,18 +51,23 @@ after its random initial heading). A steep route descends or climbs at
 
 Clutter family (spheres and cuboids in a cylinder of radius 8 m round the route):
 
-| level | density, per 1000 m^3 | smallest gap, m | cuboid share | on the route |
-|---|---|---|---|---|
-| easy | 0.4-0.8 | 6.0 | 0 | 0 |
-| medium | 1.2-1.8 | 4.5 | 0.3 | 2-3 |
-| hard | 2.2-2.8 | 3.0 | 0.5 | 3-5 |
-| ood | 3.0-3.5 | 2.5 | 0.5 | 3-5 |
+| level | density, per 1000 m^3 | smallest gap, m | cuboid share | on the route | cups |
+|---|---|---|---|---|---|
+| easy | 0.4-0.8 | 6.0 | 0 | 0 | 0 |
+| medium | 1.2-1.8 | 4.5 | 0.3 | 2-3 | 0 |
+| hard | 1.6-2.2 | 3.0 | 0.5 | 2-4 | 1 |
+| ood | 3.0-3.5 | 2.5 | 0.5 | 3-5 | 0 |
 
 The count is the density times the cylinder's volume, rounded; the gap between any two
 obstacles' bounding spheres is at least the level's smallest gap (3 m is the vehicle's turning
 diameter, 2 speed / max_rate). Spheres have radii 0.5-1.5 m, cuboids half extents 0.3-1.0 m.
 "On the route": that many of the obstacles are centred on the straight start-goal line (at
-15-85% of its length), so from medium up the straight route is blocked.
+15-85% of its length), so from medium up the straight route is blocked. At hard one of the
+obstacles is a cup of 0.6-0.9x the paper's size, its cavity on the route at 30-70% of its length
+and its mouth within 45 deg of the approach (:func:`draw_cup`, as the U-trap family's): a
+cluttered field with a trap in it. (Without the cup, at densities up to 2.8 per 1000 m^3 and
+3 m gaps, every scripted planner solved every hard scene; docs/paper-notes.md has the
+calibration.)
 """
 
 from __future__ import annotations
@@ -191,11 +196,20 @@ class ClutterParams:
     on_route: tuple[int, int] = (0, 0)
     """Range [low, high] (inclusive) of the obstacles (of the count) centred on the straight
     route, at 15-85% of its length: the route is blocked there."""
+    cups: tuple[int, int] = (0, 0)
+    """Range [low, high] (inclusive) of cups among the obstacles (of the count), each with its
+    cavity on the straight route at 30-70% of its length (:func:`draw_cup`)."""
+    cup_scale: tuple[float, float] = (0.6, 0.9)
+    """Range of a cup's size as a multiple of the paper's 4 m cavity."""
+    cup_mouth_angle: tuple[float, float] = (0.0, 45.0)
+    """Range of the angle between a cup's opening and the direction back along the route, deg."""
 
     def __post_init__(self) -> None:
         check_fields(self)
-        for name in ("density", "sphere_radius", "half_extent", "on_route"):
+        for name in ("density", "sphere_radius", "half_extent", "on_route", "cups"):
             _check_range("ClutterParams", name, getattr(self, name))
+        _check_range("ClutterParams", "cup_scale", self.cup_scale, 0.1)
+        _check_range("ClutterParams", "cup_mouth_angle", self.cup_mouth_angle)
         if not self.min_gap > 0.0:
             raise ValueError(f"ClutterParams.min_gap must be > 0, got {self.min_gap!r}")
 
@@ -223,7 +237,7 @@ PARAMS: dict[str, dict[str, Any]] = {
     "Clutter": {
         "easy": ClutterParams((0.4, 0.8), 6.0, 0.0),
         "medium": ClutterParams((1.2, 1.8), 4.5, 0.3, on_route=(2, 3)),
-        "hard": ClutterParams((2.2, 2.8), 3.0, 0.5, on_route=(3, 5)),
+        "hard": ClutterParams((1.6, 2.2), 3.0, 0.5, on_route=(2, 4), cups=(1, 1)),
         "ood": ClutterParams((3.0, 3.5), 2.5, 0.5, on_route=(3, 5)),
     },
 }
@@ -396,6 +410,33 @@ def _at_clearance(target: Sphere | Cuboid, goal: FloatArray, side: FloatArray, g
     return Cuboid(tuple(goal + side * hi), target.half_extents, target.rotation)
 
 
+def draw_cup(
+    rng: np.random.Generator,
+    start: FloatArray,
+    goal: FloatArray,
+    back: FloatArray,
+    spot: tuple[float, float],
+    scale: tuple[float, float],
+    mouth_angle: tuple[float, float],
+) -> UShape:
+    """A cup of the paper's shape scaled by a factor in ``scale`` (each inner dimension within
+    +-10% of it), its opening ``mouth_angle`` deg from ``back`` (the direction back along the
+    route), its cavity centred on the straight route at a fraction in ``spot`` of its length."""
+    size = float(rng.uniform(*scale))
+    dims = PAPER_CUP * size * rng.uniform(0.9, 1.1, 3)
+    opening = rotate_away(back, draw_angle(rng, mouth_angle), rng)
+    cavity = start + rng.uniform(*spot) * (goal - start)
+    # the cavity's centre is wall/2 behind the outer box's centre along the opening
+    return UShape(
+        center=tuple(cavity - 0.5 * PAPER_WALL * opening),
+        opening=tuple(opening),
+        inner_width=float(dims[0]),
+        inner_height=float(dims[1]),
+        inner_depth=float(dims[2]),
+        wall=PAPER_WALL,
+    )
+
+
 def _utrap(p: UTrapParams, rng: np.random.Generator, room: tuple) -> tuple:
     """Start, goal and cups of a U-trap-family scene."""
     spots = [p.position] if p.cups == 1 else [(0.2, 0.4), (0.6, 0.8)]
@@ -404,19 +445,7 @@ def _utrap(p: UTrapParams, rng: np.random.Generator, room: tuple) -> tuple:
         back = _unit(start - goal)
         placed: list[Obstacle] = []
         for spot in spots:
-            scale = float(rng.uniform(*p.scale))
-            dims = PAPER_CUP * scale * rng.uniform(0.9, 1.1, 3)
-            opening = rotate_away(back, draw_angle(rng, p.mouth_angle), rng)
-            cavity = start + rng.uniform(*spot) * (goal - start)
-            # the cavity's centre is wall/2 behind the outer box's centre along the opening
-            cup = UShape(
-                center=tuple(cavity - 0.5 * PAPER_WALL * opening),
-                opening=tuple(opening),
-                inner_width=float(dims[0]),
-                inner_height=float(dims[1]),
-                inner_depth=float(dims[2]),
-                wall=PAPER_WALL,
-            )
+            cup = draw_cup(rng, start, goal, back, spot, p.scale, p.mouth_angle)
             if not fits(cup, placed, 1.0, (start, goal), room):
                 break
             placed.append(cup)
@@ -436,6 +465,19 @@ def _clutter(p: ClutterParams, rng: np.random.Generator, room: tuple) -> tuple:
         v = np.cross(axis, u)
         blocking = min(n, int(rng.integers(p.on_route[0], p.on_route[1] + 1)))
         placed: list[Obstacle] = []
+        if p.cups[1] > 0:  # (no draw at levels without cups: their scenes stay as they were)
+            back = _unit(start - goal)
+            cups = min(n, int(rng.integers(p.cups[0], p.cups[1] + 1)))
+            for _ in range(200 * cups):
+                if len(placed) == cups:
+                    break
+                cup = draw_cup(rng, start, goal, back, (0.3, 0.7), p.cup_scale,
+                               p.cup_mouth_angle)  # fmt: skip
+                if fits(cup, placed, p.min_gap, (start, goal), room):
+                    placed.append(cup)
+            if len(placed) < cups:
+                continue  # another route
+            blocking += cups
         for _ in range(200 * n):
             if len(placed) == n:
                 break

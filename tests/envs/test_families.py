@@ -148,7 +148,20 @@ def test_clutter_density_gaps_and_mixed_shapes(level: str) -> None:
         n = len(scene.obstacles)
         assert p.count(p.density[0], length) <= n <= p.count(p.density[1], length)
         on_route = 0
+        cups = [ob for ob in scene.obstacles if isinstance(ob, UShape)]
+        assert p.cups[0] <= len(cups) <= p.cups[1]
+        for cup in cups:  # a trap in the field: size, mouth towards the approach, on the route
+            dims = np.array([cup.inner_width, cup.inner_height, cup.inner_depth]) / PAPER_CUP
+            assert p.cup_scale[0] * 0.9 - TOL <= dims.min() <= dims.max() <= p.cup_scale[1] * 1.1
+            mouth = _angle(np.asarray(cup.opening), start - goal)
+            assert p.cup_mouth_angle[0] - 1e-6 <= mouth <= p.cup_mouth_angle[1] + 1e-6, mouth
+            cavity = np.asarray(cup.center) + 0.5 * PAPER_WALL * np.asarray(cup.opening)
+            s, r = _segment_distance(cavity, start, goal)
+            assert 0.3 - TOL <= s <= 0.7 + TOL and r < 1e-9
         for ob in scene.obstacles:
+            if isinstance(ob, UShape):
+                kinds.add(UShape)
+                continue
             s, r = _segment_distance(np.asarray(ob.centroid), start, goal)
             assert 0.0 <= s <= 1.0 and r <= p.corridor_radius + TOL
             if r < 1e-9:  # centred on the route (a random centre is never exactly on it)
@@ -166,7 +179,8 @@ def test_clutter_density_gaps_and_mixed_shapes(level: str) -> None:
             pts = np.asarray(ob.centroid) + rng.normal(0.0, 3.0, (64, 3))
             surface = ob.closest_point(pts)
             assert signed_distance(pack(others), surface).min() >= p.min_gap - 1e-9
-    assert kinds == ({Sphere} if p.cuboid_fraction == 0 else {Sphere, Cuboid})
+    expected = {Sphere} if p.cuboid_fraction == 0 else {Sphere, Cuboid}
+    assert kinds == (expected | {UShape} if p.cups[0] else expected)
 
 
 def test_levels_grow_harder_and_ood_lies_outside_the_training_ranges() -> None:
@@ -194,6 +208,8 @@ def test_levels_grow_harder_and_ood_lies_outside_the_training_ranges() -> None:
     assert c["ood"].density[0] >= max(c[lv].density[1] for lv in LEVELS)
     assert c["ood"].min_gap < min(c[lv].min_gap for lv in LEVELS)
     assert c["hard"].min_gap == 3.0  # the turning diameter 2 * 1.5 m/s / 1 rad/s
+    # only the hard level has a cup among its obstacles
+    assert [c[lv].cups for lv in ALL_LEVELS] == [(0, 0), (0, 0), (1, 1), (0, 0)]
 
 
 @pytest.mark.parametrize(("family", "level"), CASES)
