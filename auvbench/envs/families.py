@@ -328,14 +328,34 @@ def draw_primitive(
 ) -> Sphere | Cuboid:
     """A sphere of radius in ``size`` or an oriented cuboid with half extents in ``cube_size``
     (default: up to ``size``; the largest half extent in ``size``), centred at ``center``."""
+    return build_primitive(center, *primitive_draws(rng, cuboid, size, cube_size))
+
+
+def primitive_draws(
+    rng: np.random.Generator,
+    cuboid: bool,
+    size: tuple[float, float],
+    cube_size: tuple[float, float] | None = None,
+) -> tuple[float, FloatArray | None, FloatArray | None]:
+    """The random draws of :func:`draw_primitive`, in its order: ``(radius, None, None)`` for a
+    sphere, ``(bounding radius, half extents, rotation)`` for a cuboid."""
     if not cuboid:
-        return Sphere(tuple(center), float(rng.uniform(*size)))
+        return float(rng.uniform(*size)), None, None
     if cube_size is None:
         largest = float(rng.uniform(*size))
         halves = np.array([largest, *rng.uniform(min(0.3, largest), largest, 2)])
     else:
         halves = rng.uniform(*cube_size, 3)
     rot = euler_to_rotation(*rng.uniform(-math.pi, math.pi, 3))
+    return float(np.linalg.norm(tuple(halves))), halves, rot
+
+
+def build_primitive(
+    center: FloatArray, radius: float, halves: FloatArray | None, rot: FloatArray | None
+) -> Sphere | Cuboid:
+    """The obstacle of :func:`primitive_draws`' values, centred at ``center``."""
+    if halves is None:
+        return Sphere(tuple(center), radius)
     return Cuboid(tuple(center), tuple(halves), tuple(map(tuple, rot)))
 
 
@@ -354,6 +374,22 @@ def inside_domain(ob: Obstacle, low: FloatArray, high: FloatArray) -> bool:
 def clearance(ob: Obstacle, point: FloatArray) -> float:
     """Signed distance from ``point`` to the obstacle's surface, m."""
     return float(ob.signed_distance(np.asarray(point, dtype=float)[None])[0])
+
+
+def may_fit(
+    center: FloatArray, radius: float, placed: list[Obstacle], gap: float, room: tuple
+) -> bool:
+    """The bounding-sphere tests of :func:`fits` (domain, gaps) for an obstacle not built yet,
+    with the same arithmetic: ``False`` means :func:`fits` would say ``False``. (Building an
+    obstacle validates its fields, most of a generator's time when most draws are rejected.)"""
+    c = np.asarray(tuple(center))
+    if not (np.all(c - radius > room[0]) and np.all(c + radius < room[1])):
+        return False
+    for other in placed:
+        dist = float(np.linalg.norm(c - np.asarray(other.centroid)))
+        if dist - radius - other.bounding_radius < gap:
+            return False
+    return True
 
 
 def fits(ob: Obstacle, placed: list[Obstacle], gap: float, points: tuple, room: tuple) -> bool:
@@ -488,7 +524,10 @@ def _clutter(p: ClutterParams, rng: np.random.Generator, room: tuple) -> tuple:
                 phi = rng.uniform(0.0, 2.0 * math.pi)
                 center = start + rng.random() * line + r * (math.cos(phi) * u + math.sin(phi) * v)
             cuboid = rng.random() < p.cuboid_fraction
-            ob = draw_primitive(rng, center, cuboid, p.sphere_radius, p.half_extent)
+            radius, halves, rot = primitive_draws(rng, cuboid, p.sphere_radius, p.half_extent)
+            if not may_fit(center, radius, placed, p.min_gap, room):
+                continue
+            ob = build_primitive(center, radius, halves, rot)
             if fits(ob, placed, p.min_gap, (start, goal), room):
                 placed.append(ob)
         if len(placed) == n:
