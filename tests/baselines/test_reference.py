@@ -459,3 +459,32 @@ def test_reference_runs_on_random_scenes(seed: int) -> None:
     assert row["seed"] == seed and row["steps"] > 0
     ref = ReferenceResult.from_dict(records[seed])
     assert ref.success and math.isfinite(ref.time) and 0.0 <= ref.remaining_error < 0.1
+
+
+class _CrossBand:
+    """A cross-current of 5 m/s (faster than the vehicle) in the band |x - 1| < 0.1 only."""
+
+    def velocity(self, positions: np.ndarray, t: Any, phase: Any = None) -> np.ndarray:
+        v = np.zeros((len(positions), 3))
+        v[np.abs(positions[:, 0] - 1.0) < 0.1, 1] = 5.0
+        return v
+
+
+def test_shortcut_takes_a_lattice_edge_that_only_the_fine_integration_finds_infeasible() -> None:
+    # The search times an edge with one midpoint substep (here at x = 0 and x = 2, both outside
+    # the band), the shortcut re-times it in substeps of SUBSTEP (one lands in the band: inf).
+    # It used to raise "lattice edge infeasible on re-integration" (UTrap hard validation scene
+    # 2000029, UTrap medium gyre test scene 1000002); it now keeps the edge as the search timed
+    # it, and the env replay decides.
+    from types import SimpleNamespace
+
+    from auvbench.baselines.reference.refine import shortcut
+
+    field = _CrossBand()
+    a, b = np.array([[0.0, 0.0, 0.0]]), np.array([[4.0, 0.0, 0.0]])
+    assert math.isfinite(segment_time(field, a, b, np.zeros(1), 1.5, None, 1)[0])
+    assert not math.isfinite(segment_time(field, a, b, np.zeros(1), 1.5, None, 16)[0])
+    scene = SimpleNamespace(current=field, packed=pack(()))
+    waypoints, times = shortcut(scene, np.vstack([a, b]), 1.5, math.radians(60.0), 0.1)
+    assert np.array_equal(waypoints, np.vstack([a, b]))
+    assert times[1] == segment_time(field, a, b, np.zeros(1), 1.5, math.radians(60.0), 1)[0]

@@ -90,7 +90,15 @@ def shortcut(
         hit = cand[np.asarray(clear, dtype=bool)]
         k = int(hit[0]) if hit.size else 0
         if not math.isfinite(tau[k]):
-            raise RuntimeError("lattice edge infeasible on re-integration")
+            # no shortcut, and the next lattice edge, integrated in substeps of SUBSTEP, meets
+            # a point where synthesis is infeasible (or too steep) that the search's own one
+            # midpoint substep stepped over: take the edge as the search timed it (the env
+            # replay, simulate, is what decides whether the path is flyable)
+            tau = segment_time(scene.current, path[i : i + 1], path[i + 1 : i + 2],
+                               np.array([t]), speed, max_pitch, 1)  # fmt: skip
+            if not math.isfinite(tau[0]):
+                raise RuntimeError("lattice edge infeasible on re-integration")
+            k = 0
         i, t = int(j[k]), t + float(tau[k])
         keep.append(i)
         t_keep.append(t)
