@@ -12,14 +12,14 @@ only, :class:`~auvbench.envs.current.PhasedField`).
 | ``paper-jet`` | the paper's jet, eq. (17)-(18) as printed: L = 1 m, U = 1 m/s | 0.67 | 0.02-0.20 |
 | ``jet-0.3`` | the jet with L = 5 m, U = 0.3 V | 0.3 | 0.05-0.30 |
 | ``jet-0.7`` | the jet with L = 5 m, U = 0.7 V | 0.7 | 0.15-0.65 |
-| ``jet-1.1`` | the jet with L = 5 m, U = 1.1 V (infeasible core) | 1.1 | 0.25-1.00 |
+| ``jet-1.1`` | the jet with L = 7.5 m, U = 1.1 V (infeasible core) | 1.1 | 0.45-1.10 |
 | ``gyre`` | double gyre over the area: L = 15 m, U = 0.5 V, eps = 0.25, 20 s | 0.75 | 0.10-0.60 |
 
 V is the vehicle's speed through the water, :data:`VEHICLE_SPEED` = 1.5 m/s (the task
 default). "route mean" is the mean current speed along the straight start-goal line at t = 0
 (:func:`route_strength`), the stated range that every generated scene meets (tested; measured
 over 480 scenes of every family and level: paper-jet 0.045-0.12, jet-0.3 0.10-0.23, jet-0.7
-0.24-0.54, jet-1.1 0.37-0.85, gyre 0.22-0.44); it is wide because the routes differ in length
+0.24-0.54, jet-1.1 0.52-1.02, gyre 0.22-0.44); it is wide because the routes differ in length
 and in how squarely they cross the band.
 """
 
@@ -47,6 +47,10 @@ AREA_LOW: tuple[float, float, float] = (0.0, -15.0, 0.0)
 AREA_HIGH: tuple[float, float, float] = (30.0, 15.0, 20.0)
 #: Length scale of the scaled jets, m: their strong band (sech^2 above one half) is ~9 m wide.
 JET_LENGTH_SCALE = 5.0
+#: Length scale of the strongest jet (``jet-1.1``), m: a ~13 m band, so that the optimum leaves
+#: the straight line on every family (at L = 5 m the U-trap routes, which the cups already bend,
+#: gained only 14% in median over the still-water straight line; docs/paper-notes.md).
+STRONG_JET_LENGTH_SCALE = 7.5
 
 
 @dataclass(frozen=True)
@@ -76,9 +80,9 @@ class CurrentRegime:
         return self.field
 
 
-def _jet(ratio: float) -> MeanderingJet:
-    """The paper's jet scaled to ``L = JET_LENGTH_SCALE`` and a peak speed of ``ratio`` V."""
-    return MeanderingJet(length_scale=JET_LENGTH_SCALE, peak_speed=ratio * VEHICLE_SPEED)
+def _jet(ratio: float, length_scale: float = JET_LENGTH_SCALE) -> MeanderingJet:
+    """The paper's jet scaled to ``L = length_scale`` and a peak speed of ``ratio`` V."""
+    return MeanderingJet(length_scale=length_scale, peak_speed=ratio * VEHICLE_SPEED)
 
 
 #: The regimes by name.
@@ -92,7 +96,10 @@ REGIMES: dict[str, CurrentRegime] = {
         CurrentRegime("jet-0.3", _jet(0.3), (0.05, 0.30), "jet, L = 5 m, peak 0.3 V"),
         CurrentRegime("jet-0.7", _jet(0.7), (0.15, 0.65), "jet, L = 5 m, peak 0.7 V"),
         CurrentRegime(
-            "jet-1.1", _jet(1.1), (0.25, 1.00), "jet, L = 5 m, peak 1.1 V (infeasible core)"
+            "jet-1.1",
+            _jet(1.1, STRONG_JET_LENGTH_SCALE),
+            (0.45, 1.10),
+            "jet, L = 7.5 m, peak 1.1 V (infeasible core)",
         ),
         CurrentRegime(
             "gyre",

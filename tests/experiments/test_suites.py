@@ -247,32 +247,26 @@ def test_committed_certification_covers_the_default_suite() -> None:
     assert validated == 3 * 3 * 50  # families x levels x the whole validation split
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured on the committed certification (levels recalibrated): median "
-    "|ref/straight - 1| in jet-1.1 is 22% GNRON, 14% UTrap (below 20%), 27% Clutter: the "
-    "regime is too weak for UTrap (issue 12)",
-)
 def test_strong_currents_change_the_optimum_and_velocity_synthesis_matters() -> None:
     """In jet-1.1 the reference differs from the still-water straight-line time by >= 20% on
-    most certified scenes (committed data), and MPF without velocity synthesis flies other paths
-    than MPF-VS on the same scenes."""
+    most certified scenes of every family (committed data; measured medians 51% GNRON, 38%
+    U-trap, 57% Clutter), and velocity synthesis changes which scenes MPF solves."""
     suite = default_suite()
     for family in ("GNRON", "UTrap", "Clutter"):
         cell = SuiteCell(family, "medium", "jet-1.1")
         sc = cell_scenes(suite, cell, CERTIFIED_DIR)
         d = np.array([abs(sc.reference_time[s] / sc.straight_time[s] - 1) for s in sc.seeds])
         assert np.median(d) >= 0.20, (family, d)
+    # velocity synthesis changes the outcome: on Clutter medium in jet-1.1 (whose core the
+    # vehicle cannot cross upstream, where synthesis is infeasible) MPF without it reaches the
+    # goal on at least 3 more of the certified scenes than MPF-VS (measured: 5 of 9 against 0)
     cell = SuiteCell("Clutter", "medium", "jet-1.1")
-    seeds = cell_scenes(suite, cell, CERTIFIED_DIR).seeds[:3]
+    seeds = cell_scenes(suite, cell, CERTIFIED_DIR).seeds
     scenes = [suites.scene_of(*cell.scene_set, "test", s) for s in seeds]
     a = evaluate("mpf-vs", cell.task(), seeds, scenes=scenes)
     b = evaluate("mpf-no-vs", cell.task(), seeds, scenes=scenes)
-    diffs = [
-        abs(x["travel_time"] - y["travel_time"]) + abs(x["final_distance"] - y["final_distance"])
-        for x, y in zip(a, b, strict=True)
-    ]
-    assert min(diffs) > 1.0, diffs
+    wins = sum(y["success"] for y in b) - sum(x["success"] for x in a)
+    assert wins >= 3, ([x["success"] for x in a], [y["success"] for y in b])
 
 
 def test_a_reference_failure_leaves_the_scene_uncertified(monkeypatch, capsys) -> None:
