@@ -2,7 +2,7 @@
 """The project's single entry script: set-up plus the two jobs the README names.
 
     python3 run.py main     # the main job (see README)
-    python3 run.py test     # the whole test suite
+    python3 run.py test     # the whole test suite (one pytest-xdist worker per core)
     python3 run.py bench    # the speed benchmarks
 
 It creates (or reuses) the virtual environment ``.venv`` beside this file, installs the CPU build
@@ -58,7 +58,13 @@ def main(argv: list[str]) -> int:
             _run(BIN / "auvbench", "reproduce", "--quick", "--jobs", "2", *rest)
         elif job == "test":
             _run(PY, "-m", "ruff", "check", "auvbench", "tests", "benchmarks", "run.py")
-            _run(PY, "-m", "pytest", *rest)
+            # one worker per core (pytest-xdist), unless the caller chose (-n / -p no:xdist)
+            workers = (
+                []
+                if any(a.startswith(("-n", "--numprocesses", "-p")) for a in rest)
+                else ["-n", "auto"]
+            )
+            _run(PY, "-m", "pytest", *workers, *rest)
         else:
             for script in sorted((ROOT / "benchmarks").glob("*.py")):
                 _run(PY, script, *rest)

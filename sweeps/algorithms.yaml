@@ -1,7 +1,7 @@
 # The algorithm comparison of issue 13: PPO, RecurrentPPO, SAC and TD3 on the three paper tasks,
 # 5 training seeds each, at one EQUAL environment-step budget (60 runs).
 #
-#   auvbench sweep sweeps/algorithms.yaml --runs runs/algorithms --jobs 2
+#   auvbench sweep sweeps/algorithms.yaml --runs runs/algorithm-sweep --jobs 2
 #
 # Each algorithm trains with its own packaged settings (auvbench/agents/hyperparams*.yaml); the
 # budget and evaluation block is the same in every file (validation every 20,000 steps on 20
@@ -29,7 +29,7 @@
 # Afterwards: export the agents to models/algorithms/<task>/<algo>/seed<k>/ (what
 # `auvbench reproduce` evaluates and tabulates):
 #   python -c "from auvbench.experiments import learning, sweep; learning.export_sweep_agents(
-#     'runs/algorithms', sweep.read_sweep('sweeps/algorithms.yaml'), 'models/algorithms')"
+#     'runs/algorithm-sweep', sweep.read_sweep('sweeps/algorithms.yaml'), 'models/algorithms')"
 tasks: [GNRON, UTrap, Clutter]
 seeds: 5
 algos: [ppo, recurrentppo, sac, td3]

@@ -7,8 +7,9 @@ and writes ``runs/<task>__<planner>__<seed>/`` atomically. A rerun skips folders
 complete run of the job's spec (checked by content, :func:`~auvbench.experiments.runs.check_run`)
 and redoes any other (saying why), so an interrupted job list loses only the jobs in flight.
 A folder made from another spec is never replaced silently: :func:`run_jobs` refuses, naming it
-(:class:`RunConflictError`), before any work starts; the one exception is an agent that was
-retrained (only its pinned manifest digest changed), whose old evaluation is redone.
+(:class:`RunConflictError`), before any work starts; the one exception is a run whose spec
+differs only in a pinned digest (:data:`DIGEST_KEYS`: a retrained agent, a suite cell whose
+scenes were regenerated), whose old evaluation is stale and redone.
 """
 
 from __future__ import annotations
@@ -86,16 +87,25 @@ def job_done(runs_dir: Path, spec: dict[str, Any]) -> bool:
     return check_run(job_dir(runs_dir, spec), spec) is None
 
 
+#: Pinned digests of a spec's inputs (an agent's manifest in ``params``, a suite cell's scenes in
+#: ``env``): a run that differs only in them is stale, not another spec's, and is redone.
+DIGEST_KEYS = ("manifest_sha256", "scenes_sha256")
+
+
 def _without_digest(spec: dict[str, Any]) -> dict[str, Any]:
-    params = spec.get("params")
-    params = params if isinstance(params, dict) else {}
-    return {**spec, "params": {k: v for k, v in params.items() if k != "manifest_sha256"}}
+    out = dict(spec)
+    for part in ("params", "env"):
+        value = spec.get(part)
+        value = value if isinstance(value, dict) else {}
+        out[part] = {k: v for k, v in value.items() if k not in DIGEST_KEYS}
+    return out
 
 
 def spec_conflict(folder: Path, spec: dict[str, Any]) -> str | None:
     """How the run in ``folder`` differs from ``spec`` in a way that makes replacing it lose a
-    result (``None``: no run there, the same spec, or only the pinned agent digest changed, i.e.
-    the agent was retrained and its old evaluation is stale)."""
+    result (``None``: no run there, the same spec, or only a pinned digest changed
+    (:data:`DIGEST_KEYS`): the agent was retrained or the scenes were regenerated, so its old
+    evaluation is stale)."""
     saved = read_spec(folder)
     if saved is None:
         return None
@@ -119,6 +129,13 @@ def check_conflict(folder: Path, spec: dict[str, Any]) -> None:
 
     :raises RunConflictError: naming the folder and what differs (:func:`spec_conflict`).
     """
+    from auvbench.agents.run_folder import RUN_FILE
+
+    if read_spec(folder) is None and (Path(folder) / RUN_FILE).is_file():
+        raise RunConflictError(
+            f"{folder} holds a training run ({RUN_FILE}), not an evaluation; nothing was run: "
+            "evaluate into another runs folder than the one the agents trained in"
+        )
     conflict = spec_conflict(folder, spec)
     if conflict is not None:
         raise RunConflictError(

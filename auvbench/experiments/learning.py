@@ -358,6 +358,10 @@ def algorithm_table(rows: Sequence[Mapping[str, Any]], heading: str = "####") ->
             f"{_fmt_estimate(r['success'], 0, True)} | {_fmt_estimate(r['time_ratio'], 3)} | "
             f"{format_steps(steps)} | {steps.n_reached}/{steps.n_runs} |"
         )
+    missing = [a for a in ALGO_ORDER if a not in {r["algo"] for r in rows}]
+    if missing:
+        lines += ["", f"Not in this table yet (no agents under `models/{ALGORITHMS_DIR}/`): "
+                  + ", ".join(missing) + "."]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 

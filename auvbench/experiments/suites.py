@@ -49,6 +49,7 @@ strong-current check.
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import math
 import sys
@@ -98,6 +99,10 @@ CERT_COLUMNS = (
 )
 #: Scenes certified between two atomic rewrites of a certification file.
 CERT_CHUNK = 5
+
+
+#: Key of a suite job's ``env`` that pins the digest of its scenes (:meth:`CellScenes.digest`).
+SCENES_KEY = "scenes_sha256"
 
 
 class SuiteError(ValueError):
@@ -462,6 +467,13 @@ class CellScenes:
     """Test scene seeds the reference did not solve (left out of the evaluation)."""
     reference_time: dict[int, float] = field(default_factory=dict)
     straight_time: dict[int, float] = field(default_factory=dict)
+    scene_hash: dict[int, str] = field(default_factory=dict)
+
+    def digest(self) -> str:
+        """SHA-256 of the played scenes' seeds and hashes: a job spec pins it, so a changed
+        generator or certification redoes the cell's evaluation (as a retrained agent does)."""
+        text = ",".join(f"{s}:{self.scene_hash[s]}" for s in self.seeds)
+        return hashlib.sha256(text.encode()).hexdigest()
 
 
 def cell_scenes(suite: Suite, cell: SuiteCell, root: Path) -> CellScenes:
@@ -483,6 +495,7 @@ def cell_scenes(suite: Suite, cell: SuiteCell, root: Path) -> CellScenes:
         (out.seeds if row["solved"] else out.dropped).append(int(seed))
         out.reference_time[int(seed)] = row["reference_time"]
         out.straight_time[int(seed)] = row["straight_time"]
+        out.scene_hash[int(seed)] = row["scene_hash"]
     return out
 
 
@@ -520,6 +533,7 @@ def play_cell(
 
     env = dict(spec["env"])
     split = env.pop("split")
+    env.pop(SCENES_KEY, None)
     cell = SuiteCell(**env)
     seeds = [int(s) for s in spec["episodes"]]
     scenes = [scene_of(*cell.scene_set, split, s) for s in seeds]
@@ -589,10 +603,11 @@ def suite_specs(
 
     specs = []
     for cell in certified_cells(suite, root, warn=True):
-        seeds = cell_scenes(suite, cell, root).seeds
+        played = cell_scenes(suite, cell, root)
+        seeds = played.seeds
         if not seeds:
             continue
-        env = {**cell.to_dict(), "split": "test"}
+        env = {**cell.to_dict(), "split": "test", SCENES_KEY: played.digest()}
         for m in suite.methods:
             specs.append(job_spec(cell.name, m.planner, seeds, params=dict(m.params), env=env,
                                   label=m.label))  # fmt: skip
@@ -605,8 +620,10 @@ def suite_specs(
                 if probe:
                     variants.append((cell.name, label + BLANKED_SUFFIX,
                                      {**env, "sensing": "blanked"}, seeds))  # fmt: skip
-                if train:
-                    variants.append((f"{cell.name}-train", label, {**env, "split": "train"}, train))
+                if train:  # (train scenes are not certified: no digest)
+                    train_env = {k: v for k, v in env.items() if k != SCENES_KEY}
+                    variants.append((f"{cell.name}-train", label, {**train_env, "split": "train"},
+                                     train))  # fmt: skip
                 for task, lab, e, eps in variants:
                     specs.append(job_spec(task, "ppo", eps, seed=seed, params=params, env=e,
                                           label=lab))  # fmt: skip

@@ -319,6 +319,36 @@ def test_only_a_retrained_agent_replaces_its_evaluation(tmp_path: Path) -> None:
     assert "params" in (spec_conflict(run, other_model) or "")
 
 
+def test_an_evaluation_never_replaces_a_training_run(tmp_path: Path) -> None:
+    # a training sweep's run folder has the same name pattern as an evaluation job's
+    from auvbench.agents.run_folder import RUN_FILE
+    from auvbench.experiments.jobs import RunConflictError, check_conflict
+
+    run = tmp_path / "GNRON__ppo__0"
+    run.mkdir()
+    (run / RUN_FILE).write_text("{}")
+    with pytest.raises(RunConflictError, match="training run"):
+        check_conflict(run, job_spec("GNRON", "ppo", [1], params={"model": "m"}))
+    assert (run / RUN_FILE).is_file()
+
+
+def test_regenerated_suite_scenes_replace_the_cell_evaluation(tmp_path: Path) -> None:
+    # a suite job pins its scenes' digest in env: new scenes with the same seeds are a stale
+    # run (redone), another cell is another spec (refused)
+    env = {"family": "GNRON", "level": "easy", "regime": "still", "split": "test"}
+    old = job_spec("GNRON-easy-still", "mpf-vs", [1], env={**env, "scenes_sha256": "a" * 64})
+    run = tmp_path / "GNRON-easy-still__mpf-vs__0"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"spec": old}))
+    regenerated = job_spec("GNRON-easy-still", "mpf-vs", [1],
+                           env={**env, "scenes_sha256": "b" * 64})  # fmt: skip
+    assert spec_conflict(run, regenerated) is None
+    assert check_run(run, regenerated) is not None  # not complete for the new spec: redone
+    other = job_spec("GNRON-easy-still", "mpf-vs", [1],
+                     env={**env, "level": "hard", "scenes_sha256": "a" * 64})  # fmt: skip
+    assert "env" in (spec_conflict(run, other) or "")
+
+
 def test_tables_read_only_this_job_list(finished: Path, tmp_path: Path) -> None:
     runs, run = _copy(finished, tmp_path)
     stale = runs / "GNRON__apf__7"  # e.g. an agent seed no longer in --models

@@ -143,6 +143,11 @@ def test_algorithm_table_success_and_time_ratio_equal_the_main_tables(tmp_path: 
     # no evaluation yet: those columns empty, the training columns still there
     bare = learning.algorithm_table(learning.algorithm_rows(runs))
     assert "| GNRON | ppo | 2 | - | - | 30k [20k, 40k] | 2/2 |" in bare
+    # the algorithms without agents are named, not silently left out
+    assert (
+        "Not in this table yet (no agents under `models/algorithms/`): recurrentppo, sac, td3."
+        in bare
+    )
 
 
 def test_same_seed_same_table_and_curves() -> None:
