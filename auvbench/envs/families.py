@@ -80,7 +80,14 @@ import numpy as np
 
 from auvbench.envs._validate import check_fields
 from auvbench.envs.current_regimes import AREA_HIGH, AREA_LOW, CurrentRegime
-from auvbench.envs.obstacles import Cuboid, Obstacle, Sphere, UShape, euler_to_rotation
+from auvbench.envs.obstacles import (
+    Cuboid,
+    Obstacle,
+    Sphere,
+    UShape,
+    euler_to_rotation,
+    half_diagonal,
+)
 from auvbench.envs.tasks import Scene, heading_towards
 
 FloatArray = np.ndarray
@@ -347,7 +354,7 @@ def primitive_draws(
     else:
         halves = rng.uniform(*cube_size, 3)
     rot = euler_to_rotation(*rng.uniform(-math.pi, math.pi, 3))
-    return float(np.linalg.norm(tuple(halves))), halves, rot
+    return half_diagonal(tuple(halves)), halves, rot
 
 
 def build_primitive(
@@ -359,16 +366,25 @@ def build_primitive(
     return Cuboid(tuple(center), tuple(halves), tuple(map(tuple, rot)))
 
 
+def _sphere_gap(center: FloatArray, radius: float, other: Obstacle) -> float:
+    """Gap between the sphere (``center``, ``radius``) and ``other``'s bounding sphere, m."""
+    dist = float(np.linalg.norm(center - np.asarray(other.centroid)))
+    return dist - radius - other.bounding_radius
+
+
+def _sphere_inside(center: FloatArray, radius: float, low: FloatArray, high: FloatArray) -> bool:
+    """Whether the sphere (``center``, ``radius``) lies inside the box ``low``-``high``."""
+    return bool(np.all(center - radius > low) and np.all(center + radius < high))
+
+
 def bounding_gap(a: Obstacle, b: Obstacle) -> float:
     """Gap between the bounding spheres of two obstacles, m (a lower bound of their distance)."""
-    dist = float(np.linalg.norm(np.asarray(a.centroid) - np.asarray(b.centroid)))
-    return dist - a.bounding_radius - b.bounding_radius
+    return _sphere_gap(np.asarray(a.centroid), a.bounding_radius, b)
 
 
 def inside_domain(ob: Obstacle, low: FloatArray, high: FloatArray) -> bool:
     """Whether the obstacle's bounding sphere lies inside the box ``low``-``high``."""
-    c, r = np.asarray(ob.centroid), ob.bounding_radius
-    return bool(np.all(c - r > low) and np.all(c + r < high))
+    return _sphere_inside(np.asarray(ob.centroid), ob.bounding_radius, low, high)
 
 
 def clearance(ob: Obstacle, point: FloatArray) -> float:
@@ -379,26 +395,21 @@ def clearance(ob: Obstacle, point: FloatArray) -> float:
 def may_fit(
     center: FloatArray, radius: float, placed: list[Obstacle], gap: float, room: tuple
 ) -> bool:
-    """The bounding-sphere tests of :func:`fits` (domain, gaps) for an obstacle not built yet,
-    with the same arithmetic: ``False`` means :func:`fits` would say ``False``. (Building an
-    obstacle validates its fields, most of a generator's time when most draws are rejected.)"""
-    c = np.asarray(tuple(center))
-    if not (np.all(c - radius > room[0]) and np.all(c + radius < room[1])):
-        return False
-    for other in placed:
-        dist = float(np.linalg.norm(c - np.asarray(other.centroid)))
-        if dist - radius - other.bounding_radius < gap:
-            return False
-    return True
+    """The bounding-sphere tests of :func:`fits` (inside the box ``room``, ``gap`` from every
+    placed obstacle) for an obstacle of bounding sphere (``center``, ``radius``), which need
+    not be built yet: building an obstacle validates its fields, most of a generator's time
+    when most draws are rejected."""
+    c = np.asarray(center, dtype=float)
+    return _sphere_inside(c, radius, *room) and all(
+        _sphere_gap(c, radius, other) >= gap for other in placed
+    )
 
 
 def fits(ob: Obstacle, placed: list[Obstacle], gap: float, points: tuple, room: tuple) -> bool:
     """Whether ``ob`` keeps ``gap`` from every placed obstacle (bounding spheres),
     :data:`START_CLEARANCE` from every point and lies inside the box ``room``."""
-    return (
-        inside_domain(ob, *room)
-        and all(clearance(ob, p) >= START_CLEARANCE for p in points)
-        and all(bounding_gap(ob, other) >= gap for other in placed)
+    return may_fit(ob.centroid, ob.bounding_radius, placed, gap, room) and all(
+        clearance(ob, p) >= START_CLEARANCE for p in points
     )
 
 

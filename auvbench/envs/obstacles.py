@@ -121,6 +121,12 @@ def check_slots(packed: PackedObstacles, n: int) -> None:
         )
 
 
+def half_diagonal(half_extents: Any) -> float:
+    """Distance from a box's centre to its corners, m: the bounding radius of a cuboid (and of a
+    cup's outer box) with these half extents."""
+    return float(np.linalg.norm(half_extents))
+
+
 def euler_to_rotation(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> np.ndarray:
     """Body-to-earth rotation ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (z down: pitch > 0 is nose up).
 
@@ -292,7 +298,7 @@ class Cuboid(_ObstacleQueries):
     @property
     def bounding_radius(self) -> float:
         """Largest distance from the centroid to the obstacle (a corner), m."""
-        return float(np.linalg.norm(self.half_extents))
+        return half_diagonal(self.half_extents)
 
     def primitives(self) -> tuple[Cuboid, ...]:
         """The primitives this obstacle is made of: ``(self,)``."""
@@ -412,7 +418,7 @@ class UShape(_ObstacleQueries):
     @property
     def bounding_radius(self) -> float:
         """Largest distance from the centroid to the obstacle (outer box half-diagonal), m."""
-        return float(np.linalg.norm(self.outer_half_extents))
+        return half_diagonal(self.outer_half_extents)
 
     def primitives(self) -> tuple[Cuboid, ...]:
         """The primitives this obstacle is made of: its walls."""
