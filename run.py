@@ -59,11 +59,8 @@ def main(argv: list[str]) -> int:
         elif job == "test":
             _run(PY, "-m", "ruff", "check", "auvbench", "tests", "benchmarks", "run.py")
             # one worker per core (pytest-xdist), unless the caller chose (-n / -p no:xdist)
-            workers = (
-                []
-                if any(a.startswith(("-n", "--numprocesses", "-p")) for a in rest)
-                else ["-n", "auto"]
-            )
+            chose = any(a.startswith(("-n", "--numprocesses")) or "no:xdist" in a for a in rest)
+            workers = [] if chose else ["-n", "auto"]
             _run(PY, "-m", "pytest", *workers, *rest)
         else:
             for script in sorted((ROOT / "benchmarks").glob("*.py")):
