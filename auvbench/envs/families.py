@@ -59,15 +59,15 @@ Clutter family (spheres and cuboids in a cylinder of radius 8 m round the route)
 | ood | 3.0-3.5 | 2.5 | 0.5 | 3-5 | 0 |
 
 The count is the density times the cylinder's volume, rounded; the gap between any two
-obstacles' bounding spheres is at least the level's smallest gap (3 m is the vehicle's turning
-diameter, 2 speed / max_rate). Spheres have radii 0.5-1.5 m, cuboids half extents 0.3-1.0 m.
-"On the route": that many of the obstacles are centred on the straight start-goal line (at
-15-85% of its length), so from medium up the straight route is blocked. At hard one of the
-obstacles is a cup of 0.6-0.9x the paper's size, its cavity on the route at 30-70% of its length
-and its mouth within 45 deg of the approach (:func:`draw_cup`, as the U-trap family's): a
-cluttered field with a trap in it. (Without the cup, at densities up to 2.8 per 1000 m^3 and
-3 m gaps, every scripted planner solved every hard scene; docs/paper-notes.md has the
-calibration.)
+obstacles' bounding spheres (a cup's outer box) is at least the level's smallest gap (3 m is
+the vehicle's turning diameter, 2 speed / max_rate). Spheres have radii 0.5-1.5 m, cuboids
+half extents 0.3-1.0 m. "On the route": that many of the obstacles are centred on the straight
+start-goal line (at 15-85% of its length), so from medium up the straight route is blocked. At
+hard one of the obstacles is a cup of 1.2-1.8x the paper's size, its cavity on the route at
+30-70% of its length and its mouth within 45 deg of the approach (:func:`draw_cup`, as the
+U-trap family's): a cluttered field with a trap in it. (Without the cup, at densities up to 2.8
+per 1000 m^3 and 3 m gaps, every scripted planner solved every hard scene, and with a cup of
+0.6-0.9x the family agents did; docs/paper-notes.md has the calibrations.)
 """
 
 from __future__ import annotations
@@ -244,7 +244,9 @@ PARAMS: dict[str, dict[str, Any]] = {
     "Clutter": {
         "easy": ClutterParams((0.4, 0.8), 6.0, 0.0),
         "medium": ClutterParams((1.2, 1.8), 4.5, 0.3, on_route=(2, 3)),
-        "hard": ClutterParams((1.6, 2.2), 3.0, 0.5, on_route=(2, 4), cups=(1, 1)),
+        "hard": ClutterParams(
+            (1.6, 2.2), 3.0, 0.5, on_route=(2, 4), cups=(1, 1), cup_scale=(1.2, 1.8)
+        ),
         "ood": ClutterParams((3.0, 3.5), 2.5, 0.5, on_route=(3, 5)),
     },
 }
@@ -375,6 +377,14 @@ def _sphere_gap(center: FloatArray, radius: float, other: Obstacle) -> float:
 def _sphere_inside(center: FloatArray, radius: float, low: FloatArray, high: FloatArray) -> bool:
     """Whether the sphere (``center``, ``radius``) lies inside the box ``low``-``high``."""
     return bool(np.all(center - radius > low) and np.all(center + radius < high))
+
+
+def _box_gap(center: FloatArray, radius: float, cup: UShape) -> float:
+    """Gap between the sphere (``center``, ``radius``) and the cup's outer box (a lower bound
+    of its distance from the cup's walls; negative when the centre is in the box), m."""
+    local = (np.asarray(center) - np.asarray(cup.center)) @ cup.frame
+    outside = np.maximum(np.abs(local) - cup.outer_half_extents, 0.0)
+    return float(np.linalg.norm(outside)) - radius
 
 
 def bounding_gap(a: Obstacle, b: Obstacle) -> float:
@@ -512,6 +522,7 @@ def _clutter(p: ClutterParams, rng: np.random.Generator, room: tuple) -> tuple:
         v = np.cross(axis, u)
         blocking = min(n, int(rng.integers(p.on_route[0], p.on_route[1] + 1)))
         placed: list[Obstacle] = []
+        n_cups = 0
         if p.cups[1] > 0:  # (no draw at levels without cups: their scenes stay as they were)
             back = _unit(start - goal)
             cups = min(n, int(rng.integers(p.cups[0], p.cups[1] + 1)))
@@ -525,6 +536,7 @@ def _clutter(p: ClutterParams, rng: np.random.Generator, room: tuple) -> tuple:
             if len(placed) < cups:
                 continue  # another route
             blocking += cups
+            n_cups = cups
         for _ in range(200 * n):
             if len(placed) == n:
                 break
@@ -536,10 +548,15 @@ def _clutter(p: ClutterParams, rng: np.random.Generator, room: tuple) -> tuple:
                 center = start + rng.random() * line + r * (math.cos(phi) * u + math.sin(phi) * v)
             cuboid = rng.random() < p.cuboid_fraction
             radius, halves, rot = primitive_draws(rng, cuboid, p.sphere_radius, p.half_extent)
-            if not may_fit(center, radius, placed, p.min_gap, room):
+            # the gap to a cup is to its outer box, not its bounding sphere, so the clutter
+            # comes as close round the cup as round the rest (the same tests without cups)
+            prims = placed[n_cups:]
+            if not may_fit(center, radius, prims, p.min_gap, room) or any(
+                _box_gap(center, radius, cup) < p.min_gap for cup in placed[:n_cups]
+            ):
                 continue
             ob = build_primitive(center, radius, halves, rot)
-            if fits(ob, placed, p.min_gap, (start, goal), room):
+            if fits(ob, prims, p.min_gap, (start, goal), room):
                 placed.append(ob)
         if len(placed) == n:
             return start, goal, tuple(placed)

@@ -298,3 +298,20 @@ def test_reachability_check_catches_an_enclosed_goal() -> None:
     field = REGIMES["still"].field
     assert not _reachable(Scene(start, goal, 0.0, 0.0, (cup, plate), field))
     assert _reachable(Scene(start, goal, 0.0, 0.0, (cup,), field))
+
+
+def test_clutter_surrounds_its_cup_gap_to_the_outer_box() -> None:
+    """At hard the clutter keeps the level's gap from the cup's outer box, not from its
+    bounding sphere: obstacles stand inside that sphere (round the cup), none in the box."""
+    p = family_params("Clutter", "hard")
+    near = 0
+    for scene in _scenes("Clutter", "hard"):
+        cup = next(ob for ob in scene.obstacles if isinstance(ob, UShape))
+        for ob in scene.obstacles:
+            if ob is cup:
+                continue
+            local = (np.asarray(ob.centroid) - np.asarray(cup.center)) @ cup.frame
+            outside = np.maximum(np.abs(local) - cup.outer_half_extents, 0.0)
+            assert float(np.linalg.norm(outside)) - ob.bounding_radius >= p.min_gap - 1e-9
+            near += bounding_gap(ob, cup) < p.min_gap
+    assert near > 0
