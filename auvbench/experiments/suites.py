@@ -499,6 +499,13 @@ def cell_scenes(suite: Suite, cell: SuiteCell, root: Path) -> CellScenes:
     return out
 
 
+def train_digest(cell: SuiteCell, seeds: Sequence[int]) -> str:
+    """:meth:`CellScenes.digest` of the train scenes of ``seeds`` in ``cell``'s scene set (the
+    scenes as drawn: a held-out draw among them is refused when it is played)."""
+    hashes = {int(s): scene_hash(make_scene(*cell.scene_set, int(s))) for s in seeds}
+    return CellScenes(list(hashes), [], scene_hash=hashes).digest()
+
+
 def certified_cells(suite: Suite, root: Path, warn: bool = False) -> list[SuiteCell]:
     """The cells of ``suite`` whose test scenes are all certified (``warn``: name the others on
     stderr)."""
@@ -613,6 +620,8 @@ def suite_specs(
                                   label=m.label))  # fmt: skip
         probe = is_level_cell(cell)
         train = list(range(suite.train_scenes)) if probe and cell.level != OOD_LEVEL else []
+        if train:  # not certified, but pinned too: a changed generator redoes the train runs
+            train_env = {**env, "split": "train", SCENES_KEY: train_digest(cell, train)}
         for label, runs in suite_agents(models, cell.family).items():
             for seed, path in runs.items():
                 params = {"model": str(path), "manifest_sha256": sha256_file(path / MANIFEST_FILE)}
@@ -620,10 +629,8 @@ def suite_specs(
                 if probe:
                     variants.append((cell.name, label + BLANKED_SUFFIX,
                                      {**env, "sensing": "blanked"}, seeds))  # fmt: skip
-                if train:  # (train scenes are not certified: no digest)
-                    train_env = {k: v for k, v in env.items() if k != SCENES_KEY}
-                    variants.append((f"{cell.name}-train", label, {**train_env, "split": "train"},
-                                     train))  # fmt: skip
+                if train:
+                    variants.append((f"{cell.name}-train", label, train_env, train))
                 for task, lab, e, eps in variants:
                     specs.append(job_spec(task, "ppo", eps, seed=seed, params=params, env=e,
                                           label=lab))  # fmt: skip

@@ -322,6 +322,9 @@ def test_suite_agents_train_on_mixed_tasks_export_and_get_their_rows(
             assert (label, off_axis, "exact", seed) in rows
             assert (label + "-blanked", off_axis, "blanked", seed) not in rows
             assert (label, f"{off_axis}-train", "exact", seed) not in rows
+    # the train-gap runs pin their (uncertified) train scenes as the test runs pin theirs
+    pinned = {s["env"][suites.SCENES_KEY] for s in specs if s["task"] == f"{cell}-train"}
+    assert pinned == {suites.train_digest(level, [0, 1])}
     runs = tmp_path / "runs"
     run_graph(suite_jobs(specs, runs), "local", 1, None, False)
     res = build_suite_results(suite, runs, specs, tmp_path / "out", root)
@@ -341,3 +344,22 @@ def test_suite_agents_train_on_mixed_tasks_export_and_get_their_rows(
         expected.append(np.mean([(a > b) + 0.5 * (a == b) for a in x for b in y]))
     line = next(ln for ln in res.markdown.splitlines() if ln.startswith("| ppo | mpf-vs | 2 |"))
     assert line.split("|")[4].split()[0] == f"{np.mean(expected):.2f}"
+
+
+def test_train_digest_follows_the_generator(monkeypatch) -> None:
+    """The train scenes' digest is that of their hashes, and a changed generator changes it (so
+    a train-gap run of the old scenes is redone, not reused)."""
+    import dataclasses
+
+    from auvbench.envs import families
+    from auvbench.envs.splits import make_scene, scene_hash
+
+    cell = SuiteCell("GNRON", "easy", "paper-jet")
+    hashes = {s: scene_hash(make_scene("GNRON", "easy", "paper-jet", s)) for s in (0, 1)}
+    before = suites.train_digest(cell, [0, 1])
+    assert before == suites.CellScenes([0, 1], [], scene_hash=hashes).digest()
+    assert before != suites.train_digest(cell, [0, 2])
+    easy = families.PARAMS["GNRON"]["easy"]
+    monkeypatch.setitem(families.PARAMS["GNRON"], "easy",
+                        dataclasses.replace(easy, clearance=(0.2, 0.4)))  # fmt: skip
+    assert suites.train_digest(cell, [0, 1]) != before
