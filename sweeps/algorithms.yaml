@@ -11,12 +11,12 @@
 # Why 200,000 steps, not the files' 1,000,000: measured on this 2-core machine (one torch
 # thread, `benchmarks/train_speed.py --steps 20000`, GNRON, native env, at load 5-6), training
 # runs at 4,950 (PPO, 16 envs) and 187 (RecurrentPPO, 16 envs) steps per CPU second; SAC and
-# TD3 (4 envs, one gradient step per 4 transitions, 64 x 64 networks as PPO's) at 456 and 629
-# (12,000 steps at load 2; with SB3's 256 x 256 they made 216 and 264). RecurrentPPO
+# TD3 (4 envs, one gradient step per 4 transitions, 64 x 64 networks as PPO's) at 480 and 730
+# (at load 2-3; with SB3's 256 x 256 they made 143 and 206 at load 5-6). RecurrentPPO
 # backpropagates through its LSTMs over 10 epochs. One seed of one task at 200,000 steps costs
-# about 40 + 1,070 + 440 + 320 CPU s (PPO + RecurrentPPO + SAC + TD3, evaluations not counted),
-# so the 60 runs take about 7.8 CPU-hours: about 4 hours on the 2 cores with --jobs 2 (PPO runs
-# that stop early take less). At 1,000,000 steps it would be about 39 CPU-hours. The committed
+# about 40 + 1,070 + 420 + 270 CPU s (PPO + RecurrentPPO + SAC + TD3, evaluations not counted),
+# so the 60 runs take about 7.5 CPU-hours: about 4 hours on the 2 cores with --jobs 2 (PPO runs
+# that stop early take less). At 1,000,000 steps it would be about 37 CPU-hours. The committed
 # PPO agents first reached 90% validation success between 120,000 and 300,000 steps, so
 # 200,000 shows which algorithms learn the tasks within the budget where PPO is at the edge
 # (README "Learning agents" has the pilot's figures).
