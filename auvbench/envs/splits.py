@@ -35,8 +35,15 @@ from typing import Any
 import numpy as np
 
 from auvbench.envs.current import MeanderingJet
-from auvbench.envs.current_regimes import AREA_HIGH, AREA_LOW, REGIMES, regime
-from auvbench.envs.families import FAMILIES, LEVELS, OOD_LEVEL, family_params, generate_scene
+from auvbench.envs.current_regimes import AREA_HIGH, AREA_LOW, REGIMES, CurrentRegime, regime
+from auvbench.envs.families import (
+    FAMILIES,
+    LEVELS,
+    OOD_LEVEL,
+    FamilyParams,
+    family_params,
+    generate_scene,
+)
 from auvbench.envs.tasks import EXTRA_TASKS, Scene, Task
 
 #: Split names.
@@ -104,8 +111,27 @@ def split_seeds(family: str, level: str, split: str) -> tuple[int, ...]:
 
 
 def make_scene(family: str, level: str, current: str, scene_seed: int) -> Scene:
-    """The scene of ``scene_seed`` (any seed) of a family and level in a current regime."""
-    return generate_scene(family, level, regime(current), scene_seed, (DOMAIN_LOW, DOMAIN_HIGH))
+    """The scene of ``scene_seed`` (any seed) of a family and level in a current regime.
+
+    Cached per process (the last :data:`SCENE_CACHE` scenes; a scene and its packed arrays are
+    immutable): a suite plays each cell's scenes with every method, agent and probe, and a
+    Clutter hard scene takes 0.1-0.7 s to draw. The key holds the level's parameters and the
+    regime themselves, so changed parameters draw anew.
+    """
+    return _scene(family, level, family_params(family, level), regime(current), int(scene_seed))
+
+
+#: Scenes :func:`make_scene` keeps per process.
+SCENE_CACHE = 2048
+
+
+@functools.lru_cache(maxsize=SCENE_CACHE)
+def _scene(
+    family: str, level: str, params: FamilyParams, current: CurrentRegime, scene_seed: int
+) -> Scene:
+    """:func:`make_scene` of the level's ``params`` (part of the cache key only: the generator
+    looks them up itself)."""
+    return generate_scene(family, level, current, scene_seed, (DOMAIN_LOW, DOMAIN_HIGH))
 
 
 @functools.lru_cache(maxsize=64)

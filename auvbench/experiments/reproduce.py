@@ -465,6 +465,9 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
     else:
         (cfg.out / "ppo_training.md").unlink(missing_ok=True)  # no agents: no stale table
     algorithms_md, algorithm_figures = algorithm_results(cfg, jobs["eval"])
+    summary["conditions"][ALGORITHM_RUNS] = [
+        str(job_dir(cfg.runs / ALGORITHM_RUNS, s)) for s in algorithm_specs(cfg)
+    ]
     figures = [trajectory_figure(cfg, t, c) for c in FIGURE_CONDITIONS for t in cfg.tasks]
     figures.append(learning_curves_figure(cfg))
     figures += algorithm_figures

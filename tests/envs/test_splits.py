@@ -219,3 +219,15 @@ def test_training_evaluates_a_family_task_on_its_held_out_splits() -> None:
     assert held_out_task(fam, "validation") == fam.replace(split="validation")
     paper = make_task("GNRON")
     assert held_out_task(paper, "validation") is paper  # seeds keep a paper task's apart
+
+
+def test_make_scene_is_cached_and_equals_a_fresh_draw() -> None:
+    from auvbench.envs.current_regimes import regime
+    from auvbench.envs.families import generate_scene
+    from auvbench.envs.splits import DOMAIN_HIGH, DOMAIN_LOW, make_scene, scene_hash
+
+    first = make_scene("Clutter", "hard", "gyre", 7)
+    assert make_scene("Clutter", "hard", "gyre", 7) is first
+    fresh = generate_scene("Clutter", "hard", regime("gyre"), 7, (DOMAIN_LOW, DOMAIN_HIGH))
+    assert fresh is not first and scene_hash(fresh) == scene_hash(first)
+    assert scene_hash(make_scene("Clutter", "hard", "still", 7)) != scene_hash(first)
