@@ -21,9 +21,8 @@ default:
   target_entropy: auto      # -dim(action) = -2
   target_update_interval: 1
   net_arch: {pi: [64, 64], qf: [64, 64]}  # PPO's size (SB3's default is [256, 256]): the
-                            # same capacity for every algorithm, and 2.1x (SAC) / 2.4x (TD3)
-                            # the steps per CPU s of 256x256 on one core (456 vs 216, 629 vs
-                            # 264 on GNRON, 4 native envs)
+                            # same capacity for every algorithm, and about 2-2.5x the steps
+                            # per CPU second of 256 x 256 on one core (README, Performance)
   activation: relu
   log_std_init: -3.0        # SB3 default; the entropy term widens it early on
   norm_obs: true

@@ -19,9 +19,8 @@ default:
   target_noise_clip: 0.5
   action_noise: 0.1         # Gaussian exploration noise, std 0.1 of the largest turn per step
   net_arch: {pi: [64, 64], qf: [64, 64]}  # PPO's size (SB3's TD3 default is [400, 300]): the
-                            # same capacity for every algorithm, and 2.1x (SAC) / 2.4x (TD3)
-                            # the steps per CPU s of 256x256 on one core (456 vs 216, 629 vs
-                            # 264 on GNRON, 4 native envs)
+                            # same capacity for every algorithm, and about 2-2.5x the steps
+                            # per CPU second of 256 x 256 on one core (README, Performance)
   activation: relu
   norm_obs: true
   norm_obs_keys: [goal, current, attitude]   # as PPO: the sonar is already in [0, 1]

@@ -619,17 +619,22 @@ def suite_specs(
             specs.append(job_spec(cell.name, m.planner, seeds, params=dict(m.params), env=env,
                                   label=m.label))  # fmt: skip
         probe = is_level_cell(cell)
+        agents = suite_agents(models, cell.family)
         train = list(range(suite.train_scenes)) if probe and cell.level != OOD_LEVEL else []
-        if train:  # not certified, but pinned too: a changed generator redoes the train runs
-            train_env = {**env, "split": "train", SCENES_KEY: train_digest(cell, train)}
-        for label, runs in suite_agents(models, cell.family).items():
+        # the train scenes are not certified, but pinned too: a changed generator redoes them
+        train_env = (
+            {**env, "split": "train", SCENES_KEY: train_digest(cell, train)}
+            if train and agents
+            else None
+        )
+        for label, runs in agents.items():
             for seed, path in runs.items():
                 params = {"model": str(path), "manifest_sha256": sha256_file(path / MANIFEST_FILE)}
                 variants = [(cell.name, label, env, seeds)]
                 if probe:
                     variants.append((cell.name, label + BLANKED_SUFFIX,
                                      {**env, "sensing": "blanked"}, seeds))  # fmt: skip
-                if train:
+                if train_env is not None:
                     variants.append((f"{cell.name}-train", label, train_env, train))
                 for task, lab, e, eps in variants:
                     specs.append(job_spec(task, "ppo", eps, seed=seed, params=params, env=e,
