@@ -19,6 +19,11 @@ numba kernels (or loads them from numba's cache); a warm-up episode runs first.
 ``--per-slot`` runs :meth:`Planner.predict`'s per-slot copies calling ``act`` (the reference the
 vectorised ``PotentialFieldPlanner.predict`` is tested against, bit for bit) instead.
 Targets: under 50 us per step for one vehicle, at most 5 us per vehicle-step at N = 64.
+
+``--path-cost`` times the MPF's predicted path alone (:func:`predict_path`, the H-judging path of
+``n_judge`` points each MPF-VS step integrates) from the states of one episode per task: with the
+scene's obstacles, and with none (the floor: the attraction and the step, which every point
+pays).
 """
 
 from __future__ import annotations
@@ -27,7 +32,10 @@ import argparse
 import time
 from typing import Any
 
+import numpy as np
+
 import auvbench  # noqa: F401
+from auvbench.baselines.potential_field import _MPF, predict_path
 from auvbench.baselines.potentials import HAVE_NUMBA
 from auvbench.envs.rollout import rollout
 from auvbench.envs.tasks import EVAL_SEEDS
@@ -82,6 +90,28 @@ def measure(
     }
 
 
+def path_cost(task: str, repeats: int = 5) -> dict[str, float]:
+    """Microseconds per predicted path of MPF-VS from the states of one episode of ``task``
+    (``EVAL_SEEDS[1]``), with the scene's obstacles and with none, and its number of points."""
+    planner = make_planner("mpf-vs")
+    episode = rollout(planner, task, EVAL_SEEDS[1:2])[0]
+    slot = planner.slot_planner(0)
+    field, p, n = slot._map, slot.params, slot._n_judge
+    path = np.zeros((n + 1, 3))
+    out = {"points": float(n)}
+    for label, keep in (("obstacles", None), ("none", 0)):
+        arrays = [a[:keep] for a in (field.spheres, field.box_centers, field.box_rotations,
+                                     field.box_halves, field.groups)]  # fmt: skip
+        t0 = time.process_time()
+        for _ in range(repeats):
+            for x in episode.positions:
+                path[0] = x
+                predict_path(path, n, slot._step, n, slot._goal, *arrays, _MPF, p.l1, p.l2, p.a,
+                             True, p.u_repmax, 1.0, 0.0)  # fmt: skip
+        out[label] = 1e6 * (time.process_time() - t0) / (repeats * len(episode.positions))
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=64, help="episodes per task and planner")
@@ -92,7 +122,16 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), help="task names")
     parser.add_argument("--repeat", type=int, default=1, help="runs per row (the best is shown)")
     parser.add_argument("--per-slot", action="store_true", help="the per-slot reference path")
+    parser.add_argument("--path-cost", action="store_true", help="time MPF's predicted path")
     args = parser.parse_args()
+    if args.path_cost:
+        print("MPF-VS predicted path (the H-judging one), CPU us per path, one episode per task")
+        for task in args.tasks:
+            c = path_cost(task)
+            print(f"{task:8s} {c['points']:.0f} points: {c['obstacles']:.2f} us with the "
+                  f"obstacles, {c['none']:.2f} us with none "
+                  f"({1e3 * c['none'] / c['points']:.0f} ns a point)", flush=True)  # fmt: skip
+        return
     setting = "point mass" if args.point_mass else "vehicle (max_rate 1 rad/s)"
     path = "per-slot reference" if args.per_slot else "vectorised"
     print(

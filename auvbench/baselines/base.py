@@ -82,6 +82,9 @@ class Planner(ABC):
             always starts it.
         :param deterministic: unused (scripted planners draw only at an episode start).
         :param truth: the env's :meth:`truth() <auvbench.envs.vector_env.AUVVectorEnv.truth>`.
+            Slots it marks inactive (:attr:`Truth.active <auvbench.envs.rollout.Truth.active>`)
+            are not planned: their actions are zeros, and one whose episode starts meanwhile is
+            started at its next active call.
         :return: ``(actions (N, 2) float32, None)``, or ``(action (2,), None)`` for one
             vehicle's observation.
         :raises ValueError: no ``truth``, or one of another size than the observation.
@@ -92,8 +95,12 @@ class Planner(ABC):
             slots = [None] * n
         self._slots = slots
         starts = np.zeros(n, dtype=bool) if episode_start is None else np.asarray(episode_start)
-        actions = np.empty((n, 2), dtype=np.float32)
+        actions = np.zeros((n, 2), dtype=np.float32)
         for i in range(n):
+            if not truth.is_active(i):
+                if bool(starts.reshape(n)[i]):
+                    slots[i] = None  # started at its next active call
+                continue
             vehicle = truth.slot(i)
             if slots[i] is None or bool(starts.reshape(n)[i]):
                 slots[i] = self._spawn()

@@ -769,6 +769,7 @@ _L1, _L2, _A, _M, _UREP, _STEP, _LOOK, _HOLD, _RADIUS, _SPEED = range(len(SETTIN
 
 @jit
 def plan_slots(
+    active: NDArray[np.bool_],
     states: FloatArray,
     currents: FloatArray,
     goals: FloatArray,
@@ -800,6 +801,8 @@ def plan_slots(
     with the same kernels in the same order (so slot i gives what a single planner gives, bit
     for bit), up to the direction handed to the steering law.
 
+    :param active: (N,) the slots to step; the others are skipped (nothing of theirs is read or
+        written).
     :param states: (N, 5) true states.
     :param currents: (N, 3) currents at the vehicles, m/s.
     :param goals: (N, 3) goals, m.
@@ -825,6 +828,8 @@ def plan_slots(
     :param feasible: (N,) written: this step's velocity synthesis was feasible.
     """
     for i in range(states.shape[0]):
+        if not active[i]:
+            continue
         x = states[i]
         goal = goals[i]
         s = settings[i]
@@ -1062,6 +1067,8 @@ class PotentialFieldPlanner(Planner):
         starts (``episode_start``, or a slot's first call) are reset from ``truth.scenes[i]`` and
         ``truth.seeds[i]`` as :meth:`Planner.predict` resets its copies, so every slot acts, bit
         for bit, as a single planner would. In sonar mode the hit points are taken per slot.
+        Slots that ``truth.active`` marks inactive are skipped, as :meth:`Planner.predict` skips
+        them.
 
         Arguments, return value and errors as :meth:`Planner.predict`.
         """
@@ -1077,17 +1084,24 @@ class PotentialFieldPlanner(Planner):
         starts = ~batch.started
         if episode_start is not None:
             starts |= np.asarray(episode_start, dtype=bool).reshape(n)
+        active = np.ones(n, dtype=bool) if truth.active is None else truth.active.reshape(n)
+        for i in np.flatnonzero(starts & ~active).tolist():
+            batch.defer(i)
+        starts &= active
         for i in np.flatnonzero(starts).tolist():
             planner = self._spawn()
             seed = int(truth.seeds[i])
             planner.reset(truth.task, seed=seed if seed >= 0 else None, scene=truth.scenes[i])
             batch.start(i, planner)
         if self.obstacles == "sonar":
-            batch.scan(truth)
-        batch.step(self, truth.state, truth.current)
-        actions = steering_action(
-            truth.state, batch.directions, batch.max_change, batch.max_pitch
-        ).astype(np.float32)
+            batch.scan(truth, active)
+        batch.step(self, truth.state, truth.current, active)
+        rows = slice(None) if active.all() else active  # (steering is elementwise)
+        actions = np.zeros((n, 2), dtype=np.float32)
+        actions[rows] = steering_action(
+            truth.state[rows], batch.directions[rows], batch.max_change[rows],
+            batch.max_pitch[rows],
+        )  # fmt: skip
         return (actions if batched else actions[0]), None
 
     def slot_planner(self, slot: int = 0) -> Planner | None:
@@ -1240,15 +1254,23 @@ class SlotBatch:
         self.started[i], self.stepped[i] = True, False
         self.lent.discard(i)
 
-    def scan(self, truth: Truth) -> None:
-        """Sonar mode: each slot's obstacles are the hit points of its present exact scan (per
-        slot, through :meth:`PotentialFieldPlanner._hit_points`)."""
-        points = []
-        for i, planner in enumerate(self.planners):
+    def defer(self, i: int) -> None:
+        """Slot ``i``'s episode started while it was inactive: it has no planner until its next
+        active step starts it."""
+        self.planners[i] = None
+        self.started[i] = self.stepped[i] = False
+        self.lent.discard(i)
+
+    def scan(self, truth: Truth, active: NDArray[np.bool_]) -> None:
+        """Sonar mode: each active slot's obstacles are the hit points of its present exact scan
+        (per slot, through :meth:`PotentialFieldPlanner._hit_points`)."""
+        points = {}
+        for i in np.flatnonzero(active).tolist():
+            planner = self.planners[i]
             assert planner is not None
-            points.append(planner._hit_points(truth.state[i], truth.measured_ranges[i]))
-        self.spheres = _room(self.spheres, max(len(pts) for pts in points))
-        for i, pts in enumerate(points):
+            points[i] = planner._hit_points(truth.state[i], truth.measured_ranges[i])
+        self.spheres = _room(self.spheres, max(len(pts) for pts in points.values()))
+        for i, pts in points.items():
             k = len(pts)
             rows = self.spheres[i, :k]
             rows[:, :3] = pts
@@ -1258,10 +1280,15 @@ class SlotBatch:
             self.sizes[i, :3] = k, 0, 0
 
     def step(
-        self, planner: PotentialFieldPlanner, states: FloatArray, currents: FloatArray
+        self,
+        planner: PotentialFieldPlanner,
+        states: FloatArray,
+        currents: FloatArray,
+        active: NDArray[np.bool_],
     ) -> None:
-        """One step of every slot (:func:`plan_slots`) with ``planner``'s switches."""
+        """One step of every active slot (:func:`plan_slots`) with ``planner``'s switches."""
         plan_slots(
+            active,
             np.ascontiguousarray(states, dtype=float), np.ascontiguousarray(currents, dtype=float),
             self.goals, self.spheres, self.box_c, self.box_r, self.box_h, self.groups,
             self.sizes, self.settings, self.max_pitch,
@@ -1270,7 +1297,7 @@ class SlotBatch:
             self.paths, self.turns, self.directions, self.targets, self.stagnation, self.angles,
             self.feasible,
         )  # fmt: skip
-        self.stepped[:] = True
+        self.stepped |= active
 
     def planner(self, i: int) -> PotentialFieldPlanner | None:
         """Slot ``i``'s planner with the slot's present state written back (``None`` before its

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
@@ -98,9 +98,20 @@ class Truth:
     """(N, n_elevation, n_azimuth) sonar ranges as measured (with the task's noise, dropout or
     blanking; the observation's ``sonar`` times ``max_range`` before float32 rounding), m; the
     same array as :attr:`sonar_ranges` when the sonar is exact."""
+    active: NDArray[np.bool_] | None = None
+    """(N,) the slots whose actions are used at this step, or None (all of them).
+    :func:`rollout` marks a slot with no seed left inactive: it idles on a repeat of the first
+    seed, unrecorded, and its actions are discarded. A planner may skip inactive slots: it
+    returns zero actions for them, and it resets a slot whose episode started while it was
+    inactive at the slot's next active step. The scripted planners do this, so the idle slots
+    of a ragged batch cost no planning."""
 
     def __len__(self) -> int:
         return len(self.scenes)
+
+    def is_active(self, i: int) -> bool:
+        """Whether slot ``i``'s action is used at this step (:attr:`active`)."""
+        return self.active is None or bool(self.active[i])
 
     def slot(self, i: int) -> VehicleTruth:
         """The truth of slot ``i``."""
@@ -413,7 +424,7 @@ def _run(policy: Policy, driver: _Driver, plan: _Plan, deterministic: bool) -> l
     out: list[Episode | None] = [None] * len(seeds)
     starts, state = np.ones(n, dtype=bool), None
     while (playing >= 0).any():
-        kwargs = {"truth": driver.truth} if uses_truth else {}
+        kwargs = {"truth": _with_active(driver.truth, playing >= 0)} if uses_truth else {}
         t0 = time.perf_counter()
         actions, state = policy.predict(driver.obs, state, starts, deterministic, **kwargs)
         spent = time.perf_counter() - t0
@@ -444,6 +455,12 @@ def _run(policy: Policy, driver: _Driver, plan: _Plan, deterministic: bool) -> l
             for i in ended:
                 traces[i] = _start_trace(driver, int(i), seeds, playing[i])
     return [e for e in out if e is not None]
+
+
+def _with_active(truth: Truth, active: NDArray[np.bool_]) -> Truth:
+    """``truth`` with :attr:`Truth.active` set where some slot idles (as it is where none
+    does)."""
+    return truth if active.all() else replace(truth, active=active)
 
 
 def _closest(infos: Any, i: int) -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -182,9 +183,11 @@ def test_vectorised_predict_equals_the_per_slot_reference(name: str) -> None:
         for x, y in zip(a, b, strict=True):
             assert np.array_equal(x.positions, y.positions), (task, kw, mode, x.seed)
             assert np.array_equal(x.attitudes, y.attitudes) and x.record == y.record
-        for i in range(3):
+        for i in range(3):  # an idle slot that ended was not started again: None in both
             p, q = fast.slot_planner(i), ref.slot_planner(i)
-            assert p.last == q.last and p.theta == q.theta and p.record() == q.record()
+            assert (p is None) == (q is None), (task, kw, mode, i)
+            if p is not None:
+                assert p.last == q.last and p.theta == q.theta and p.record() == q.record()
 
 
 def test_slot_planner_edits_carry_into_the_batch() -> None:
@@ -210,6 +213,38 @@ def test_slot_planner_edits_carry_into_the_batch() -> None:
         starts[:] = False
     assert fast.episode_record(1) == ref.episode_record(1)
     assert fast.slot_planner(3) is None and fast.episode_record(5) == {}
+
+
+@pytest.mark.parametrize("vectorised", [True, False])
+def test_inactive_slots_are_skipped_and_started_when_active_again(vectorised: bool) -> None:
+    # Truth.active: a planner returns zeros for an inactive slot and leaves its state alone; a
+    # slot whose episode starts while it is inactive is started at its next active call. The
+    # active slots act, bit for bit, as with every slot active (the slots are independent).
+    venv = AUVVectorEnv("UTrap", 3, autoreset_mode=AutoresetMode.DISABLED)
+    obs, _ = venv.reset(seed=list(EVAL_SEEDS[:3]))
+    masked, full = make_planner("mpf-vs"), make_planner("mpf-vs")
+    masked.vectorised = full.vectorised = vectorised
+    starts = np.ones(3, dtype=bool)
+    active = np.array([True, False, True])
+    for k in range(30):
+        truth = venv.truth()
+        a, _ = masked.predict(obs, None, starts, truth=replace(truth, active=active))
+        b, _ = full.predict(obs, None, starts, truth=truth)
+        assert np.array_equal(a[active], b[active]) and not a[~active].any(), k
+        if k == 0:
+            assert masked.slot_planner(1) is None  # never started
+        obs, *_ = venv.step(b)
+        starts[:] = False
+    # slot 0 is inactive when its next episode starts; its next active call starts it afresh
+    obs, _ = venv.reset(seed=list(EVAL_SEEDS[3:6]))
+    truth = venv.truth()
+    idle = np.array([False, True, True])
+    masked.predict(obs, None, np.ones(3, dtype=bool), truth=replace(truth, active=idle))
+    assert masked.slot_planner(0) is None
+    a, _ = masked.predict(obs, None, np.zeros(3, dtype=bool), truth=truth)
+    fresh, _ = make_planner("mpf-vs").predict(obs, None, np.ones(3, dtype=bool), truth=truth)
+    assert np.array_equal(a[0], fresh[0])
+    assert masked.slot_planner(0).scene is truth.scenes[0]  # started on the new scene
 
 
 def test_one_vehicle_observation_gives_one_action() -> None:

@@ -125,6 +125,35 @@ def test_any_predict_object_is_a_policy_and_gets_episode_starts() -> None:
     assert policy.states[29].tolist() == [30, 30] and policy.states[30].tolist() == [1, 1]
 
 
+class TruthCounter(Counter):
+    """:class:`Counter` that reads the truth too: it keeps each call's ``truth.active``."""
+
+    uses_truth = True
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.active: list[Any] = []
+
+    def predict(
+        self, observation: dict, state: Any = None, episode_start: Any = None,
+        deterministic: bool = False, truth: Truth | None = None,
+    ) -> tuple[np.ndarray, Any]:  # fmt: skip
+        assert truth is not None
+        self.active.append(None if truth.active is None else truth.active.copy())
+        return super().predict(observation, state, episode_start, deterministic)
+
+
+def test_rollout_marks_the_idle_slots_inactive() -> None:
+    # 3 episodes of 10 steps on 2 slots: slot 0 plays seeds 0 and 2, slot 1 plays seed 1 and
+    # then idles (a repeat of seed 0, unrecorded) for the last 10 calls, marked inactive there;
+    # a call on which every slot is active passes None.
+    policy = TruthCounter()
+    episodes = rollout(policy, "GNRON", SEEDS[:3], num_envs=2, max_steps=10)
+    assert [e.seed for e in episodes] == SEEDS[:3] and len(policy.active) == 20
+    assert policy.active[:10] == [None] * 10
+    assert [a.tolist() for a in policy.active[10:]] == [[True, False]] * 10
+
+
 def test_an_sb3_model_is_a_policy() -> None:
     from stable_baselines3 import PPO
 
