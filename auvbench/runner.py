@@ -55,6 +55,9 @@ class Job:
     :param steps: called in this process while the job runs: environment steps done so far
         (for the steps/s of the progress line), or ``None`` for a job without steps.
     :param kind: what the job does, as the progress line counts it (``"train"``, ``"evaluate"``).
+    :param cost: its expected running time, seconds (a rough estimate is enough): of the jobs
+        that may start, the costliest starts first, and equal costs keep list order. Longest
+        first keeps every worker busy to the end instead of leaving one long job to run alone.
     """
 
     key: str
@@ -64,6 +67,7 @@ class Job:
     prepare: Callable[[], tuple[Any, ...] | None] | None = None
     steps: Callable[[], int] | None = None
     kind: str = "job"
+    cost: float = 1.0
 
 
 def available_cores() -> int:
@@ -315,11 +319,14 @@ class _Graph:
         self.waiting = list(self.jobs)
 
     def ready(self) -> Job | None:
-        """The first waiting job whose ``after`` jobs are done (taken off the list)."""
+        """The costliest waiting job whose ``after`` jobs are done, the first in list order of
+        equally costly ones (taken off the list)."""
+        best = -1
         for i, job in enumerate(self.waiting):
             if all(a in self.done for a in job.after):
-                return self.waiting.pop(i)
-        return None
+                if best < 0 or job.cost > self.waiting[best].cost:
+                    best = i
+        return None if best < 0 else self.waiting.pop(best)
 
 
 def run_graph(

@@ -50,6 +50,29 @@ def test_a_job_runs_only_after_the_jobs_it_waits_for(tmp_path: Path, n_jobs: int
     assert (pids == {os.getpid()}) if n_jobs == 1 else (os.getpid() not in pids)
 
 
+def test_the_costliest_ready_job_starts_first(tmp_path: Path) -> None:
+    # Longest first, equal costs in list order, a job only once it may run: b and c cost the
+    # most (b listed first), e (the costliest) waits for b, d waits for the cheap a.
+    costs = {"a": 1.0, "b": 5.0, "c": 5.0, "d": 3.0, "e": 9.0}
+    after = {"d": ("a",), "e": ("b",)}
+    jobs = [
+        Job(k, mark, args=(str(tmp_path / k), [str(tmp_path / a) for a in after.get(k, ())]),
+            after=after.get(k, ()), cost=c)
+        for k, c in costs.items()
+    ]  # fmt: skip
+    order: list[str] = []
+    run_graph(jobs, n_jobs=1, progress=False, on_done=lambda job, _: order.append(job.key))
+    assert order == ["b", "e", "c", "a", "d"]
+
+
+def test_evaluation_jobs_cost_by_planner_and_episodes() -> None:
+    from auvbench.experiments.jobs import job_cost
+
+    apf = {"planner": "apf", "episodes": list(range(100))}
+    assert job_cost({**apf, "planner": "reference"}) > 10 * job_cost(apf)  # a search per scene
+    assert job_cost({**apf, "episodes": list(range(50))}) == pytest.approx(job_cost(apf) / 2)
+
+
 def test_prepare_makes_the_arguments_once_the_dependencies_have_finished(tmp_path: Path) -> None:
     seen = []
 

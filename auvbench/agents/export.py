@@ -142,6 +142,11 @@ def run_train_job(spec: dict[str, Any], runs_dir: str, command: Sequence[str]) -
     return str(run_dir)
 
 
+#: :attr:`Job.cost` of a training run: minutes, longer than any evaluation, so it starts first
+#: (and the evaluations of its agent, which wait for it, are not held up behind others).
+TRAIN_COST = 3600.0
+
+
 def train_job(spec: dict[str, Any], runs_dir: str | Path, command: Sequence[str]) -> Job:
     """The runner's job of a training spec (:func:`run_train_job` in a worker; its progress
     counts the steps of the run's finished training episodes)."""
@@ -152,6 +157,7 @@ def train_job(spec: dict[str, Any], runs_dir: str | Path, command: Sequence[str]
         args=(spec, str(runs_dir), list(command)),
         steps=functools.partial(monitor_steps, run_dir),
         kind="train",
+        cost=TRAIN_COST,
     )
 
 

@@ -277,7 +277,20 @@ def eval_job(
     """The runner's job of one evaluation spec (:func:`run_job` in a worker)."""
     key = str(job_dir(Path(runs_dir), spec))
     args = (spec, str(runs_dir), list(command), evaluator)
-    return Job(key=key, fn=run_job, args=args, kind="evaluate")
+    return Job(key=key, fn=run_job, args=args, kind="evaluate", cost=job_cost(spec))
+
+
+#: Rough CPU seconds per evaluation episode, by planner (the runner starts costly jobs first):
+#: the reference planner searches a time-optimal path per scene (about 0.9 s), the others fly
+#: the episode (about 0.03 s; measured with ``auvbench reproduce``, ``done.json`` seconds).
+EPISODE_SECONDS = {"reference": 0.9}
+DEFAULT_EPISODE_SECONDS = 0.03
+
+
+def job_cost(spec: dict[str, Any]) -> float:
+    """The expected running time of an evaluation spec, seconds (:attr:`Job.cost`)."""
+    per_episode = EPISODE_SECONDS.get(str(spec.get("planner")), DEFAULT_EPISODE_SECONDS)
+    return per_episode * len(spec.get("episodes") or ())
 
 
 def deferred_eval_job(
