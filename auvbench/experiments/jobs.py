@@ -159,12 +159,25 @@ def evaluate_spec(
     records: dict[int, dict[str, Any]],
 ) -> list[dict[str, Any]]:
     """The default :data:`Evaluator`: ``evaluate`` of the planner on ``spec["task"]`` with the
-    spec's episode seeds and env overrides."""
+    spec's episode seeds and env overrides, :data:`AGENT_NUM_ENVS` vehicles at once for a
+    learned agent and :data:`PLANNER_NUM_ENVS` for the others."""
     from auvbench.experiments.evaluate import evaluate
 
+    n = AGENT_NUM_ENVS if spec["planner"] == "ppo" else PLANNER_NUM_ENVS
     return evaluate(
-        planner, spec["task"], spec["episodes"], paths=paths, records=records, **spec["env"]
-    )
+        planner, spec["task"], spec["episodes"], paths=paths, records=records, num_envs=n,
+        **spec["env"],
+    )  # fmt: skip
+
+
+#: Vehicles per rollout of an evaluation job. The rows do not depend on it (slot i of a vector
+#: env equals the single env, ``tests/envs/test_rollout.py``); the time does, and so does the
+#: measured ``compute_us_per_step``, a batched call's time shared by its vehicles. A learned
+#: agent's time is mostly per policy call, so 100 at once evaluate 100 episodes about 4x faster
+#: than 16 (RecurrentPPO: 9.1 -> 2.2 s, PPO: 1.8 -> 0.4 s on GNRON). The scripted planners keep
+#: 16, which their committed timings were measured at.
+AGENT_NUM_ENVS = 100
+PLANNER_NUM_ENVS = 16
 
 
 def run_job(
