@@ -81,6 +81,13 @@ CERTIFIED_DIR = Path("suites") / "certified"
 SUITE_MODELS = Path("models") / "suites"
 #: The generalist's folder name under :data:`SUITE_MODELS`.
 GENERALIST_DIR = "all"
+#: Folder under a family's agents of the algorithm comparison's suite agents:
+#: ``<family>/algorithms/<algo>/seed<k>/`` (``sweeps/suites-algorithms.yaml``).
+ALGORITHMS_SUBDIR = "algorithms"
+#: The comparison's one budget (environment steps), named in its row labels (``sac-200k``): the
+#: family PPO agents (row ``ppo``) trained up to 1,000,000 steps, so PPO is trained again at
+#: the comparison's budget (row ``ppo-200k``) beside the other algorithms.
+ALGORITHM_BUDGET = 200_000
 #: The centre of the axes: level, current regime.
 CENTRE_LEVEL = "medium"
 CENTRE_REGIME = "paper-jet"
@@ -563,6 +570,61 @@ def suite_agents(models: Path, family: str) -> dict[str, dict[int, Path]]:
     return out
 
 
+def algorithm_label(algo: str) -> str:
+    """The row label of an algorithm's suite agents at :data:`ALGORITHM_BUDGET` (``sac-200k``)."""
+    return f"{algo}-{ALGORITHM_BUDGET // 1000}k"
+
+
+def suite_algorithm_agents(models: Path, family: str) -> dict[str, dict[int, Path]]:
+    """The algorithm comparison's agents of ``family`` (``<models>/<family>/algorithms/<algo>/
+    seed<k>/``), by row label (:func:`algorithm_label`) and training seed."""
+    from auvbench.agents.safe_io import MANIFEST_FILE
+
+    out: dict[str, dict[int, Path]] = {}
+    root = Path(models) / family / ALGORITHMS_SUBDIR
+    for folder in sorted(root.iterdir()) if root.is_dir() else []:
+        found = {
+            int(d.name[4:]): d
+            for d in sorted(folder.glob("seed*"))
+            if (d / MANIFEST_FILE).is_file() and d.name[4:].isdigit()
+        }
+        if found:
+            out[algorithm_label(folder.name)] = found
+    return out
+
+
+def export_suite_algorithm_agents(
+    runs_dir: str | Path, specs: Sequence[dict[str, Any]], models: str | Path = SUITE_MODELS
+) -> list[Path]:
+    """Export each finished run of the suite algorithm sweep (``sweep.read_sweep`` of
+    ``sweeps/suites-algorithms.yaml``, trained in ``runs_dir``) to
+    ``<models>/<family>/algorithms/<algo>/seed<k>/``; unfinished runs are skipped.
+
+    :raises SuiteError: a run not of a family's mixed task, or of another budget than
+        :data:`ALGORITHM_BUDGET` (its row label would misname it).
+    """
+    from auvbench.agents.export import export_finished_runs
+
+    for s in specs:
+        family = suite_agent_dir(s["task"])
+        if family == GENERALIST_DIR or s.get("timesteps") != ALGORITHM_BUDGET:
+            raise SuiteError(
+                f"timesteps/task: the suite algorithm agents train {ALGORITHM_BUDGET} steps on a "
+                f"family's mixed task; got {s.get('timesteps')} steps on {s['task']!r}"
+            )
+    return export_finished_runs(
+        runs_dir,
+        specs,
+        lambda s: (
+            Path(models)
+            / suite_agent_dir(s["task"])
+            / ALGORITHMS_SUBDIR
+            / s["algo"]
+            / f"seed{s['seed']}"
+        ),
+    )
+
+
 def suite_agent_dir(task: str) -> str:
     """The folder under :data:`SUITE_MODELS` of the agents trained on a mixed task: the family
     of ``<Family>Family-mixed``, :data:`GENERALIST_DIR` for ``AllFamilies-mixed``.
@@ -600,7 +662,8 @@ def suite_specs(
     agent likewise, and on the level cells (:func:`is_level_cell`: every family and level, the
     centre regimes) also with its sonar blanked (the perception probe) and on ``train_scenes``
     train scenes of the cell's scene set (the generalisation gap; not at level ``ood``, which
-    has no train split).
+    has no train split). The algorithm comparison's agents (:func:`suite_algorithm_agents`)
+    play the test scenes of their family's cells only.
 
     Cells whose certification is incomplete are left out (one line on stderr names them; the
     tables list them), so a partial certification still gives tables of the certified cells.
@@ -639,6 +702,12 @@ def suite_specs(
                 for task, lab, e, eps in variants:
                     specs.append(job_spec(task, "ppo", eps, seed=seed, params=params, env=e,
                                           label=lab))  # fmt: skip
+        # the algorithm comparison's agents: the test scenes only (no probe or gap rows)
+        for label, runs in suite_algorithm_agents(models, cell.family).items():
+            for seed, path in runs.items():
+                params = {"model": str(path), "manifest_sha256": sha256_file(path / MANIFEST_FILE)}
+                specs.append(job_spec(cell.name, "ppo", seeds, seed=seed, params=params, env=env,
+                                      label=label))  # fmt: skip
     return specs
 
 
@@ -731,6 +800,8 @@ def build_suite_results(
         stats[key]["run_scores"] = run_scores(cell)
     labels = [m.label for m in suite.methods]
     labels += [a + s for a in AGENT_LABELS for s in ("", BLANKED_SUFFIX)]
+    known = set(labels)
+    labels += sorted({k[1] for k in stats if k[1] not in known})  # the algorithm rows
     labels = [m for m in labels if any(k[1] == m for k in stats)]
     figure = _profile(suite, cells, labels, out, seed)
     md = _report(suite, stats, scenes, labels, figure)

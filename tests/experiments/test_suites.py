@@ -346,6 +346,59 @@ def test_suite_agents_train_on_mixed_tasks_export_and_get_their_rows(
     assert line.split("|")[4].split()[0] == f"{np.mean(expected):.2f}"
 
 
+def test_suite_algorithm_agents_export_and_get_test_rows_only(tmp_path: Path, monkeypatch) -> None:
+    """The algorithm comparison on the suites end to end: tiny PPO and SAC runs on
+    ``GNRONFamily-mixed`` at the comparison's budget, exported to
+    ``<models>/GNRON/algorithms/<algo>/seed<k>/``, play the family's test scenes under labels
+    that name the budget, and the tables rank them; a run of another budget is refused."""
+    from auvbench.experiments.sweep import run_sweep, sweep_specs
+
+    monkeypatch.setattr(suites, "ALGORITHM_BUDGET", 1000)
+    grid = {"tasks": ["GNRONFamily-mixed"], "seeds": [0, 1], "algos": ["ppo", "sac"],
+            "quick": True, "timesteps": 1000,
+            "overrides": {"n_eval_episodes": 1, "eval_freq": 1000}}  # fmt: skip
+    specs = [s for s in sweep_specs(grid) if not (s["algo"] == "sac" and s["seed"])]
+    run_sweep(specs, tmp_path / "train", jobs=1, progress=False)
+    models = tmp_path / "models"
+    done = suites.export_suite_algorithm_agents(tmp_path / "train", specs, models)
+    assert sorted(str(p.relative_to(models)) for p in done) == [
+        "GNRON/algorithms/ppo/seed0", "GNRON/algorithms/ppo/seed1", "GNRON/algorithms/sac/seed0"
+    ]  # fmt: skip
+    with pytest.raises(SuiteError, match="timesteps"):
+        suites.export_suite_algorithm_agents(tmp_path / "train", [{**specs[0], "timesteps": 5}])
+    found = suites.suite_algorithm_agents(models, "GNRON")
+    assert {k: sorted(v) for k, v in found.items()} == {"ppo-1k": [0, 1], "sac-1k": [0]}
+    assert suites.suite_algorithm_agents(models, "UTrap") == {}
+    suite, root = _tiny_suite(tmp_path, monkeypatch)
+    level = SuiteCell("GNRON", "easy", "paper-jet")
+    certify(*level.scene_set, suite.certified_splits("GNRON", "easy"), str(root))
+    suite = Suite("tiny", (level, suite.cells[1]), TINY_METHODS[:1], test_scenes=3,
+                  train_scenes=2)  # fmt: skip
+    specs = suite_specs(suite, root, models=models)
+    rows = sorted((s["label"], s["task"], s["env"]["sensing"], s["seed"]) for s in specs
+                  if s["label"].endswith("-1k"))  # fmt: skip
+    # the GNRON cell only (not UTrap's), its test scenes only: no blanked or train-scene rows
+    assert rows == [("ppo-1k", level.name, "exact", 0), ("ppo-1k", level.name, "exact", 1),
+                    ("sac-1k", level.name, "exact", 0)]  # fmt: skip
+    runs = tmp_path / "runs"
+    run_graph(suite_jobs(specs, runs), "local", 1, None, False)
+    res = build_suite_results(suite, runs, specs, tmp_path / "out", root)
+    assert res.stats[(level.name, "ppo-1k")]["n_seeds"] == 2
+    assert "| sac-1k |" in res.markdown and "sac-1k" in res.csv_text
+
+
+def test_the_suite_algorithm_sweep_file_trains_what_the_export_accepts() -> None:
+    # every run of sweeps/suites-algorithms.yaml is of a family's mixed task at the budget its
+    # row labels name, with every algorithm on every family and 5 seeds
+    from auvbench.experiments.sweep import read_sweep
+
+    specs = read_sweep(Path(__file__).parents[2] / "sweeps" / "suites-algorithms.yaml")
+    assert {s["timesteps"] for s in specs} == {suites.ALGORITHM_BUDGET}
+    assert {suites.suite_agent_dir(s["task"]) for s in specs} == {"GNRON", "UTrap", "Clutter"}
+    assert {s["algo"] for s in specs} == {"ppo", "recurrentppo", "sac", "td3"}
+    assert len(specs) == 3 * 4 * 5
+
+
 def test_train_digest_follows_the_generator(monkeypatch) -> None:
     """The train scenes' digest is that of their hashes, and a changed generator changes it (so
     a train-gap run of the old scenes is redone, not reused)."""
