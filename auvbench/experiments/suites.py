@@ -556,18 +556,24 @@ def play_cell(
 
 def suite_agents(models: Path, family: str) -> dict[str, dict[int, Path]]:
     """The suite agents that act in ``family``'s cells, by row label and training seed."""
-    from auvbench.agents.safe_io import MANIFEST_FILE
 
     out: dict[str, dict[int, Path]] = {}
     for label, sub in (("ppo", family), ("ppo-generalist", GENERALIST_DIR)):
-        folder = Path(models) / sub
-        found = {}
-        for d in sorted(folder.glob("seed*")) if folder.is_dir() else []:
-            if (d / MANIFEST_FILE).is_file() and d.name[4:].isdigit():
-                found[int(d.name[4:])] = d
+        found = _seed_folders(Path(models) / sub)
         if found:
             out[label] = found
     return out
+
+
+def _seed_folders(folder: Path) -> dict[int, Path]:
+    """The exported agents ``folder/seed<k>/`` (with a manifest), by training seed."""
+    from auvbench.agents.safe_io import MANIFEST_FILE
+
+    return {
+        int(d.name[4:]): d
+        for d in (sorted(folder.glob("seed*")) if folder.is_dir() else [])
+        if (d / MANIFEST_FILE).is_file() and d.name[4:].isdigit()
+    }
 
 
 def algorithm_label(algo: str) -> str:
@@ -578,16 +584,10 @@ def algorithm_label(algo: str) -> str:
 def suite_algorithm_agents(models: Path, family: str) -> dict[str, dict[int, Path]]:
     """The algorithm comparison's agents of ``family`` (``<models>/<family>/algorithms/<algo>/
     seed<k>/``), by row label (:func:`algorithm_label`) and training seed."""
-    from auvbench.agents.safe_io import MANIFEST_FILE
-
     out: dict[str, dict[int, Path]] = {}
     root = Path(models) / family / ALGORITHMS_SUBDIR
     for folder in sorted(root.iterdir()) if root.is_dir() else []:
-        found = {
-            int(d.name[4:]): d
-            for d in sorted(folder.glob("seed*"))
-            if (d / MANIFEST_FILE).is_file() and d.name[4:].isdigit()
-        }
+        found = _seed_folders(folder)
         if found:
             out[algorithm_label(folder.name)] = found
     return out
