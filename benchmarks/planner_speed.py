@@ -21,9 +21,10 @@ vectorised ``PotentialFieldPlanner.predict`` is tested against, bit for bit) ins
 Targets: under 50 us per step for one vehicle, at most 5 us per vehicle-step at N = 64.
 
 ``--path-cost`` times the MPF's predicted path alone (:func:`predict_path`, the H-judging path of
-``n_judge`` points each MPF-VS step integrates) from the states of one episode per task: with the
-scene's obstacles, and with none (the floor: the attraction and the step, which every point
-pays).
+``n_judge`` points each MPF-VS step integrates) from the states of one episode per task, in one
+compiled loop: with the scene's obstacles, and with none (the floor: the attraction and the
+step, which every point pays); and what a call from Python adds to one path (numba's dispatch,
+which the batched planner pays once a step, not once a path).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ import numpy as np
 import auvbench  # noqa: F401
 from auvbench.baselines.potential_field import _MPF, predict_path
 from auvbench.baselines.potentials import HAVE_NUMBA
+from auvbench.envs._backend import jit
 from auvbench.envs.rollout import rollout
 from auvbench.envs.tasks import EVAL_SEEDS
 from auvbench.experiments.registry import make_planner
@@ -90,25 +92,66 @@ def measure(
     }
 
 
-def path_cost(task: str, repeats: int = 5) -> dict[str, float]:
+@jit
+def _judged_paths(
+    positions: np.ndarray,
+    path: np.ndarray,
+    n: int,
+    step: float,
+    goal: np.ndarray,
+    spheres: np.ndarray,
+    box_c: np.ndarray,
+    box_r: np.ndarray,
+    box_h: np.ndarray,
+    groups: np.ndarray,
+    l1: float,
+    l2: float,
+    a: float,
+    u_repmax: float,
+) -> float:
+    """MPF-VS's judged path from each of ``positions``, in one compiled loop (no call from
+    Python per path); returns the sum of the H values (so nothing is optimised away)."""
+    total = 0.0
+    for i in range(positions.shape[0]):
+        path[0, 0], path[0, 1], path[0, 2] = positions[i, 0], positions[i, 1], positions[i, 2]
+        _, _, h = predict_path(path, n, step, n, goal, spheres, box_c, box_r, box_h, groups,
+                               _MPF, l1, l2, a, True, u_repmax, 1.0, 0.0)  # fmt: skip
+        total += h
+    return total
+
+
+def path_cost(task: str, repeats: int = 20) -> dict[str, float]:
     """Microseconds per predicted path of MPF-VS from the states of one episode of ``task``
-    (``EVAL_SEEDS[1]``), with the scene's obstacles and with none, and its number of points."""
+    (``EVAL_SEEDS[1]``), with the scene's obstacles and with none, and its number of points.
+
+    The paths run in one compiled loop; ``call_us`` is what one call of :func:`predict_path`
+    from Python costs on top (numba's dispatch of its 18 arguments), which the batched planner
+    pays once per step for all its slots, not per path."""
     planner = make_planner("mpf-vs")
     episode = rollout(planner, task, EVAL_SEEDS[1:2])[0]
     slot = planner.slot_planner(0)
     field, p, n = slot._map, slot.params, slot._n_judge
     path = np.zeros((n + 1, 3))
+    positions = np.ascontiguousarray(episode.positions, dtype=float)
     out = {"points": float(n)}
     for label, keep in (("obstacles", None), ("none", 0)):
-        arrays = [a[:keep] for a in (field.spheres, field.box_centers, field.box_rotations,
-                                     field.box_halves, field.groups)]  # fmt: skip
+        arrays = [np.ascontiguousarray(a[:keep]) for a in (field.spheres, field.box_centers,
+                  field.box_rotations, field.box_halves, field.groups)]  # fmt: skip
+        args = (path, n, slot._step, slot._goal, *arrays, p.l1, p.l2, p.a, p.u_repmax)
+        _judged_paths(positions[:1], *args)  # compile (or load from the cache)
         t0 = time.process_time()
         for _ in range(repeats):
-            for x in episode.positions:
-                path[0] = x
-                predict_path(path, n, slot._step, n, slot._goal, *arrays, _MPF, p.l1, p.l2, p.a,
-                             True, p.u_repmax, 1.0, 0.0)  # fmt: skip
-        out[label] = 1e6 * (time.process_time() - t0) / (repeats * len(episode.positions))
+            _judged_paths(positions, *args)
+        out[label] = 1e6 * (time.process_time() - t0) / (repeats * len(positions))
+        if keep is None:
+            t0 = time.process_time()
+            for _ in range(repeats):
+                for x in positions:
+                    path[0] = x
+                    predict_path(path, n, slot._step, n, slot._goal, *arrays, _MPF, p.l1, p.l2,
+                                 p.a, True, p.u_repmax, 1.0, 0.0)  # fmt: skip
+            per_call = 1e6 * (time.process_time() - t0) / (repeats * len(positions))
+            out["call_us"] = per_call - out[label]
     return out
 
 
@@ -130,7 +173,8 @@ def main() -> None:
             c = path_cost(task)
             print(f"{task:8s} {c['points']:.0f} points: {c['obstacles']:.2f} us with the "
                   f"obstacles, {c['none']:.2f} us with none "
-                  f"({1e3 * c['none'] / c['points']:.0f} ns a point)", flush=True)  # fmt: skip
+                  f"({1e3 * c['none'] / c['points']:.0f} ns a point); a call from Python adds "
+                  f"{c['call_us']:.2f} us", flush=True)  # fmt: skip
         return
     setting = "point mass" if args.point_mass else "vehicle (max_rate 1 rad/s)"
     path = "per-slot reference" if args.per_slot else "vectorised"
