@@ -625,6 +625,105 @@ def export_suite_algorithm_agents(
     )
 
 
+#: Files of the suite algorithm comparison's learning side under ``results/``; its figures are
+#: ``figures/sample_efficiency_<family>-suite.png``.
+SUITE_LEARNING_MD = "suites_learning.md"
+SUITE_LEARNING_CSV = "suites_learning.csv"
+
+
+def suite_learning_figure(family: str) -> str:
+    """The file name of a family's sample-efficiency figure under ``results/figures/``."""
+    return f"sample_efficiency_{family}-suite.png"
+
+
+def build_suite_learning(models: Path, out: Path, seed: int = 0) -> tuple[str, list[Path]]:
+    """The learning side of the suite algorithm comparison: for each family, the validation
+    curves of its algorithm agents (:func:`suite_algorithm_agents`; success on the family's
+    validation scenes against environment steps) as a sample-efficiency figure and as a table of
+    the validation success at the budget and the steps to 90%, both IQM over the training seeds
+    with 95% bootstrap intervals over seeds
+    (:func:`~auvbench.experiments.learning.sample_efficiency`,
+    :func:`~auvbench.experiments.learning.steps_estimate`). Writes :data:`SUITE_LEARNING_MD`,
+    :data:`SUITE_LEARNING_CSV` and the figures in ``out``; with no agent, removes stale tables.
+
+    :param seed: table seed of every bootstrap (same seed, same tables).
+    :return: ``(markdown, figures)``; ``("", [])`` without agents.
+    """
+    from auvbench.experiments import learning
+    from auvbench.experiments.stats import OVER_RUNS, Estimate
+
+    out = Path(out)
+    family_of: dict[str, str] = {}
+    runs = []
+    for family in FAMILIES:
+        for agents in suite_algorithm_agents(models, family).values():
+            for path in agents.values():
+                run = learning.read_learning_run(path)
+                family_of[run.task] = family
+                runs.append(run)
+    if not runs:
+        for name in (SUITE_LEARNING_MD, SUITE_LEARNING_CSV):
+            (out / name).unlink(missing_ok=True)
+        return "", []
+    curves = learning.sample_efficiency(runs, seed)
+    rows = learning.algorithm_rows(runs, None, seed)
+    budgets = sorted({r["budget"] for r in rows})
+    hours = sum(r["seconds"] or 0.0 for r in rows) / 3600
+    md = [
+        "### Sample efficiency on the suites (learning algorithms at equal budgets)",
+        "",
+        f"Budget {' / '.join(f'{b:,}' for b in budgets)} environment steps per run, the same for "
+        "every algorithm, each trained on its family's mixed task (every level of the family's "
+        f"train split); {hours:.1f} hours of training in all. Validation success: on the "
+        "family's validation scenes (the curve each run chose its checkpoint on), at the "
+        "budget, IQM over training seeds with a 95% bootstrap interval over seeds. Steps to "
+        "90%: as in the algorithm table of the paper tasks (a seed that never reaches 90% counts "
+        'as later than the budget; "> budget": not reached). Test-scene success: the '
+        "`<algo>-200k` rows above.",
+        "",
+        "| family | algorithm | seeds | validation success at the budget | steps to 90% | "
+        "seeds at 90% |",
+        "|---|---|---|---|---|---|",
+    ]
+    table = []
+    for r in rows:
+        c = curves[r["task"], r["algo"]]
+        steps: learning.StepsEstimate = r["steps_to_90"]
+        final = Estimate(float(c.iqm[-1]), float(c.low[-1]), float(c.high[-1]), OVER_RUNS)
+        family = family_of[r["task"]]
+        md.append(
+            f"| {family} | {r['algo']} | {r['n_seeds']} | {_pct(final, OVER_RUNS)} | "
+            f"{learning.format_steps(steps)} | {steps.n_reached}/{steps.n_runs} |"
+        )
+        e = steps.estimate
+        table.append(
+            {"family": family, "task": r["task"], "algo": r["algo"], "n_seeds": r["n_seeds"],
+             "budget": r["budget"], "validation_success": round(final.value, 6),
+             "validation_success_low": "" if math.isnan(final.low) else round(final.low, 6),
+             "validation_success_high": "" if math.isnan(final.high) else round(final.high, 6),
+             **{f"steps_to_90{k}": int(v) if steps.reached(v) else ""
+                for k, v in (("", e.value), ("_low", e.low), ("_high", e.high))},
+             "seeds_at_90": steps.n_reached, "steps_trained": r["trained"],
+             "seconds": "" if r["seconds"] is None else round(r["seconds"], 2)}
+        )  # fmt: skip
+    figures = []
+    for task, family in family_of.items():
+        fig = learning.sample_efficiency_figure(
+            curves, task, out / "figures" / suite_learning_figure(family)
+        )
+        if fig is not None:
+            figures.append(fig)
+            md += ["", f"![{fig.stem}](figures/{fig.name})"]
+    text = "\n".join(md) + "\n"
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(table[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(table)
+    write_atomic(out / SUITE_LEARNING_MD, text)
+    write_atomic(out / SUITE_LEARNING_CSV, buf.getvalue())
+    return text, figures
+
+
 def suite_agent_dir(task: str) -> str:
     """The folder under :data:`SUITE_MODELS` of the agents trained on a mixed task: the family
     of ``<Family>Family-mixed``, :data:`GENERALIST_DIR` for ``AllFamilies-mixed``.
@@ -776,6 +875,7 @@ def build_suite_results(
     root: Path = CERTIFIED_DIR,
     readme: Path | None = None,
     seed: int = 0,
+    learning_md: str = "",
 ) -> SuiteResults:
     """Build ``suites.md``, ``suites.csv`` and ``figures/suites_profile.png`` in ``out`` from the
     run folders of ``specs`` (only those) and the certification files.
@@ -783,6 +883,9 @@ def build_suite_results(
     :param readme: a README whose suites block (between :data:`SUITE_README_START` and
         :data:`SUITE_README_END`) is regenerated.
     :param seed: table seed of every bootstrap (same seed, same tables).
+    :param learning_md: the sample-efficiency section of :func:`build_suite_learning`, added to
+        ``suites.md`` and (without its figure links, with the figures' paths) to the README
+        block.
     """
     from auvbench.experiments.jobs import job_dir
     from auvbench.experiments.tables import load_cells, run_scores, summarise
@@ -813,6 +916,11 @@ def build_suite_results(
             + ".\n"
         )
     block = _readme_block(suite, stats, labels)
+    if learning_md:
+        md += "\n" + learning_md
+        kept = [ln for ln in learning_md.strip().splitlines() if not ln.startswith("![")]
+        block += "\n" + "\n".join(kept).strip().replace("### ", "#### ", 1) + "\n"
+        block += f"\nFigures: `results/figures/{suite_learning_figure('<family>')}`.\n"
     csv_text = _csv(suite, stats, scenes, labels)
     write_atomic(Path(out) / "suites.md", md)
     write_atomic(Path(out) / "suites.csv", csv_text)

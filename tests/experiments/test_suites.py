@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -385,6 +387,25 @@ def test_suite_algorithm_agents_export_and_get_test_rows_only(tmp_path: Path, mo
     res = build_suite_results(suite, runs, specs, tmp_path / "out", root)
     assert res.stats[(level.name, "ppo-1k")]["n_seeds"] == 2
     assert "| sac-1k |" in res.markdown and "sac-1k" in res.csv_text
+    # the learning side: one sample-efficiency figure for the family, and per algorithm its
+    # seeds and how many reached 90% validation success (read here from the agents' curves)
+    md, figures = suites.build_suite_learning(models, tmp_path / "out")
+    assert [f.name for f in figures] == ["sample_efficiency_GNRON-suite.png"]
+    assert figures[0].stat().st_size > 0
+    for algo, seeds in (("ppo", [0, 1]), ("sac", [0])):
+        curves = [json.loads((models / "GNRON" / "algorithms" / algo / f"seed{k}" /
+                              "validation_curve.json").read_text()) for k in seeds]  # fmt: skip
+        reached = sum(any(r["success_rate"] >= 0.9 for r in c) for c in curves)
+        row = next(ln for ln in md.splitlines() if ln.startswith(f"| GNRON | {algo} |"))
+        cols = [c.strip() for c in row.split("|")[1:-1]]
+        assert cols[2] == str(len(seeds)) and cols[5] == f"{reached}/{len(seeds)}"
+    rows = list(csv.DictReader((tmp_path / "out" / suites.SUITE_LEARNING_CSV).open()))
+    assert sorted((r["algo"], r["n_seeds"]) for r in rows) == [("ppo", "2"), ("sac", "1")]
+    res = build_suite_results(suite, runs, specs, tmp_path / "out", root, learning_md=md)
+    assert "| GNRON | sac | 1 |" in res.readme_block and "![" not in res.readme_block
+    assert "![sample_efficiency_GNRON-suite]" in res.markdown
+    assert suites.build_suite_learning(tmp_path / "none", tmp_path / "out") == ("", [])
+    assert not (tmp_path / "out" / suites.SUITE_LEARNING_MD).exists()
 
 
 def test_the_suite_algorithm_sweep_file_trains_what_the_export_accepts() -> None:
