@@ -44,7 +44,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
             "tables."
         ),
     )
-    p.add_argument("--task", required=True, help="task name: GNRON, UTrap, Clutter or Random")
+    p.add_argument(
+        "--task",
+        required=True,
+        help="task name: GNRON, UTrap, Clutter (the paper tasks) or Random, a suite family's "
+        "level (e.g. UTrapFamily-hard) or mixed task (GNRONFamily-mixed, AllFamilies-mixed)",
+    )
     p.add_argument("--algo", choices=ALGOS, default="ppo", help="learning algorithm (default ppo)")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="run seed (default 0)")
     p.add_argument(
