@@ -650,7 +650,7 @@ def build_suite_learning(models: Path, out: Path, seed: int = 0) -> tuple[str, l
     :return: ``(markdown, figures)``; ``("", [])`` without agents.
     """
     from auvbench.experiments import learning
-    from auvbench.experiments.stats import OVER_RUNS, Estimate
+    from auvbench.experiments.stats import OVER_RUNS
 
     out = Path(out)
     family_of: dict[str, str] = {}
@@ -685,27 +685,12 @@ def build_suite_learning(models: Path, out: Path, seed: int = 0) -> tuple[str, l
         "seeds at 90% |",
         "|---|---|---|---|---|---|",
     ]
-    table = []
-    for r in rows:
-        c = curves[r["task"], r["algo"]]
-        steps: learning.StepsEstimate = r["steps_to_90"]
-        final = Estimate(float(c.iqm[-1]), float(c.low[-1]), float(c.high[-1]), OVER_RUNS)
-        family = family_of[r["task"]]
+    table = _learning_rows(rows, curves, family_of)
+    for t in table:
         md.append(
-            f"| {family} | {r['algo']} | {r['n_seeds']} | {_pct(final, OVER_RUNS)} | "
-            f"{learning.format_steps(steps)} | {steps.n_reached}/{steps.n_runs} |"
+            f"| {t['family']} | {t['algo']} | {t['n_seeds']} | {_pct(t['final'], OVER_RUNS)} | "
+            f"{learning.format_steps(t['steps'])} | {t['seeds_at_90']}/{t['n_seeds']} |"
         )
-        e = steps.estimate
-        table.append(
-            {"family": family, "task": r["task"], "algo": r["algo"], "n_seeds": r["n_seeds"],
-             "budget": r["budget"], "validation_success": round(final.value, 6),
-             "validation_success_low": "" if math.isnan(final.low) else round(final.low, 6),
-             "validation_success_high": "" if math.isnan(final.high) else round(final.high, 6),
-             **{f"steps_to_90{k}": int(v) if steps.reached(v) else ""
-                for k, v in (("", e.value), ("_low", e.low), ("_high", e.high))},
-             "seeds_at_90": steps.n_reached, "steps_trained": r["trained"],
-             "seconds": "" if r["seconds"] is None else round(r["seconds"], 2)}
-        )  # fmt: skip
     figures = []
     for task, family in family_of.items():
         fig = learning.sample_efficiency_figure(
@@ -716,12 +701,41 @@ def build_suite_learning(models: Path, out: Path, seed: int = 0) -> tuple[str, l
             md += ["", f"![{fig.stem}](figures/{fig.name})"]
     text = "\n".join(md) + "\n"
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(table[0]), lineterminator="\n")
+    csv_rows = [{k: v for k, v in t.items() if k not in ("final", "steps")} for t in table]
+    writer = csv.DictWriter(buf, fieldnames=list(csv_rows[0]), lineterminator="\n")
     writer.writeheader()
-    writer.writerows(table)
+    writer.writerows(csv_rows)
     write_atomic(out / SUITE_LEARNING_MD, text)
     write_atomic(out / SUITE_LEARNING_CSV, buf.getvalue())
     return text, figures
+
+
+def _learning_rows(
+    rows: Sequence[dict[str, Any]], curves: dict[tuple[str, str], Any], family_of: dict[str, str]
+) -> list[dict[str, Any]]:
+    """One row per (family, algorithm) of :func:`build_suite_learning`: the CSV's columns, and
+    the validation success at the budget (``final``) and steps to 90% (``steps``) estimates."""
+    from auvbench.experiments.stats import OVER_RUNS, Estimate
+
+    table = []
+    for r in rows:
+        c = curves[r["task"], r["algo"]]
+        steps = r["steps_to_90"]
+        final = Estimate(float(c.iqm[-1]), float(c.low[-1]), float(c.high[-1]), OVER_RUNS)
+        e = steps.estimate
+        table.append(
+            {"family": family_of[r["task"]], "task": r["task"], "algo": r["algo"],
+             "n_seeds": r["n_seeds"], "budget": r["budget"],
+             "validation_success": round(final.value, 6),
+             "validation_success_low": "" if math.isnan(final.low) else round(final.low, 6),
+             "validation_success_high": "" if math.isnan(final.high) else round(final.high, 6),
+             **{f"steps_to_90{k}": int(v) if steps.reached(v) else ""
+                for k, v in (("", e.value), ("_low", e.low), ("_high", e.high))},
+             "seeds_at_90": steps.n_reached, "steps_trained": r["trained"],
+             "seconds": "" if r["seconds"] is None else round(r["seconds"], 2),
+             "final": final, "steps": steps}
+        )  # fmt: skip
+    return table
 
 
 def suite_agent_dir(task: str) -> str:
