@@ -644,7 +644,8 @@ def build_suite_learning(models: Path, out: Path, seed: int = 0) -> tuple[str, l
     with 95% bootstrap intervals over seeds
     (:func:`~auvbench.experiments.learning.sample_efficiency`,
     :func:`~auvbench.experiments.learning.steps_estimate`). Writes :data:`SUITE_LEARNING_MD`,
-    :data:`SUITE_LEARNING_CSV` and the figures in ``out``; with no agent, removes stale tables.
+    :data:`SUITE_LEARNING_CSV` and the figures in ``out``; removes the figure of a family with
+    no agents, and the tables when there is no agent at all (nothing stale is left).
 
     :param seed: table seed of every bootstrap (same seed, same tables).
     :return: ``(markdown, figures)``; ``("", [])`` without agents.
@@ -661,6 +662,8 @@ def build_suite_learning(models: Path, out: Path, seed: int = 0) -> tuple[str, l
                 run = learning.read_learning_run(path)
                 family_of[run.task] = family
                 runs.append(run)
+    for family in set(FAMILIES) - set(family_of.values()):  # no agents: no stale figure
+        (out / "figures" / suite_learning_figure(family)).unlink(missing_ok=True)
     if not runs:
         for name in (SUITE_LEARNING_MD, SUITE_LEARNING_CSV):
             (out / name).unlink(missing_ok=True)

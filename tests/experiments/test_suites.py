@@ -404,8 +404,13 @@ def test_suite_algorithm_agents_export_and_get_test_rows_only(tmp_path: Path, mo
     res = build_suite_results(suite, runs, specs, tmp_path / "out", root, learning_md=md)
     assert "| GNRON | sac | 1 |" in res.readme_block and "![" not in res.readme_block
     assert "![sample_efficiency_GNRON-suite]" in res.markdown
+    stale = tmp_path / "out" / "figures" / "sample_efficiency_UTrap-suite.png"
+    stale.write_bytes(b"an old figure")  # a family whose agents are gone
+    suites.build_suite_learning(models, tmp_path / "out")
+    assert not stale.exists() and figures[0].exists()
     assert suites.build_suite_learning(tmp_path / "none", tmp_path / "out") == ("", [])
     assert not (tmp_path / "out" / suites.SUITE_LEARNING_MD).exists()
+    assert not figures[0].exists()
 
 
 def test_the_suite_algorithm_sweep_file_trains_what_the_export_accepts() -> None:
