@@ -16,10 +16,12 @@
 #
 # Cost, from the paper-task sweep's throughput (sweeps/algorithms.yaml, README "Performance"):
 # about 40 + 1,070 + 420 + 270 CPU s per seed and family (PPO + RecurrentPPO + SAC + TD3), so
-# about 7.5 CPU-hours for the 60 runs, about 4 hours on this machine's 2 cores, plus the mixed
-# tasks' scene draws at every reset (not measured yet; a Clutter hard scene takes 0.17 s). Stop
-# and start it in chunks: a rerun reuses the finished runs and resumes an interrupted one from
-# its latest checkpoint.
+# about 7.5 CPU-hours for the 60 runs, plus the mixed tasks' scene draws at every reset (a
+# Clutter hard scene takes 0.17 s). Measured (the sweep's summary, <runs>/sweep.csv; two runs at
+# once on this 2-core machine, over three sessions): 551 run-minutes, about 4.6 hours of wall
+# time; a run took PPO 1-4 min, RecurrentPPO 12-35, SAC 7-17, TD3 5-9. Stop and start it in
+# chunks: a rerun reuses the finished runs and resumes an interrupted one from its latest
+# checkpoint.
 #
 # Afterwards, export the agents to models/suites/<family>/algorithms/<algo>/seed<k>/:
 #   python -c "from auvbench.experiments import suites, sweep; suites.export_suite_algorithm_agents(
