@@ -689,10 +689,10 @@ def build_suite_learning(models: Path, out: Path, seed: int = 0) -> tuple[str, l
         "|---|---|---|---|---|---|",
     ]
     table = _learning_rows(rows, curves, family_of)
-    for t in table:
+    for t, final, steps in table:
         md.append(
-            f"| {t['family']} | {t['algo']} | {t['n_seeds']} | {_pct(t['final'], OVER_RUNS)} | "
-            f"{learning.format_steps(t['steps'])} | {t['seeds_at_90']}/{t['n_seeds']} |"
+            f"| {t['family']} | {t['algo']} | {t['n_seeds']} | {_pct(final, OVER_RUNS)} | "
+            f"{learning.format_steps(steps)} | {t['seeds_at_90']}/{t['n_seeds']} |"
         )
     figures = []
     for task, family in family_of.items():
@@ -704,7 +704,7 @@ def build_suite_learning(models: Path, out: Path, seed: int = 0) -> tuple[str, l
             md += ["", f"![{fig.stem}](figures/{fig.name})"]
     text = "\n".join(md) + "\n"
     buf = io.StringIO()
-    csv_rows = [{k: v for k, v in t.items() if k not in ("final", "steps")} for t in table]
+    csv_rows = [t for t, _, _ in table]
     writer = csv.DictWriter(buf, fieldnames=list(csv_rows[0]), lineterminator="\n")
     writer.writeheader()
     writer.writerows(csv_rows)
@@ -715,9 +715,10 @@ def build_suite_learning(models: Path, out: Path, seed: int = 0) -> tuple[str, l
 
 def _learning_rows(
     rows: Sequence[dict[str, Any]], curves: dict[tuple[str, str], Any], family_of: dict[str, str]
-) -> list[dict[str, Any]]:
-    """One row per (family, algorithm) of :func:`build_suite_learning`: the CSV's columns, and
-    the validation success at the budget (``final``) and steps to 90% (``steps``) estimates."""
+) -> list[tuple[dict[str, Any], Any, Any]]:
+    """One row per (family, algorithm) of :func:`build_suite_learning`: ``(CSV columns,
+    validation success at the budget, steps to 90%)``, the last two as estimates
+    (:class:`~auvbench.experiments.stats.Estimate`, ``learning.StepsEstimate``)."""
     from auvbench.experiments.stats import OVER_RUNS, Estimate
 
     table = []
@@ -726,7 +727,7 @@ def _learning_rows(
         steps = r["steps_to_90"]
         final = Estimate(float(c.iqm[-1]), float(c.low[-1]), float(c.high[-1]), OVER_RUNS)
         e = steps.estimate
-        table.append(
+        table.append((
             {"family": family_of[r["task"]], "task": r["task"], "algo": r["algo"],
              "n_seeds": r["n_seeds"], "budget": r["budget"],
              "validation_success": round(final.value, 6),
@@ -735,9 +736,9 @@ def _learning_rows(
              **{f"steps_to_90{k}": int(v) if steps.reached(v) else ""
                 for k, v in (("", e.value), ("_low", e.low), ("_high", e.high))},
              "seeds_at_90": steps.n_reached, "steps_trained": r["trained"],
-             "seconds": "" if r["seconds"] is None else round(r["seconds"], 2),
-             "final": final, "steps": steps}
-        )  # fmt: skip
+             "seconds": "" if r["seconds"] is None else round(r["seconds"], 2)},
+            final, steps,
+        ))  # fmt: skip
     return table
 
 
