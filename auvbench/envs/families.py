@@ -80,6 +80,7 @@ import numpy as np
 
 from auvbench.envs._validate import check_fields
 from auvbench.envs.current_regimes import AREA_HIGH, AREA_LOW, CurrentRegime
+from auvbench.envs.exact import dot3, norm3
 from auvbench.envs.obstacles import (
     Cuboid,
     Obstacle,
@@ -270,14 +271,14 @@ def family_params(family: str, level: str) -> FamilyParams:
 
 
 def _unit(v: FloatArray) -> FloatArray:
-    return v / np.linalg.norm(v)
+    return v / norm3(v)
 
 
 def rotate_away(axis: FloatArray, angle: float, rng: np.random.Generator) -> FloatArray:
     """A unit vector at ``angle`` (rad) from the unit vector ``axis``, about a random
     perpendicular direction."""
     helper = rng.normal(size=3)
-    perp = _unit(helper - (helper @ axis) * axis)
+    perp = _unit(helper - dot3(helper, axis) * axis)
     return math.cos(angle) * axis + math.sin(angle) * perp
 
 
@@ -312,7 +313,7 @@ def draw_route(
                 a[2], b[2] = b[2], a[2]
         d = b - a
         elevation = math.degrees(math.atan2(abs(d[2]), math.hypot(d[0], d[1])))
-        if np.linalg.norm(d) >= min_distance and (not steep or 40.0 <= elevation <= 55.0):
+        if norm3(d) >= min_distance and (not steep or 40.0 <= elevation <= 55.0):
             return a, b
     raise RuntimeError(f"no route {min_distance} m long (steep={steep}) in {MAX_DRAWS} draws")
 
@@ -370,7 +371,7 @@ def build_primitive(
 
 def _sphere_gap(center: FloatArray, radius: float, other: Obstacle) -> float:
     """Gap between the sphere (``center``, ``radius``) and ``other``'s bounding sphere, m."""
-    dist = float(np.linalg.norm(center - np.asarray(other.centroid)))
+    dist = norm3(center - np.asarray(other.centroid))
     return dist - radius - other.bounding_radius
 
 
@@ -382,9 +383,10 @@ def _sphere_inside(center: FloatArray, radius: float, low: FloatArray, high: Flo
 def _box_gap(center: FloatArray, radius: float, cup: UShape) -> float:
     """Gap between the sphere (``center``, ``radius``) and the cup's outer box (a lower bound
     of its distance from the cup's walls; negative when the centre is in the box), m."""
-    local = (np.asarray(center) - np.asarray(cup.center)) @ cup.frame
+    offset = np.asarray(center) - np.asarray(cup.center)
+    local = np.array([dot3(offset, cup.frame[:, k]) for k in range(3)])
     outside = np.maximum(np.abs(local) - cup.outer_half_extents, 0.0)
-    return float(np.linalg.norm(outside)) - radius
+    return norm3(outside) - radius
 
 
 def bounding_gap(a: Obstacle, b: Obstacle) -> float:
@@ -517,7 +519,7 @@ def _clutter(p: ClutterParams, rng: np.random.Generator, room: tuple) -> tuple:
         start, goal = draw_route(rng, p.min_distance)
         line = goal - start
         axis = _unit(line)
-        n = p.count(float(rng.uniform(*p.density)), float(np.linalg.norm(line)))
+        n = p.count(float(rng.uniform(*p.density)), norm3(line))
         u = _unit(np.cross(axis, rotate_away(axis, math.pi / 2, rng)))
         v = np.cross(axis, u)
         blocking = min(n, int(rng.integers(p.on_route[0], p.on_route[1] + 1)))
@@ -572,21 +574,25 @@ def generate_scene(
     current: CurrentRegime,
     scene_seed: int,
     domain: tuple[tuple[float, float, float], tuple[float, float, float]],
+    rng: np.random.Generator | None = None,
 ) -> Scene:
     """The scene of ``scene_seed`` in ``family`` at ``level`` under the current regime.
 
     The geometry is drawn first, from ``np.random.default_rng(scene_seed)``, then the initial
     attitude and the current's phase: the same seed gives the same geometry in every regime.
+    Every value derived from the draws is computed without the BLAS
+    (:mod:`auvbench.envs.exact`), so a seed gives the same scene on every CPU.
 
     :param family: one of :data:`FAMILIES`.
     :param level: one of :data:`LEVELS` or :data:`OOD_LEVEL`.
     :param current: the current regime.
     :param scene_seed: seed of the scene (>= 0).
     :param domain: the task's domain box (obstacles stay inside it).
+    :param rng: draw from this generator instead of the seed's (the tests perturb the draws).
     :return: a validated scene.
     """
     params = family_params(family, level)
-    rng = np.random.default_rng(int(scene_seed))
+    rng = np.random.default_rng(int(scene_seed)) if rng is None else rng
     room = (np.asarray(domain[0], dtype=float), np.asarray(domain[1], dtype=float))
     start, goal, obstacles = _GENERATORS[family](params, rng, room)
     theta0, psi0 = draw_attitude(rng, start, goal)

@@ -34,6 +34,7 @@ import numpy as np
 
 from auvbench.envs import geometry
 from auvbench.envs._validate import check_fields
+from auvbench.envs.exact import matmul3, norm3
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -123,8 +124,9 @@ def check_slots(packed: PackedObstacles, n: int) -> None:
 
 def half_diagonal(half_extents: Any) -> float:
     """Distance from a box's centre to its corners, m: the bounding radius of a cuboid (and of a
-    cup's outer box) with these half extents."""
-    return float(np.linalg.norm(half_extents))
+    cup's outer box) with these half extents (:func:`~auvbench.envs.exact.norm3`: the same bits
+    on every CPU, as the scene generators need)."""
+    return norm3(half_extents)
 
 
 def euler_to_rotation(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> np.ndarray:
@@ -138,10 +140,11 @@ def euler_to_rotation(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -
     cy, sy = math.cos(yaw), math.sin(yaw)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cr, sr = math.cos(roll), math.sin(roll)
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    return rz @ ry @ rx
+    rz = [[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]]
+    ry = [[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]]
+    rx = [[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]]
+    # products in Python floats, not numpy's BLAS-backed ``@``: the same bits on every CPU
+    return np.array(matmul3(matmul3(rz, ry), rx))
 
 
 # --------------------------------------------------------------------------------------------
@@ -344,7 +347,7 @@ class UShape(_ObstacleQueries):
         check_fields(self)
         object.__setattr__(self, "center", _vec3("UShape", "center", self.center))
         opening = np.asarray(_vec3("UShape", "opening", self.opening))
-        norm = float(np.linalg.norm(opening))
+        norm = norm3(opening)  # not the BLAS: the same bits on every CPU (auvbench.envs.exact)
         if not norm > 0.0:
             raise ValueError(f"UShape.opening must be non-zero, got {tuple(opening.tolist())}")
         opening = opening / norm

@@ -36,6 +36,7 @@ import numpy as np
 
 from auvbench.envs.current import MeanderingJet
 from auvbench.envs.current_regimes import AREA_HIGH, AREA_LOW, REGIMES, CurrentRegime, regime
+from auvbench.envs.exact import quantize
 from auvbench.envs.families import (
     FAMILIES,
     LEVELS,
@@ -65,7 +66,9 @@ DOMAIN_HIGH: tuple[float, float, float] = tuple(v + DOMAIN_MARGIN for v in AREA_
 
 def _canonical(value: Any) -> Any:
     """Plain JSON data of a scene's parts: dataclasses as ``{"type": ..., fields}``, tuples as
-    lists, floats as floats (JSON writes the shortest repr, which round-trips exactly)."""
+    lists, floats on the hash grid (:func:`~auvbench.envs.exact.quantize`: integer counts of
+    :data:`~auvbench.envs.exact.HASH_QUANTUM`), so that the last bits a host's libm or BLAS
+    rounds its own way do not change the hash."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         out = {"type": type(value).__name__}
         for f in dataclasses.fields(value):
@@ -75,17 +78,19 @@ def _canonical(value: Any) -> Any:
         return [_canonical(v) for v in value]
     if isinstance(value, bool | int | str) or value is None:
         return value
-    return float(value)
+    return quantize(value)
 
 
 def scene_json(scene: Scene) -> str:
     """The canonical JSON of a scene (sorted keys, no spaces): start, goal, theta0, psi0,
-    obstacles (type and fields) and current (type, parameters and phase)."""
+    obstacles (type and fields) and current (type, parameters and phase), every float as its
+    count of :data:`~auvbench.envs.exact.HASH_QUANTUM` (1e-7 m or rad)."""
     return json.dumps(_canonical(scene), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 def scene_hash(scene: Scene) -> str:
-    """SHA-256 (hex) of :func:`scene_json`: equal scenes, and only they, share it."""
+    """SHA-256 (hex) of :func:`scene_json`: scenes equal on the hash grid, and only they, share
+    it (the same on every CPU: :mod:`auvbench.envs.exact`)."""
     return hashlib.sha256(scene_json(scene).encode()).hexdigest()
 
 
