@@ -441,12 +441,50 @@ def outdated_certification(
     return out
 
 
-def certification_jobs(suite: Suite, root: Path) -> list[Job]:
-    """One runner job per scene set of ``suite`` whose certification is incomplete or stale
-    (a scene hash that the generator no longer gives)."""
+def hash_mismatch(path: Path, row: dict[str, Any], present: str) -> SuiteError:
+    """The one-line error for a certified scene whose generator now gives another hash: it names
+    the scene set, the split and seed, both hashes and what to do."""
+    where = f"{row['family']}/{row['level']}/{row['regime']}"
+    return SuiteError(
+        f"{path}: {where} {row['split']} scene {row['scene_seed']} hashes {present} here but "
+        f"{row['scene_hash']} in the certification (another generator, or a host that draws "
+        "another scene); certify again: auvbench suites certify --recertify"
+    )
+
+
+def check_certified_hashes(
+    root: Path, scene_set: tuple[str, str, str], splits: dict[str, Sequence[int]]
+) -> None:
+    """Raise :func:`hash_mismatch` for the first certified scene of ``splits`` whose present
+    hash is not the certified one (scenes without a row are not checked).
+
+    :raises SuiteError: a certified scene hashes otherwise here.
+    """
+    path = cert_path(root, *scene_set)
+    rows = read_certification(path)
+    for split, seeds in splits.items():
+        for seed in seeds:
+            row = rows.get((split, int(seed)))
+            if row is None:
+                continue
+            present = scene_hash(scene_of(*scene_set, split, int(seed)))
+            if row["scene_hash"] != present:
+                raise hash_mismatch(path, row, present)
+
+
+def certification_jobs(suite: Suite, root: Path, recertify: bool = False) -> list[Job]:
+    """One runner job per scene set of ``suite`` whose certification is incomplete (scenes
+    without a row) or, with ``recertify``, stale (a scene hash that the generator no longer
+    gives).
+
+    :raises SuiteError: without ``recertify``, a certified scene that hashes otherwise here
+        (:func:`hash_mismatch`): a certification is never silently redone.
+    """
     jobs = []
     for family, level, regime in suite.scene_sets():
         splits = suite.certified_splits(family, level, regime)
+        if not recertify:
+            check_certified_hashes(root, (family, level, regime), splits)
         if not outdated_certification(root, (family, level, regime), splits):
             continue
         args = (family, level, regime, {k: list(v) for k, v in splits.items()}, str(root))
@@ -486,7 +524,9 @@ class CellScenes:
 def cell_scenes(suite: Suite, cell: SuiteCell, root: Path) -> CellScenes:
     """The certified test scenes of ``cell``.
 
-    :raises SuiteError: a scene of the suite is not certified yet (run :func:`certify`).
+    :raises SuiteError: a scene of the suite is not certified yet (run :func:`certify`), or a
+        certified scene hashes otherwise here (:func:`hash_mismatch`): it is never played
+        against another scene's reference time.
     """
     splits = {"test": suite.certified_splits(cell.family, cell.level)["test"]}
     missing = missing_certification(root, cell.scene_set, splits)
@@ -495,10 +535,14 @@ def cell_scenes(suite: Suite, cell: SuiteCell, root: Path) -> CellScenes:
             f"{cert_path(root, *cell.scene_set)}: {len(missing)} test scenes of {cell.name} not "
             "certified yet; run `auvbench suites certify`"
         )
-    rows = read_certification(cert_path(root, *cell.scene_set))
+    path = cert_path(root, *cell.scene_set)
+    rows = read_certification(path)
     out = CellScenes([], [])
     for seed in splits["test"]:
         row = rows[("test", int(seed))]
+        present = scene_hash(scene_of(*cell.scene_set, "test", int(seed)))
+        if row["scene_hash"] != present:
+            raise hash_mismatch(path, row, present)
         (out.seeds if row["solved"] else out.dropped).append(int(seed))
         out.reference_time[int(seed)] = row["reference_time"]
         out.straight_time[int(seed)] = row["straight_time"]
@@ -547,10 +591,18 @@ def play_cell(
 
     env = dict(spec["env"])
     split = env.pop("split")
-    env.pop(SCENES_KEY, None)
+    pinned = env.pop(SCENES_KEY, None)
     cell = SuiteCell(**env)
     seeds = [int(s) for s in spec["episodes"]]
     scenes = [scene_of(*cell.scene_set, split, s) for s in seeds]
+    hashes = {s: scene_hash(sc) for s, sc in zip(seeds, scenes, strict=True)}
+    present = CellScenes(seeds, [], scene_hash=hashes).digest()
+    if pinned is not None and pinned != present:
+        raise SuiteError(
+            f"{cell.name} {split}: the scenes hash to {present} here but the job pins {pinned} "
+            "(another generator, or a host that draws other scenes); certify again: auvbench "
+            "suites certify --recertify"
+        )
     return evaluate(planner, cell.task(split), seeds, paths=paths, records=records, scenes=scenes)
 
 

@@ -442,3 +442,49 @@ def test_train_digest_follows_the_generator(monkeypatch) -> None:
     monkeypatch.setitem(families.PARAMS["GNRON"], "easy",
                         dataclasses.replace(easy, clearance=(0.2, 0.4)))  # fmt: skip
     assert suites.train_digest(cell, [0, 1]) != before
+
+
+def _tampered(tmp_path: Path, seed: int = 1000003) -> tuple[Path, str, str]:
+    """A copy of the committed certification whose GNRON easy paper-jet file holds another
+    hash for test scene ``seed``: (folder, the committed hash, the planted one)."""
+    import shutil
+
+    root = tmp_path / "certified"
+    shutil.copytree(CERTIFIED_DIR, root)
+    path = suites.cert_path(root, "GNRON", "easy", "paper-jet")
+    rows = read_certification(path)
+    good = rows[("test", seed)]["scene_hash"]
+    planted = "0" * 64
+    rows[("test", seed)]["scene_hash"] = planted
+    suites.write_certification(path, rows.values())
+    return root, good, planted
+
+
+def test_a_scene_that_hashes_otherwise_stops_the_suite_naming_it(tmp_path: Path, capsys) -> None:
+    """A certified scene whose present hash is not the certified one is never played against
+    that row's reference time: the suite's specs, the certification and the CLI stop with one
+    line naming the scene set, the seed, both hashes and what to do; ``--recertify`` redoes it."""
+    from auvbench.experiments.cli import main
+
+    root, good, planted = _tampered(tmp_path)
+    cell = SuiteCell("GNRON", "easy", "paper-jet")
+    suite = suites.Suite("one", (cell,), validation_scenes=0)
+    for call in (
+        lambda: cell_scenes(suite, cell, root),
+        lambda: suites.certification_jobs(suite, root),
+    ):
+        with pytest.raises(suites.SuiteError) as err:
+            call()
+        text = str(err.value)
+        assert "\n" not in text and "GNRON/easy/paper-jet test scene 1000003" in text
+        assert good in text and planted in text and "--recertify" in text
+    jobs = suites.certification_jobs(suite, root, recertify=True)
+    assert [Path(j.key).name for j in jobs] == ["GNRON__easy__paper-jet.csv"]
+    code = main(["suites", "certify", "--certified", str(root), "--jobs", "1"])
+    err_lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err_lines) == 1 and "test scene 1000003" in err_lines[0]
+    # a job whose pinned scenes hash otherwise (built on another host) refuses to play
+    spec = {"env": {**cell.to_dict(), "split": "test", suites.SCENES_KEY: "f" * 64},
+            "episodes": [1000000]}  # fmt: skip
+    with pytest.raises(suites.SuiteError, match="pins f{64}"):
+        suites.play_cell(spec, None, None, {})

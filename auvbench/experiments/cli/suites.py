@@ -20,6 +20,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "certified test scenes and write suites.md / suites.csv / figures/suites_profile.png",
     )
     p.add_argument("--quick", action="store_true", help="the quick suite (3 scenes per cell)")
+    p.add_argument(
+        "--recertify",
+        action="store_true",
+        help="certify: also run again the scenes whose hash is not the certified one (without "
+        "it, such a scene stops the command, naming it)",
+    )
     p.add_argument("--certified", default="suites/certified", help="certification folder")
     p.add_argument("--models", default="models/suites", help="suite agents")
     p.add_argument("--runs", default="runs/suites", help="runs folder of the evaluation")
@@ -39,7 +45,7 @@ def run(args: argparse.Namespace) -> None:
     root = check_output_dir(args.certified, "--certified")
     jobs = args.jobs or available_cores()
     if args.action == "certify":
-        todo = suites.certification_jobs(suite, root)
+        todo = suites.certification_jobs(suite, root, recertify=args.recertify)
         run_graph(todo, args.backend, jobs, args.ray_address, True, label="certify")
         print(f"suites certify: {len(todo)} scene sets certified now -> {root}")
         return
