@@ -9,6 +9,8 @@ and its provenance, the same keys for every kind of run (:data:`RECORD_KEYS`, bu
     command_line    the same, as one shell-quoted string
     git_commit      the commit of the code that runs (:func:`git_commit`)
     versions        Python and the packages that compute the result (:func:`versions`)
+    host            the CPU, numpy's SIMD dispatch and the BLAS kernels (:func:`host`): what
+                    can make two hosts' last bits differ
     started         local time the run started, ISO 8601
     finished_at     local time it finished (absent until then)
     seconds         wall-clock seconds of the work (summed over the sessions of a resumed run)
@@ -58,12 +60,13 @@ RECORD_KEYS = (
     "command_line",
     "git_commit",
     "versions",
+    "host",
     "started",
     "finished_at",
     "seconds",
 )
 #: Distributions whose versions a record holds (besides Python and auvbench).
-VERSIONED = ("numpy", "torch", "stable_baselines3", "gymnasium")
+VERSIONED = ("numpy", "numba", "torch", "stable_baselines3", "sb3_contrib", "gymnasium")
 #: A temporary folder beside ``<name>``: ``.tmp-<name>-<32 hex digits>``.
 _TEMP_FOLDER = re.compile(r"\.tmp-(.+)-[0-9a-f]{32}")
 
@@ -120,6 +123,50 @@ def versions() -> dict[str, str | None]:
     return found
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo`` on Linux, else ``platform.processor()``)."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                if key.strip() in ("model name", "Model", "Hardware"):
+                    return value.strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+@functools.lru_cache(maxsize=1)
+def host() -> dict[str, Any]:
+    """What can make this host's floating-point last bits differ from another's: the CPU
+    (model, architecture), the SIMD features numpy sees, and numpy's BLAS with the kernels it
+    chose for this CPU (``threadpoolctl``: e.g. OpenBLAS ``SkylakeX`` or ``Haswell``, the
+    source of the scene hashes' former host dependence), plus numba's version (its code is
+    compiled for the host CPU)."""
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    blas: dict[str, Any] | None = None
+    try:  # numpy's own BLAS (other packages' copies load or not, by what was imported)
+        import threadpoolctl
+
+        for lib in threadpoolctl.threadpool_info():
+            if lib.get("user_api") == "blas" and "numpy" in str(lib.get("filepath")):
+                blas = {k: lib.get(k) for k in ("internal_api", "version", "architecture")}
+    except Exception:  # noqa: BLE001 - provenance is best effort, never a failure
+        blas = None
+    try:
+        numba_version: str | None = importlib.metadata.version("numba")
+    except importlib.metadata.PackageNotFoundError:
+        numba_version = None
+    return {
+        "cpu": cpu_model(),
+        "machine": platform.machine(),
+        "numpy_simd": sorted(k for k, on in __cpu_features__.items() if on),
+        "blas": blas,
+        "numba": numba_version,
+    }
+
+
 def now() -> str:
     """The local time, ISO 8601 with the UTC offset (how records stamp times)."""
     return time.strftime("%Y-%m-%dT%H:%M:%S%z")
@@ -127,7 +174,7 @@ def now() -> str:
 
 def start_record(command: Sequence[str] | None = None, **content: Any) -> dict[str, Any]:
     """A new record: ``content`` (the run's resolved config and its own keys) and the provenance
-    (command, git commit, versions, start time).
+    (command, git commit, versions, host, start time).
 
     :param command: the command line to record (default ``sys.argv``).
     :param content: the run's own keys, e.g. ``spec=...`` or ``task=..., config=...``.
@@ -139,6 +186,7 @@ def start_record(command: Sequence[str] | None = None, **content: Any) -> dict[s
         "command_line": shlex.join(command),
         "git_commit": git_commit(),
         "versions": versions(),
+        "host": host(),
         "started": now(),
     }
 

@@ -108,7 +108,7 @@ from auvbench.agents.venvs import (
     vec_normalize,
 )
 from auvbench.envs.tasks import EVAL_SEEDS, VALIDATION_SEEDS, Task
-from auvbench.records import atomic_folder, finish_record, git_commit, versions
+from auvbench.records import atomic_folder, finish_record, git_commit, host, versions
 
 
 def make_model(
@@ -557,4 +557,5 @@ class Trainer:
             "env_overrides": self.cfg.env,
             "git_commit": git_commit(),
             "versions": versions(),
+            "host": host(),
         }

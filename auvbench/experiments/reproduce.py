@@ -41,7 +41,15 @@ from auvbench.experiments.jobs import (
     job_spec,
 )
 from auvbench.experiments.tables import build_tables, load_cells
-from auvbench.records import EVALUATION, atomic_file, git_commit, write_atomic, write_json_atomic
+from auvbench.records import (
+    EVALUATION,
+    atomic_file,
+    git_commit,
+    host,
+    versions,
+    write_atomic,
+    write_json_atomic,
+)
 from auvbench.runner import Job, run_graph
 
 PAPER_TASKS = ("GNRON", "UTrap", "Clutter")
@@ -526,6 +534,8 @@ def build_record(
         "invocation_seconds": round(summary["seconds"], 1),
         "worker_processes": cfg.jobs,
         "git_commit": git_commit(),
+        "versions": versions(),
+        "host": host(),
     }
 
 

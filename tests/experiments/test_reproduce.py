@@ -1,5 +1,6 @@
 """reproduce: interrupt-and-resume, backend equivalence and CLI errors (real subprocesses)."""
 
+import json
 import os
 import signal
 import subprocess
@@ -70,6 +71,11 @@ def test_interrupted_reproduce_resumes_without_redoing_or_losing_anything(tmp_pa
     assert res.returncode == 0, res.stderr
     assert _tables(out) == _tables(out2)
     assert (out / "figures" / "trajectories_GNRON.png").is_file()
+    # the build record names the host (what can move last bits between machines)
+    from auvbench.records import host, versions
+
+    build = json.loads((out / "build.json").read_text())
+    assert build["host"] == json.loads(json.dumps(host())) and build["versions"] == versions()
 
 
 def test_ray_backend_gives_the_same_tables(tmp_path: Path) -> None:
