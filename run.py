@@ -42,7 +42,7 @@ def setup() -> None:
         return
     pip = [PY, "-m", "pip", "install", "--disable-pip-version-check", "-q"]
     _run(*pip, TORCH)
-    _run(*pip, "-e", f"{ROOT}[test,ray,rliable,video,contrib]")
+    _run(*pip, "-e", f"{ROOT}[test,ray,rliable,video]")
     stamp.write_text(digest)
 
 

@@ -81,8 +81,8 @@ def _load(path: str) -> Any:
         return getattr(importlib.import_module(module), attr)
     except ImportError as exc:
         raise ConfigError(
-            f"algo: {path} needs {module.split('.')[0]} ({exc}); "
-            "pip install 'auvbench[contrib]' for RecurrentPPO"
+            f"algo: {path} needs {module.split('.')[0]} ({exc}), a dependency of auvbench: "
+            "pip install -e . (or pip install sb3-contrib)"
         ) from None
 
 
