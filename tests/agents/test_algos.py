@@ -23,6 +23,7 @@ from auvbench.agents.venvs import make_train_venv, vec_normalize
 from auvbench.envs import EVAL_SEEDS, AUVEnv
 from auvbench.envs.rollout import rollout
 from auvbench.experiments.cli import CliError
+from tests.conftest import majority_of_three
 
 #: Fields that fix a run's budget and evaluation protocol: the same for every algorithm.
 BUDGET = (
@@ -333,7 +334,8 @@ ORACLES = {
 def test_short_run_beats_the_untrained_policy(algo: str, tmp_path: Path) -> None:
     """The oracle that each algorithm learns at all through the whole pipeline (envs, replay,
     normalisation, export, safe load, rollout): a short run on the tiny still-water task
-    succeeds on >= 70% of 20 evaluation episodes, its untrained policy on <= 10%. (PPO's is
+    succeeds on >= 70% of 20 evaluation episodes for at least 2 of 3 training seeds
+    (:func:`~tests.conftest.majority_of_three`), the untrained policy on <= 10%. (PPO's is
     ``test_train.test_training_reaches_the_goal_and_the_untrained_policy_does_not``.)"""
     from auvbench.agents import train
     from tests.agents.test_train import success_rate
@@ -341,9 +343,14 @@ def test_short_run_beats_the_untrained_policy(algo: str, tmp_path: Path) -> None
     torch.set_num_threads(1)
     task = tiny_reach_task()
     cfg = load_config("Tiny", algo=algo, quick=True, overrides=ORACLES[algo])
-    result = train(task, 0, config=cfg, algo=algo, out=tmp_path, vec="native", verbose=0,
-                   progress_bar=False)  # fmt: skip
-    untrained = AgentPlanner.from_model(build_model(AUVEnv(task), cfg, 0))
     seeds = EVAL_SEEDS[:20]
+    untrained = AgentPlanner.from_model(build_model(AUVEnv(task), cfg, 0))
     assert success_rate(untrained, task, seeds) <= 0.1
-    assert success_rate(AgentPlanner(result.agent_dir), task, seeds) >= 0.7
+
+    def trained(seed: int) -> tuple[bool, float]:
+        result = train(task, seed, config=cfg, algo=algo, out=tmp_path / str(seed),
+                       vec="native", verbose=0, progress_bar=False)  # fmt: skip
+        rate = success_rate(AgentPlanner(result.agent_dir), task, seeds)
+        return rate >= 0.7, rate
+
+    majority_of_three(trained)

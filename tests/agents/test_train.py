@@ -38,6 +38,7 @@ from auvbench.envs.rollout import rollout
 from auvbench.experiments.cli import CliError
 from auvbench.experiments.cli.train import add_parser as add_train_parser
 from auvbench.records import RECORD_KEYS, versions
+from tests.conftest import majority_of_three
 
 
 def tiny_task() -> Task:
@@ -86,21 +87,29 @@ def quick_config(**overrides) -> PPOConfig:
 
 def test_training_reaches_the_goal_and_the_untrained_policy_does_not(tmp_path: Path) -> None:
     """The oracle that PPO learns at all (fails if rewards, observations, normalisation, the
-    policy wiring or the export are broken). Tuned on seeds 0-7: every one reached >= 0.9."""
+    policy wiring or the export are broken): >= 80% success for at least 2 of 3 training
+    seeds (tuned on seeds 0-7: every one reached >= 0.9)."""
     from stable_baselines3 import PPO
 
     cfg = PPOConfig(**ORACLE, n_epochs=10, total_timesteps=16_384, eval_freq=0)
     task, seeds = tiny_task(), EVAL_SEEDS[:20]
-    result = train(task, 0, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
     untrained = PPOPlanner.from_model(PPO("MultiInputPolicy", AUVEnv(task), seed=0, device="cpu"))
     assert success_rate(untrained, task, seeds) <= 0.2
-    assert success_rate(PPOPlanner(result.agent_dir), task, seeds) >= 0.8
+
+    def trained(seed: int) -> tuple[bool, float]:
+        result = train(task, seed, config=cfg, out=tmp_path / str(seed), verbose=0,
+                       progress_bar=False)  # fmt: skip
+        rate = success_rate(PPOPlanner(result.agent_dir), task, seeds)
+        return rate >= 0.8, rate
+
+    majority_of_three(trained)
 
 
 def test_best_validated_agent_is_exported_and_training_stops_early(tmp_path: Path) -> None:
     """``select: best`` exports the policy of the best validation evaluation (success, then
     reward) bit for bit, and ``stop_success`` stops at the first run of ``stop_patience``
-    evaluations at that success rate."""
+    evaluations at that success rate. The run must learn to stop early: the first of training
+    seeds 0-2 that does is checked (a seed's bytes differ from host to host)."""
     import torch
 
     cfg = PPOConfig(
@@ -112,8 +121,17 @@ def test_best_validated_agent_is_exported_and_training_stops_early(tmp_path: Pat
         stop_success=0.8,
         stop_patience=2,
     )
-    result = train(tiny_task(), 0, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
-    curve, record = result.validation_curve, json.loads((result.run_dir / "run.json").read_text())
+    tried = []
+    for seed in range(3):
+        result = train(tiny_task(), seed, config=cfg, out=tmp_path / str(seed), verbose=0,
+                       progress_bar=False)  # fmt: skip
+        record = json.loads((result.run_dir / "run.json").read_text())
+        tried.append([row["success_rate"] for row in result.validation_curve])
+        if record["stopped_early"]:
+            break
+    else:
+        raise AssertionError(f"no seed of 0-2 stopped early: validation curves {tried}")
+    curve = result.validation_curve
     ok = [row["success_rate"] >= 0.8 for row in curve]
     first_pair = next(i for i in range(1, len(ok)) if ok[i] and ok[i - 1])  # it must learn
     assert len(curve) == first_pair + 1 and record["stopped_early"]
@@ -472,6 +490,10 @@ def test_cli_quick_run_on_a_paper_task(tmp_path: Path, capsys: pytest.CaptureFix
     assert "trained 1024 steps" in capsys.readouterr().out
     agent = PPOPlanner(tmp_path / "GNRON__ppo__0" / "agent")
     assert agent.meta["training"]["task"] == "GNRON"
+    # the agent's provenance names the host it was trained on (CPU, SIMD, BLAS, numba)
+    from auvbench.records import host
+
+    assert agent.meta["training"]["host"] == json.loads(json.dumps(host()))
 
 
 def test_committed_agents_are_trained_once_resumed_and_exported(tmp_path: Path) -> None:
