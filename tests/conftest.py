@@ -9,27 +9,22 @@ from __future__ import annotations
 
 import os
 
+import pytest
+
 if os.environ.get("PYTEST_XDIST_WORKER"):
     import torch
 
     torch.set_num_threads(1)
 
 
-def majority_of_three(check) -> list:  # noqa: ANN001
-    """A learning oracle with margin over training seeds: ``check(seed)`` (a training run of
-    that seed, judged) returns ``(passed, what)``; seeds 0, 1 and 2 are tried in turn until two
-    pass (the oracle holds) or two fail (it fails, showing every seed's ``what``). One seed's
-    bytes differ from host to host (torch's and the BLAS's kernels), so no single seed decides.
 
-    :return: the ``(seed, passed, what)`` of the seeds tried.
-    """
-    tried = []
-    for seed in range(3):
-        passed, what = check(seed)
-        tried.append((seed, bool(passed), what))
-        wins = sum(p for _, p, _ in tried)
-        if wins >= 2:
-            return tried
-        if len(tried) - wins >= 2:
-            break
-    raise AssertionError(f"fewer than 2 of 3 training seeds passed: {tried}")
+@pytest.fixture(params=["default", "numpy"])
+def backend(request: pytest.FixtureRequest):  # noqa: ANN201
+    """The default backend (numba), and the numpy reference (the same kernels, interpreted)."""
+    from auvbench.envs import _backend
+
+    if request.param == "default":
+        yield request.param
+    else:
+        with _backend.use_backend("numpy"):
+            yield request.param

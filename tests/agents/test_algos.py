@@ -23,7 +23,7 @@ from auvbench.agents.venvs import make_train_venv, vec_normalize
 from auvbench.envs import EVAL_SEEDS, AUVEnv
 from auvbench.envs.rollout import rollout
 from auvbench.experiments.cli import CliError
-from tests.conftest import majority_of_three
+from tests.helpers import majority_of_three, success_rate, tiny_task
 
 #: Fields that fix a run's budget and evaluation protocol: the same for every algorithm.
 BUDGET = (
@@ -296,8 +296,6 @@ def tiny_reach_task():
     """The tiny still-water task of ``test_train`` with the goal 4 m ahead, 8 s, and the start
     heading within +-90 deg: flying straight on (an untrained policy) misses the goal at most
     headings; turning towards it wins."""
-    from tests.agents.test_train import tiny_task
-
     return dataclasses.replace(
         tiny_task(), goal=(4.0, 0.0, 0.0), time_limit=8.0, attitude_jitter=math.pi / 2
     )
@@ -338,7 +336,6 @@ def test_short_run_beats_the_untrained_policy(algo: str, tmp_path: Path) -> None
     (:func:`~tests.conftest.majority_of_three`), the untrained policy on <= 10%. (PPO's is
     ``test_train.test_training_reaches_the_goal_and_the_untrained_policy_does_not``.)"""
     from auvbench.agents import train
-    from tests.agents.test_train import success_rate
 
     torch.set_num_threads(1)
     task = tiny_reach_task()

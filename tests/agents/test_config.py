@@ -30,7 +30,6 @@ def _yaml(tmp_path: Path, text: str) -> Path:
 @pytest.mark.parametrize("quick", [False, True])
 def test_packaged_file_resolves_for_every_task(task: str, quick: bool) -> None:
     cfg = load_config(task, quick=quick)
-    assert isinstance(cfg, PPOConfig)
     # The rollout buffer must hold at least one minibatch, also in the quick budget.
     assert cfg.batch_size <= cfg.n_steps * cfg.n_envs
     if quick:

@@ -42,7 +42,7 @@ from auvbench.agents.safe_io import (
     write_manifest,
 )
 from auvbench.experiments.cli import main as cli_main
-from tests.agents.test_train import quick_config, tiny_task
+from tests.helpers import quick_config, tiny_task
 
 trainer_mod = importlib.import_module("auvbench.agents.trainer")
 checkpoint_mod = importlib.import_module("auvbench.agents.checkpoint")

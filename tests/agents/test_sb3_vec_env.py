@@ -15,19 +15,8 @@ import pytest
 import auvbench  # noqa: F401
 from auvbench.agents import sb3_vec_env
 from auvbench.agents.sb3_vec_env import AUVSB3VecEnv
-from auvbench.envs import _backend
 from auvbench.envs.auv_env import AUVEnv
-from tests.envs.test_vector_env import NOISY, SHORT, _actions, _assert_info_matches, _points, _same
-
-
-@pytest.fixture(params=["default", "numpy"])
-def backend(request: pytest.FixtureRequest):
-    """The default backend (numba when installed), and the numpy reference."""
-    if request.param == "default":
-        yield request.param
-    else:
-        with _backend.use_backend("numpy"):
-            yield request.param
+from tests.helpers import NOISY, SHORT, assert_info_matches, random_actions, same, sonar_points
 
 
 def _dummy(task: str, n: int, seed: int, **kw: Any):
@@ -43,26 +32,26 @@ def test_sb3_adapter_equals_dummy_vec_env(backend: str) -> None:
     kw = {**SHORT, **NOISY}
     native = AUVSB3VecEnv("Random", n, seed, step_infos="all", sonar_points=True, **kw)
     dummy = _dummy("Random", n, seed, **kw)
-    acts = _actions(3, steps, n)
-    assert _same(native.reset(), dummy.reset())
+    acts = random_actions(3, steps, n)
+    assert same(native.reset(), dummy.reset())
     for a, b in zip(native.reset_infos, dummy.reset_infos, strict=True):
-        _assert_info_matches(a, b)
+        assert_info_matches(a, b)
     ends = 0
     for t in range(steps):
         o1, r1, d1, i1 = native.step(acts[t])
         o2, r2, d2, i2 = dummy.step(acts[t])
-        assert _same(o1, o2) and _same(r1, r2) and _same(d1, d2)
+        assert same(o1, o2) and same(r1, r2) and same(d1, d2)
         assert all(v.flags.c_contiguous for v in o1.values())
         for a, b in zip(i1, i2, strict=True):
             assert a.keys() - {"sonar_points"} == b.keys()
-            _assert_info_matches(a, b)
-            assert _same(a["sonar_points"], _points(native.task.sonar, b))
+            assert_info_matches(a, b)
+            assert same(a["sonar_points"], sonar_points(native.task.sonar, b))
             assert a["TimeLimit.truncated"] == b["TimeLimit.truncated"]
             if "terminal_observation" in b:
                 ends += 1
-                assert _same(a["terminal_observation"], b["terminal_observation"])
+                assert same(a["terminal_observation"], b["terminal_observation"])
         for a, b in zip(native.reset_infos, dummy.reset_infos, strict=True):
-            _assert_info_matches(a, b)
+            assert_info_matches(a, b)
     assert ends >= 6
 
 
@@ -82,8 +71,8 @@ def test_sb3_adapter_contract() -> None:
     obs = venv.reset()
     assert venv.seed(5) == [5, 6]
     again = venv.reset()
-    assert not _same(obs, again)  # seeds 5, 6 differ from 0, 1 ...
-    assert _same(again, AUVSB3VecEnv("GNRON", 2, seed=5, time_limit=1.5).reset())  # ... once
+    assert not same(obs, again)  # seeds 5, 6 differ from 0, 1 ...
+    assert same(again, AUVSB3VecEnv("GNRON", 2, seed=5, time_limit=1.5).reset())  # ... once
     monitor = VecMonitor(venv, info_keywords=("is_success", "collision"))
     monitor.reset()
     for t in range(16):

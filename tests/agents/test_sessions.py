@@ -18,7 +18,7 @@ from auvbench.agents import train
 from auvbench.agents.config import load_config
 from auvbench.agents.curves import read_curve
 from auvbench.agents.seeding import session_seed
-from tests.agents.test_train import tiny_task
+from tests.helpers import tiny_task
 
 trainer_mod = importlib.import_module("auvbench.agents.trainer")
 SEED = 3

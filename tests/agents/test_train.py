@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import shutil
 from pathlib import Path
 
@@ -30,44 +29,11 @@ from auvbench.envs import (
     TRAIN_SEED_LIMIT,
     VALIDATION_SEEDS,
     AUVEnv,
-    NoCurrent,
-    Sonar,
-    Task,
 )
-from auvbench.envs.rollout import rollout
 from auvbench.experiments.cli import CliError
 from auvbench.experiments.cli.train import add_parser as add_train_parser
 from auvbench.records import RECORD_KEYS, versions
-from tests.conftest import majority_of_three
-
-
-def tiny_task() -> Task:
-    """Still water, no obstacles, goal 6 m away, 0.5 m tolerance, 12 s, random initial heading.
-
-    The initial heading is uniform in (-pi, pi) (pitch up to +-60 deg), so flying straight on
-    (what an untrained policy's near-zero mean action does) almost never reaches the goal; a
-    policy must learn to turn towards it.
-    """
-    return Task(
-        name="Tiny",
-        start=(0.0, 0.0, 0.0),
-        goal=(6.0, 0.0, 0.0),
-        current=NoCurrent(),
-        goal_tolerance=0.5,
-        time_limit=12.0,
-        attitude_jitter=math.pi,
-        start_jitter=0.5,
-        domain_low=(-10.0, -10.0, -10.0),
-        domain_high=(16.0, 10.0, 10.0),
-        sonar=Sonar(n_azimuth=3, n_elevation=2),
-    )
-
-
-def success_rate(planner, task: Task, seeds) -> float:
-    """Deterministic evaluation on ``seeds`` through the one rollout, on N vehicles at once."""
-    episodes = rollout(planner, task, seeds, deterministic=True)
-    return sum(ep.info["success"] for ep in episodes) / len(seeds)
-
+from tests.helpers import majority_of_three, quick_config, success_rate, tiny_task
 
 #: PPO settings that learn the tiny task in a few thousand steps (the oracle's).
 ORACLE = {
@@ -78,11 +44,6 @@ ORACLE = {
     "gamma": 0.98,
     "checkpoint_freq": 0,
 }
-
-
-def quick_config(**overrides) -> PPOConfig:
-    """The quick budget on the tiny task (no curriculum unless given: its 0.5 m is the end)."""
-    return load_config("Tiny", quick=True, overrides={"curriculum": None, **overrides})
 
 
 def test_training_reaches_the_goal_and_the_untrained_policy_does_not(tmp_path: Path) -> None:

@@ -65,7 +65,6 @@ def test_lazy_entries_import_only_when_built() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
-    pytest.importorskip("auvbench.baselines.reference")
     from auvbench.baselines.reference import ReferencePlanner
 
     assert isinstance(make_planner("reference"), ReferencePlanner)

@@ -252,9 +252,8 @@ def test_rotation_turns_only_the_attraction_about_z() -> None:
     assert np.allclose(turned, _rz(0.6 * 2.5) @ plain, atol=1e-12)
 
 
-@pytest.mark.skipif(not pt.HAVE_NUMBA, reason="numba not installed")
 def test_compiled_and_python_kernels_agree() -> None:
-    sphere, box, goal, _, force = _scene_total(_MPF, True)
+    sphere, box, goal, _, _ = _scene_total(_MPF, True)
     arrays = FieldObstacles.from_obstacles((sphere, box), None, 0.0)
     for x in RNG.uniform(-4, 4, (50, 3)):
         args = (

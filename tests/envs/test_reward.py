@@ -72,7 +72,6 @@ def test_weights_record_has_every_reward_weight() -> None:
     assert row.shape == (1,) and row[0]["time"] == -2.0 and row[0]["success"] == 50.0
 
 
-@pytest.mark.skipif(not _backend.numba_available(), reason="numba not installed")
 def test_numba_and_numpy_agree() -> None:
     with _backend.use_backend("numba"):
         r1, t1 = _reward(RewardWeights())

@@ -17,7 +17,7 @@ from auvbench.envs.physics import Batch
 from auvbench.envs.reward import REWARD_TERMS
 from auvbench.envs.schema import INFO_FIELDS, OPTIONAL_FIELDS, Kind
 from auvbench.envs.vector_env import AUVVectorEnv
-from tests.envs.test_vector_env import _same
+from tests.helpers import same
 
 SPEC_KEYS = ("success", "collision", "position", "time", "distance_to_goal", "min_clearance",
              "reward_terms")  # fmt: skip
@@ -97,7 +97,7 @@ def test_vector_env_info_follows_the_schema() -> None:
         _check_batched({k: v for k, v in infos.items() if k not in final}, fields, vec.task, n)
         for i, slot in enumerate(vec.slot_infos()):
             _check_slot(slot, fields, vec.task)
-            assert _same(schema.slot_view(infos, i), slot)
+            assert same(schema.slot_view(infos, i), slot)
         if final:
             ended += 1
             assert list(final) == ["final_obs", "_final_obs", "final_info", "_final_info"]
@@ -118,13 +118,13 @@ def test_slot_view_of_the_batched_record_is_the_single_env_form() -> None:
     batch.step(np.random.default_rng(1).uniform(-1, 1, (3, 2)))
     values = schema.batched(batch)
     for i in range(3):
-        assert _same(schema.slot_view(values, i), schema.slot_info(batch, i))
-        assert _same(schema.slot_info(batch, i), batch.info(i))
+        assert same(schema.slot_view(values, i), schema.slot_info(batch, i))
+        assert same(schema.slot_info(batch, i), batch.info(i))
     rows = np.array([2, 0])
     part = schema.batched(batch, rows)
-    assert all(_same(schema.slot_view(part, k), batch.info(int(i))) for k, i in enumerate(rows))
+    assert all(same(schema.slot_view(part, k), batch.info(int(i))) for k, i in enumerate(rows))
     full = schema.expand(part, rows, 3)
-    assert _same(schema.slot_view(full, 2), batch.info(2))
+    assert same(schema.slot_view(full, 2), batch.info(2))
     assert not full["steps"][1] and not full["_steps"][1] and full["_reward_terms"][0]
     with pytest.raises(KeyError, match=re.escape("'bogus' is not a key of the step output")):
         schema.slot_view({**values, "bogus": np.zeros(3)}, 0)

@@ -13,15 +13,11 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import auvbench  # noqa: F401
-from auvbench.envs import _backend
 from auvbench.envs.auv_env import AUVEnv
 from auvbench.envs.schema import slot_view
 from auvbench.envs.vector_env import AUVVectorEnv
+from tests.helpers import NOISY, SHORT, assert_info_matches, random_actions, same, sonar_points
 
-# Short episodes (time limit 3 s = 30 steps) so every slot goes through several autoresets;
-# range noise and beam dropout on, so the order in which each slot's generator is used counts.
-SHORT = {"time_limit": 3.0}
-NOISY = {"sonar": auvbench.envs.Sonar(noise_std=0.05, dropout=0.1)}
 CASES = [
     ("auvbench/Random-v0", {**SHORT, **NOISY}),  # spheres, boxes, cups; per-slot padding
     ("auvbench/Clutter-v0", SHORT),
@@ -29,29 +25,6 @@ CASES = [
     # the heaviest sensing regime, near the first spheres (many echoes)
     ("auvbench/Clutter-v0", {**SHORT, "sonar": auvbench.envs.Sonar(noise_std=0.5, dropout=0.3)}),
 ]
-
-
-def _bits(a: np.ndarray) -> bytes:
-    return np.ascontiguousarray(a).tobytes()
-
-
-def _same(a: Any, b: Any) -> bool:
-    """Bit-for-bit equality of observations / info values (arrays, scalars, dicts)."""
-    if isinstance(a, dict):
-        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        a, b = np.asarray(a), np.asarray(b)
-        return a.shape == b.shape and a.dtype == b.dtype and _bits(a) == _bits(b)
-    return type(a) is type(b) and (a == b or (a != a and b != b))
-
-
-def _points(task_sonar: Any, info: dict[str, Any]) -> np.ndarray:
-    """The single env's sonar hit points, from its fixed-shape ``sonar_ranges``."""
-    from auvbench.envs.kinematics import body_to_earth
-
-    st = info["state"]
-    rot = body_to_earth(st[3:4], st[4:5])[0]
-    return task_sonar.hit_points(st[:3], rot, info["sonar_ranges"])
 
 
 def _slot_info(infos: dict[str, Any], i: int) -> dict[str, Any]:
@@ -65,42 +38,12 @@ def _slot_info(infos: dict[str, Any], i: int) -> dict[str, Any]:
     return out
 
 
-def _assert_info_matches(vec: dict[str, Any], single: dict[str, Any]) -> None:
-    for key, value in single.items():
-        if key in ("sonar_points", "terminal_observation"):  # compared by the callers
-            continue
-        got = vec[key]
-        if isinstance(value, dict):
-            assert _same({k: float(v) for k, v in got.items()}, value), key
-        elif isinstance(value, np.ndarray):
-            assert _same(got, value), key
-        else:
-            assert _same(type(value)(got), value) and np.asarray(got).dtype.kind == (
-                np.asarray(value).dtype.kind
-            ), key
-
-
-def _actions(seed: int, steps: int, n: int) -> np.ndarray:
-    # out-of-range actions too, so the clipping counter is compared
-    return np.random.default_rng(seed).uniform(-1.3, 1.3, (steps, n, 2)).astype(np.float32)
-
-
-@pytest.fixture(params=["default", "numpy"])
-def backend(request: pytest.FixtureRequest):
-    """The default backend (numba when installed), and the numpy reference."""
-    if request.param == "default":
-        yield request.param
-    else:
-        with _backend.use_backend("numpy"):
-            yield request.param
-
-
 @pytest.mark.parametrize(("env_id", "kw"), CASES)
 def test_next_step_slots_equal_single_envs_over_episodes(
     env_id: str, kw: dict, backend: str
 ) -> None:
     n, steps, seed = 3, 120, 11
-    acts = _actions(0, steps, n)
+    acts = random_actions(0, steps, n)
     vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
     assert vec.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
     singles = [gym.make(env_id, **kw) for _ in range(n)]
@@ -109,16 +52,16 @@ def test_next_step_slots_equal_single_envs_over_episodes(
     episodes = [0] * n
     for i, env in enumerate(singles):
         obs, info = env.reset(seed=seed + i)
-        assert _same({k: v[i] for k, v in vobs.items()}, obs)
-        _assert_info_matches(_slot_info(vinfo, i), info)
+        assert same({k: v[i] for k, v in vobs.items()}, obs)
+        assert_info_matches(_slot_info(vinfo, i), info)
     for t in range(steps):
         if t in (10, 17):  # reset one slot by hand, so the slots' episodes end at different steps
             i = 0 if t == 10 else 2
             vobs, vinfo = vec.reset(options={"reset_mask": np.arange(n) == i})
             obs, info = singles[i].reset()
             pending[i] = False
-            assert _same({k: v[i] for k, v in vobs.items()}, obs)
-            _assert_info_matches(_slot_info(vinfo, i), info)
+            assert same({k: v[i] for k, v in vobs.items()}, obs)
+            assert_info_matches(_slot_info(vinfo, i), info)
         vobs, vrew, vterm, vtrunc, vinfo = vec.step(acts[t])
         for i, env in enumerate(singles):
             if pending[i]:  # NEXT_STEP: this step resets the slot
@@ -127,9 +70,9 @@ def test_next_step_slots_equal_single_envs_over_episodes(
                 episodes[i] += 1
             else:
                 obs, rew, term, trunc, info = env.step(acts[t, i])
-            assert _same({k: v[i] for k, v in vobs.items()}, obs), (t, i)
+            assert same({k: v[i] for k, v in vobs.items()}, obs), (t, i)
             assert vrew[i] == rew and vterm[i] == term and vtrunc[i] == trunc, (t, i)
-            _assert_info_matches(_slot_info(vinfo, i), info)
+            assert_info_matches(_slot_info(vinfo, i), info)
             pending[i] = term or trunc
     assert min(episodes) >= 2, episodes  # the comparison went through autoresets
 
@@ -138,7 +81,7 @@ def test_next_step_slots_equal_single_envs_over_episodes(
 def test_same_step_and_disabled_modes_equal_single_envs(mode: AutoresetMode) -> None:
     env_id, kw = CASES[0]
     n, steps, seed = 2, 80, 5
-    acts = _actions(1, steps, n)
+    acts = random_actions(1, steps, n)
     vec = AUVVectorEnv("Random", n, autoreset_mode=mode, sonar_points=True, **kw)
     assert vec.metadata["autoreset_mode"] is mode
     singles = [gym.make(env_id, **kw) for _ in range(n)]
@@ -159,14 +102,14 @@ def test_same_step_and_disabled_modes_equal_single_envs(mode: AutoresetMode) -> 
                     assert vinfo["_final_obs"][i] == vinfo["_final_info"][i] == done[i]
                 if done[i]:
                     ended += 1
-                    assert _same(vinfo["final_obs"][i], obs)
+                    assert same(vinfo["final_obs"][i], obs)
                     final = _slot_info(vinfo["final_info"], i)
-                    _assert_info_matches(final, info)
-                    assert _same(final["sonar_points"], _points(vec.task.sonar, info))
+                    assert_info_matches(final, info)
+                    assert same(final["sonar_points"], sonar_points(vec.task.sonar, info))
                     obs, info = env.reset()
-            assert _same({k: v[i] for k, v in vobs.items()}, obs), (t, i)
-            _assert_info_matches(_slot_info(vinfo, i), info)
-            assert _same(_slot_info(vinfo, i)["sonar_points"], _points(vec.task.sonar, info))
+            assert same({k: v[i] for k, v in vobs.items()}, obs), (t, i)
+            assert_info_matches(_slot_info(vinfo, i), info)
+            assert same(_slot_info(vinfo, i)["sonar_points"], sonar_points(vec.task.sonar, info))
         if mode == AutoresetMode.SAME_STEP:
             if done.any():  # the slots that did not end hold zeros, as _add_info leaves them
                 assert not vinfo["final_info"]["steps"][~done].any()
@@ -178,42 +121,42 @@ def test_same_step_and_disabled_modes_equal_single_envs(mode: AutoresetMode) -> 
             for i in np.flatnonzero(done):
                 ended += 1
                 obs, info = singles[i].reset()
-                assert _same({k: v[i] for k, v in vobs.items()}, obs)
-                _assert_info_matches(_slot_info(vinfo, i), info)
+                assert same({k: v[i] for k, v in vobs.items()}, obs)
+                assert_info_matches(_slot_info(vinfo, i), info)
     assert ended >= 3
 
 
 def test_step_arrays_and_slot_infos_equal_step() -> None:
     # the arrays API (what the SB3 adapter runs on) gives what step() gives, without the dicts
-    env_id, kw = CASES[0]
+    _, kw = CASES[0]
     n, steps = 3, 60
-    acts = _actions(4, steps, n)
+    acts = random_actions(4, steps, n)
     mode = AutoresetMode.SAME_STEP
     a = AUVVectorEnv("Random", n, autoreset_mode=mode, sonar_points=True, **kw)
     b = AUVVectorEnv("Random", n, autoreset_mode=mode, sonar_points=True, **kw)
     _, info = a.reset(seed=9)
     b.reset(seed=9)
-    assert all(_same(slot_view(info, i), s) for i, s in enumerate(b.slot_infos()))
+    assert all(same(slot_view(info, i), s) for i, s in enumerate(b.slot_infos()))
     finals = 0
     for t in range(steps):
         obs, rew, term, trunc, info = a.step(acts[t])
         out = b.step_arrays(acts[t])
-        assert _same(obs, b.observation()) and _same(rew, out.reward)
-        assert _same(term, out.terminated) and _same(trunc, out.truncated)
-        assert all(_same(slot_view(info, i), s) for i, s in enumerate(b.slot_infos()))
-        assert _same(slot_view(info, 2), b.slot_infos([2])[0])
+        assert same(obs, b.observation()) and same(rew, out.reward)
+        assert same(term, out.terminated) and same(trunc, out.truncated)
+        assert all(same(slot_view(info, i), s) for i, s in enumerate(b.slot_infos()))
+        assert same(slot_view(info, 2), b.slot_infos([2])[0])
         assert (out.final is None) == ("final_info" not in info)
         if out.final is not None:
             assert out.final.slots.tolist() == np.flatnonzero(term | trunc).tolist()
             for j, i in enumerate(out.final.slots):
                 finals += 1
-                assert _same(out.final.observation(j), info["final_obs"][i])
-                assert _same(out.final.slot_info(j), slot_view(info["final_info"], i))
+                assert same(out.final.observation(j), info["final_obs"][i])
+                assert same(out.final.slot_info(j), slot_view(info["final_info"], i))
     assert finals >= 3
 
 
 def test_results_do_not_depend_on_num_envs() -> None:
-    acts = _actions(2, 70, 5)
+    acts = random_actions(2, 70, 5)
     runs = []
     for n in (2, 5):
         vec = AUVVectorEnv("Random", n, **SHORT, **NOISY)
@@ -223,11 +166,11 @@ def test_results_do_not_depend_on_num_envs() -> None:
             obs, rew, *_ = vec.step(acts[t, :n])
             frames.append(np.concatenate([obs["sonar"][:2].ravel(), rew[:2]]))
         runs.append(frames)
-    assert all(_same(a, b) for a, b in zip(*runs, strict=True))
+    assert all(same(a, b) for a, b in zip(*runs, strict=True))
     # different seeds, different slots
     vec = AUVVectorEnv("Random", 2)
     obs, _ = vec.reset(seed=42)
-    assert not _same(obs["goal"][0], obs["goal"][1])
+    assert not same(obs["goal"][0], obs["goal"][1])
 
 
 def test_vector_env_checks() -> None:
@@ -244,7 +187,7 @@ def test_vector_env_checks() -> None:
     obs1, info1 = vec.reset(seed=3)
     assert vec.observation_space.contains(obs1)
     obs2, info2 = vec.reset(seed=3)
-    assert _same(obs1, obs2) and _same(info1, info2) and obs1["sonar"] is not obs2["sonar"]
+    assert same(obs1, obs2) and same(info1, info2) and obs1["sonar"] is not obs2["sonar"]
     vec.action_space.seed(0)
     for _ in range(40):
         action = vec.action_space.sample()
@@ -254,7 +197,7 @@ def test_vector_env_checks() -> None:
         assert term.shape == trunc.shape == (n,) and term.dtype == trunc.dtype == np.bool_
         assert info["is_success"].dtype == np.bool_ and info["_is_success"].all()
         assert info["sonar_ranges"].shape == (n, 10, 24) and "sonar_points" not in info
-    assert _same(obs1, obs2)  # untouched by the steps
+    assert same(obs1, obs2)  # untouched by the steps
     assert vec.unwrapped.np_random_seed == (3, 4, 5, 6)
     # Gymnasium's vector wrappers read the declared autoreset mode
     stats = gym.wrappers.vector.RecordEpisodeStatistics(
@@ -287,7 +230,7 @@ def test_episode_seeds_reproduce_reseeded_single_envs() -> None:
         obs, *_, info = vec.step(np.zeros((2, 2), np.float32))
     assert info["episode_seed"].tolist() == [101, 501]
     ref, _ = AUVEnv("Clutter", time_limit=1.0).reset(seed=501)
-    assert _same({k: v[1] for k, v in obs.items()}, ref)
+    assert same({k: v[1] for k, v in obs.items()}, ref)
 
 
 def test_gymnasium_sync_vector_env_merges_single_env_infos() -> None:

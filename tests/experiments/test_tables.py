@@ -80,7 +80,7 @@ def test_time_ratio_uses_the_reference_record_when_there_is_one(tmp_path: Path) 
     write_run(runs, "GNRON__reference__0", ref, {}, records=records)
     saved = json.loads((runs / "GNRON__reference__0" / "records.json").read_text())
     assert saved["1"]["time"] == 16
-    md, csv_text = build_tables(load_cells(runs), ["GNRON"], ["mpf-vs", "reference"], "R")
+    _, csv_text = build_tables(load_cells(runs), ["GNRON"], ["mpf-vs", "reference"], "R")
     for method in ("mpf-vs", "reference"):  # 20 s against the claimed 16 s
         row = next(r for r in csv_text.splitlines() if r.startswith(f"GNRON,{method},"))
         assert ",1.25," in row
