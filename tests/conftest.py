@@ -17,7 +17,6 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
     torch.set_num_threads(1)
 
 
-
 @pytest.fixture(params=["default", "numpy"])
 def backend(request: pytest.FixtureRequest):  # noqa: ANN201
     """The default backend (numba), and the numpy reference (the same kernels, interpreted)."""
