@@ -4,11 +4,15 @@
 ``auvbench/Clutter-v0`` and ``auvbench/Random-v0``.
 """
 
+import importlib.metadata
 from typing import Any
 
 from auvbench.envs import register_envs
 
-__version__ = "0.1.0"
+try:  # one source of the version: the installed distribution's metadata (pyproject.toml)
+    __version__ = importlib.metadata.version("auvbench")
+except importlib.metadata.PackageNotFoundError:  # pragma: no cover - run from a bare checkout
+    __version__ = "0+unknown"
 
 register_envs()
 

@@ -52,8 +52,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import auvbench
-
 #: Keys of the record that every run folder holds (see the module docstring).
 RECORD_KEYS = (
     "command",
@@ -114,12 +112,11 @@ def versions() -> dict[str, str | None]:
     """Versions of Python, auvbench and :data:`VERSIONED` (``None`` for one not installed), read
     from the installed distributions, so nothing heavy is imported to ask."""
     found: dict[str, str | None] = {"python": platform.python_version()}
-    for name in VERSIONED:
+    for name in (*VERSIONED, "auvbench"):
         try:
             found[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
             found[name] = None
-    found["auvbench"] = auvbench.__version__
     return found
 
 

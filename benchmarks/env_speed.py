@@ -18,8 +18,8 @@ import gymnasium as gym
 import numpy as np
 
 import auvbench  # noqa: F401
-from auvbench.envs._backend import get_backend
 from auvbench.envs.kinematics import body_to_earth
+from auvbench.jit import get_backend
 
 TASKS = ("GNRON", "UTrap", "Clutter", "Random")
 

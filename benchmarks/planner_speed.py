@@ -38,10 +38,10 @@ import numpy as np
 import auvbench  # noqa: F401
 from auvbench.baselines.potential_field import _MPF, predict_path
 from auvbench.baselines.potentials import HAVE_NUMBA
-from auvbench.envs._backend import jit
 from auvbench.envs.rollout import rollout
 from auvbench.envs.tasks import EVAL_SEEDS
 from auvbench.experiments.registry import make_planner
+from auvbench.jit import jit
 
 TASKS = ("GNRON", "UTrap", "Clutter")
 PLANNERS = ("apf", "mpf-vs")

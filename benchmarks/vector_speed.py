@@ -38,8 +38,8 @@ from collections.abc import Callable  # noqa: E402
 import numpy as np  # noqa: E402
 
 import auvbench  # noqa: E402, F401
+from auvbench import jit  # noqa: E402
 from auvbench.agents.sb3_vec_env import AUVSB3VecEnv  # noqa: E402
-from auvbench.envs import _backend  # noqa: E402
 from auvbench.envs.auv_env import AUVEnv  # noqa: E402
 from auvbench.envs.tasks import make_task  # noqa: E402
 from auvbench.envs.vector_env import AUVVectorEnv  # noqa: E402
@@ -155,7 +155,7 @@ def main() -> None:
     parser.add_argument("--skip-ppo", action="store_true")
     args = parser.parse_args()
     task = make_task(args.task)
-    print(f"task {args.task}, backend {_backend.get_backend()}, {os.cpu_count()} CPUs, 1 thread")
+    print(f"task {args.task}, backend {jit.get_backend()}, {os.cpu_count()} CPUs, 1 thread")
     print("env-steps/s (wall | CPU)")
     print(
         f"{'N':>5s} {'native':>17s} {'native-sb3':>17s} {'dummy':>17s}"
@@ -182,7 +182,7 @@ def main() -> None:
         f" {rate / 1e9:.1f} GFLOP/s -> {floor_s * 1e6:.2f} us/step = {1 / floor_s:,.0f}"
         " env-steps/s"
     )
-    if _backend.numba_enabled():
+    if jit.numba_enabled():
         k = kernel_floor(args.task)
         print(
             f"sonar kernel alone (no culling): {k * 1e6:.2f} us/vehicle = {1 / k:,.0f} scans/s,"

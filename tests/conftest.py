@@ -20,10 +20,10 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
 @pytest.fixture(params=["default", "numpy"])
 def backend(request: pytest.FixtureRequest):  # noqa: ANN201
     """The default backend (numba), and the numpy reference (the same kernels, interpreted)."""
-    from auvbench.envs import _backend
+    from auvbench import jit
 
     if request.param == "default":
         yield request.param
     else:
-        with _backend.use_backend("numpy"):
+        with jit.use_backend("numpy"):
             yield request.param

@@ -21,8 +21,6 @@ neither (``trainer``, ``venvs``, ``callbacks`` and ``sb3_vec_env`` do, and load 
 :func:`train`).
 """
 
-import importlib
-
 from auvbench.agents.checkpoint import latest_checkpoint
 from auvbench.agents.config import ConfigError, Curriculum, PPOConfig, Schedule, load_config
 from auvbench.agents.curves import read_curve
@@ -37,12 +35,7 @@ from auvbench.agents.safe_io import (
     save_safe,
 )
 from auvbench.agents.seeding import EvalSeeds, TrainSeeds
-
-# The old module auvbench/agents/train.py (an import path the CLI still uses) is loaded before the
-# function below takes its name, so the package's `train` is the function, whichever is imported
-# first (importing a submodule for the first time sets the package attribute of its name).
-importlib.import_module("auvbench.agents.train")
-from auvbench.agents.training import train  # noqa: E402
+from auvbench.agents.training import train
 
 __all__ = [
     "AgentPlanner",

@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from auvbench.envs.rollout import Truth, VehicleTruth
 from auvbench.envs.tasks import Scene, Task
+from auvbench.envs.truth import Truth, VehicleTruth
 
 
 class Planner(ABC):

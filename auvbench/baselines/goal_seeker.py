@@ -12,8 +12,8 @@ import numpy as np
 from auvbench.baselines.base import Planner
 from auvbench.baselines.steering import steering_action
 from auvbench.baselines.velocity_synthesis import synthesize
-from auvbench.envs.rollout import VehicleTruth
 from auvbench.envs.tasks import Scene, Task
+from auvbench.envs.truth import VehicleTruth
 
 
 class GoalSeeker(Planner):

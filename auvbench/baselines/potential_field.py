@@ -58,11 +58,11 @@ from auvbench.baselines.potentials import (
 )
 from auvbench.baselines.steering import steering_action
 from auvbench.baselines.velocity_synthesis import synthesize
-from auvbench.envs._backend import jit
 from auvbench.envs.kinematics import body_to_earth
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
-from auvbench.envs.rollout import Truth, VehicleTruth
 from auvbench.envs.tasks import PAPER_PLANNER_PARAMS, Scene, Task
+from auvbench.envs.truth import Truth, VehicleTruth
+from auvbench.jit import jit
 
 FloatArray = NDArray[np.float64]
 
@@ -253,7 +253,7 @@ _NO_BOXES = (np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((
 
 
 # ----------------------------------------------------------------------------------------------
-# Kernels (compiled by numba, or plain Python: the one switch of auvbench.envs._backend)
+# Kernels (compiled by numba, or plain Python: the one switch of auvbench.jit)
 # ----------------------------------------------------------------------------------------------
 
 

@@ -13,17 +13,17 @@ docstring; every force is the negative gradient of the potential of the same equ
 check this by finite differences).
 
 The functions are compiled by numba under the package's one JIT switch
-(:mod:`auvbench.envs._backend`: ``AUVBENCH_NUMBA=0`` or ``NUMBA_DISABLE_JIT=1`` runs them as plain
-Python); it is the same source either way (:func:`~auvbench.envs._backend.jit`).
+(:mod:`auvbench.jit`: ``AUVBENCH_NUMBA=0`` or ``NUMBA_DISABLE_JIT=1`` runs them as plain
+Python); it is the same source either way (:func:`~auvbench.jit.jit`).
 """
 
 from __future__ import annotations
 
 import math
 
-from auvbench.envs._backend import jit, numba_enabled
+from auvbench.jit import jit, numba_enabled
 
-#: Whether the kernels run compiled: the backend of :mod:`auvbench.envs._backend` when this
+#: Whether the kernels run compiled: the backend of :mod:`auvbench.jit` when this
 #: module was imported (a read-only snapshot for reports; ``set_backend`` is the switch).
 HAVE_NUMBA: bool = numba_enabled()
 

@@ -1,6 +1,5 @@
 """World model (current, obstacles, sonar, kinematics), tasks and the Gymnasium environments."""
 
-from auvbench.envs._backend import get_backend, set_backend, use_backend
 from auvbench.envs.auv_env import AUVEnv
 from auvbench.envs.current import DoubleGyre, MeanderingJet, NoCurrent, UniformCurrent
 from auvbench.envs.current_regimes import REGIMES
@@ -36,6 +35,7 @@ from auvbench.envs.tasks import (
     make_task,
 )
 from auvbench.envs.vector_env import AUVVectorEnv
+from auvbench.jit import get_backend, set_backend, use_backend
 
 __all__ = [
     "AUVEnv",

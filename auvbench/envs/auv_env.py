@@ -16,8 +16,8 @@ from auvbench.envs._validate import (
     check_action,
     check_options,
 )
-from auvbench.envs.rollout import Truth
 from auvbench.envs.tasks import Scene, Task, resolve_task
+from auvbench.envs.truth import Truth
 
 FloatArray = NDArray[np.float64]
 

@@ -17,8 +17,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from auvbench.envs._backend import dual
 from auvbench.envs._validate import Interval, check_fields, check_positive
+from auvbench.jit import dual
 
 FloatArray = NDArray[np.float64]
 

@@ -3,9 +3,9 @@ into the earth frame, and the obstacle queries (first ray hit, signed distance a
 swept segment test) over the packed primitives of a scene (spheres and oriented boxes; a U-shape
 is its five box walls).
 
-Every function here is a :func:`~auvbench.envs._backend.dual` kernel: loops over vehicles x
+Every function here is a :func:`~auvbench.jit.dual` kernel: loops over vehicles x
 primitives x beams in the numpy subset that numba compiles, run compiled under the numba backend
-and as the same source, interpreted, under the numpy backend (:mod:`auvbench.envs._backend`).
+and as the same source, interpreted, under the numpy backend (:mod:`auvbench.jit`).
 Callers: the checked queries of :mod:`auvbench.envs.obstacles` (``raycast``, ``signed_distance``,
 ``closest_point``, ``segment_hits``) and the sonar (:class:`~auvbench.envs.sonar.Sonar`:
 :func:`rotate_to_earth`, :func:`beam_hits`, :func:`beam_points`, which share the one beam
@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from auvbench.envs._backend import dual
+from auvbench.jit import dual
 
 #: Relative margin of the range culling (far above round-off, far below anything physical).
 _CULL = 1.0 + 1e-9

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from auvbench.envs._backend import dual
 from auvbench.envs._validate import Interval, check_fields
 from auvbench.envs.current import CurrentField
+from auvbench.jit import dual
 
 FloatArray = NDArray[np.float64]
 

@@ -6,8 +6,8 @@ goal tests, the clearance and the sonar ray-cast. :class:`~auvbench.envs.auv_env
 ``Batch`` of one, :class:`~auvbench.envs.vector_env.AUVVectorEnv` a ``Batch`` of N.
 
 The arithmetic of a step lives in small functions written once in the numpy subset that numba
-compiles (:func:`~auvbench.envs._backend.dual`): the numba backend runs them compiled, the numpy
-backend runs the same source (see :mod:`auvbench.envs._backend`). Everything is elementwise over
+compiles (:func:`~auvbench.jit.dual`): the numba backend runs them compiled, the numpy
+backend runs the same source (see :mod:`auvbench.jit`). Everything is elementwise over
 slots, with no reduction across them, so a slot's numbers never depend on N. The reward is
 :func:`auvbench.envs.reward.step_reward`; what a step reports (``info``) is declared in
 :mod:`auvbench.envs.schema`, which reads it from a ``Batch``.
@@ -24,14 +24,14 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from auvbench.envs import schema
-from auvbench.envs._backend import dual
 from auvbench.envs._validate import check_action
 from auvbench.envs.current import CurrentField, PhasedField
 from auvbench.envs.kinematics import _segment_point, body_to_earth, integrate
 from auvbench.envs.obstacles import PackedObstacles, raycast, signed_distance, stack_packed
 from auvbench.envs.reward import REWARD_TERMS, reward_weights, step_reward
-from auvbench.envs.rollout import Truth
 from auvbench.envs.tasks import Scene, Task
+from auvbench.envs.truth import Truth
+from auvbench.jit import dual
 
 FloatArray = NDArray[np.float64]
 

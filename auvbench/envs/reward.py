@@ -4,7 +4,7 @@
 observation and info"); the physics core (:meth:`auvbench.envs.physics.Batch.step`) calls it for
 every slot at once. The weights are those of the task's
 :class:`~auvbench.envs.tasks.RewardWeights`, read by field name from a one-row structured array
-(:func:`reward_weights`), a form that numba compiles (:func:`~auvbench.envs._backend.dual`).
+(:func:`reward_weights`), a form that numba compiles (:func:`~auvbench.jit.dual`).
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import dataclasses
 import numpy as np
 from numpy.typing import NDArray
 
-from auvbench.envs._backend import dual
 from auvbench.envs.tasks import RewardWeights
+from auvbench.jit import dual
 
 FloatArray = NDArray[np.float64]
 

@@ -28,16 +28,18 @@ import functools
 import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, TypeAlias
 
 import numpy as np
 from numpy.typing import NDArray
 
 from auvbench.envs.reward import REWARD_TERMS
+from auvbench.envs.tasks import Task
 
-if TYPE_CHECKING:  # the schema reads a Batch; the physics core imports the schema
-    from auvbench.envs.physics import Batch
-    from auvbench.envs.tasks import Task
+#: What the schema reads its fields from: a :class:`~auvbench.envs.physics.Batch` (any object
+#: with the batch's attributes). Named, not imported: the physics core imports the schema, so
+#: the schema stays below it.
+Batch: TypeAlias = Any
 
 #: The slots a field is read for: one slot (an int: its value alone) or a slice / index array
 #: of slots (a leading slot axis).

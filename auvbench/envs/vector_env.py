@@ -28,8 +28,8 @@ from auvbench.envs._validate import (
     check_options,
     check_type,
 )
-from auvbench.envs.rollout import Truth
 from auvbench.envs.tasks import Scene, Task, resolve_task
+from auvbench.envs.truth import Truth
 
 #: The keys of ``reset(options=...)``.
 RESET_OPTIONS = ("reset_mask", "scene")

@@ -17,8 +17,9 @@ from auvbench.baselines import APF, MPF, PAPER_PARAMS, FieldParams, Planner
 from auvbench.baselines.steering import steering_action
 from auvbench.envs import AUVVectorEnv, Sonar
 from auvbench.envs.kinematics import body_to_earth
-from auvbench.envs.rollout import VehicleTruth, rollout
+from auvbench.envs.rollout import rollout
 from auvbench.envs.tasks import EVAL_SEEDS, make_task
+from auvbench.envs.truth import VehicleTruth
 from auvbench.experiments.registry import PLANNERS, make_planner
 
 SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs", "mpf-paper-b")

@@ -183,12 +183,11 @@ def brute_force(lattice: lat_mod.Lattice, size: int, horizon: float) -> float:
     return math.inf
 
 
-@pytest.mark.parametrize(("size", "numba"), [(26, True), (98, True), (26, False)])
-def test_search_matches_brute_force_in_time_varying_current(
-    size: int, numba: bool, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    # Without numba the heuristic falls back to distance / (V + max current): still exact.
-    monkeypatch.setattr(lat_mod, "HAVE_NUMBA", lat_mod.HAVE_NUMBA and numba)
+@pytest.mark.parametrize(
+    ("size", "backend"), [(26, "default"), (98, "default"), (26, "numpy")], indirect=["backend"]
+)
+def test_search_matches_brute_force_in_time_varying_current(size: int, backend: str) -> None:
+    # the numpy backend runs the same search (the heuristic's Dijkstra too), interpreted
     # A strong meandering jet across a small box with a sphere in the way.
     task = small_task(
         goal=(4.0, 3.0, 1.0),

@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 
 import auvbench  # noqa: F401
+from auvbench import jit
 from auvbench.baselines import potential_field as pf
 from auvbench.baselines import potentials as pt
-from auvbench.envs import _backend
 from auvbench.envs.current import MeanderingJet, NoCurrent, UniformCurrent
 from auvbench.envs.kinematics import (
     Vehicle,
@@ -52,9 +52,9 @@ TOL = 1e-12
 
 def both(fn, *args, **kwargs):
     """``fn(*args, **kwargs)`` under the numba and the numpy backend."""
-    with _backend.use_backend("numba"):
+    with jit.use_backend("numba"):
         a = fn(*args, **kwargs)
-    with _backend.use_backend("numpy"):
+    with jit.use_backend("numpy"):
         b = fn(*args, **kwargs)
     return a, b
 
@@ -119,7 +119,7 @@ def rays(rng: np.random.Generator, obstacles: list, n: int, b: int) -> tuple:
 
 def _check_queries(packed, o, d, p1) -> None:
     """Every query of the compiled kernels against its oracle."""
-    with _backend.use_backend("numba"):
+    with jit.use_backend("numba"):
         for limit in (3.0, 12.0, np.inf):
             got = raycast(packed, o, d, limit)
             assert_close(got, oracle.raycast(packed, o, d, limit))
@@ -171,7 +171,7 @@ def test_misses_and_origins_inside() -> None:
     packed = pack([Sphere((5.0, 0.0, 0.0), 1.0), Cuboid((0.0, 5.0, 0.0), (1.0, 1.0, 1.0))])
     o = np.array([[-20.0, 0.0, 0.0], [5.0, 0.2, 0.0], [0.0, 5.5, 0.5], [0.0, 0.0, 0.0]])
     d = np.array([[[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]] * 4)
-    with _backend.use_backend("numba"):
+    with jit.use_backend("numba"):
         r = raycast(packed, o, d, 7.5)
     assert np.all(r[0] == 7.5) and np.all(r[1:3] == 0.0)  # behind / beside; inside -> 0
     assert r[3, 1] == 4.0  # straight at the box face
@@ -199,10 +199,10 @@ def test_per_slot_scenes_with_padding_agree_and_match_each_scene_alone() -> None
         for i, p in enumerate(packs):  # slot i alone, shared form, same bits
             rows = tuple(x[i : i + 1] for x in args if isinstance(x, np.ndarray))
             rest = tuple(x for x in args if not isinstance(x, np.ndarray))
-            for backend in _backend.BACKENDS:
-                with _backend.use_backend(backend):
+            for backend in jit.BACKENDS:
+                with jit.use_backend(backend):
                     assert_bits(fn(p, *rows, *rest)[0], a[i])
-    with _backend.use_backend("numba"):
+    with jit.use_backend("numba"):
         assert signed_distance(stacked, o)[-1] == np.inf  # empty slot: never near
         assert np.all(np.isnan(closest_point(stacked, o)[-1]))
         assert np.all(raycast(stacked, o, d, np.inf)[-1] == np.inf)
@@ -210,8 +210,8 @@ def test_per_slot_scenes_with_padding_agree_and_match_each_scene_alone() -> None
     bigger = pack(random_obstacles(np.random.default_rng(99)) + [Sphere((9.0, 9, 9), 1.0)] * 6)
     swapped = stacked.with_slots([1, 6], [bigger, packs[0]])
     restacked = stack_packed([packs[0], bigger, *packs[2:6], packs[0]])
-    for backend in _backend.BACKENDS:
-        with _backend.use_backend(backend):
+    for backend in jit.BACKENDS:
+        with jit.use_backend(backend):
             assert_bits(raycast(swapped, o, d, 9.0), raycast(restacked, o, d, 9.0))
             assert_bits(signed_distance(swapped, o), signed_distance(restacked, o))
 
@@ -231,7 +231,7 @@ def test_sonar_scan_agrees_with_the_oracle_and_between_backends(seed: int) -> No
         assert_close(a.reshape(4, -1), oracle.raycast(scene, pos, dirs, sonar.max_range))
     assert_close(sonar.directions(rot), dirs)
     assert_bits(*both(sonar.directions, rot))
-    with _backend.use_backend("numba"):
+    with jit.use_backend("numba"):
         # one beam rotation: the cast equals a ray-cast of Sonar.directions, bit for bit
         ranges = sonar.cast(packs[0], pos, rot)
         assert_bits(ranges.reshape(4, -1), raycast(packs[0], pos, sonar.directions(rot), 10.0))
@@ -242,7 +242,7 @@ def test_sonar_scan_agrees_with_the_oracle_and_between_backends(seed: int) -> No
     pts, pts_py = both(sonar.hit_points, pos[i], rot[i], ranges[i])
     assert_bits(pts, pts_py)
     assert_close(pts, pos[i] + r[hit, None] * dirs[i, hit])
-    with _backend.use_backend("numba"):
+    with jit.use_backend("numba"):
         assert_bits(pts, pos[i] + r[hit, None] * sonar.directions(rot[i : i + 1])[0, hit])
 
 
@@ -306,13 +306,13 @@ def test_episodes_agree_between_backends() -> None:
 
 
 def test_backend_switch() -> None:
-    assert _backend.get_backend() in _backend.BACKENDS
-    before = _backend.get_backend()
-    with _backend.use_backend("numpy"):
-        assert _backend.get_backend() == "numpy" and not _backend.numba_enabled()
-    assert _backend.get_backend() == before
+    assert jit.get_backend() in jit.BACKENDS
+    before = jit.get_backend()
+    with jit.use_backend("numpy"):
+        assert jit.get_backend() == "numpy" and not jit.numba_enabled()
+    assert jit.get_backend() == before
     with pytest.raises(ValueError, match="backend"):
-        _backend.set_backend("cuda")
+        jit.set_backend("cuda")
 
 
 def test_the_switch_reaches_the_baselines_and_python_errors_stay_python_errors() -> None:
@@ -325,8 +325,8 @@ def test_the_switch_reaches_the_baselines_and_python_errors_stay_python_errors()
     a, b = both(pf.field_force, *args)
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=0)
     # ``jit`` code keeps Python's error model compiled as interpreted: d_xo = 0 divides by 0
-    for backend in _backend.BACKENDS:
-        with _backend.use_backend(backend), pytest.raises(ZeroDivisionError):
+    for backend in jit.BACKENDS:
+        with jit.use_backend(backend), pytest.raises(ZeroDivisionError):
             pt.repulsive_force(0.0, 1.0, 1.0)
 
 
@@ -344,29 +344,35 @@ def _run(code: str, **env: str) -> subprocess.CompletedProcess:
 #: (environment and baselines) was compiled.
 PROBE = (
     "import numpy as np, gymnasium as gym, auvbench\n"
-    "from auvbench.envs import _backend, geometry\n"
+    "from auvbench import jit\nfrom auvbench.envs import geometry\n"
     "from auvbench.baselines import potential_field as pf\n"
     "from auvbench.envs.rollout import rollout\n"
     "e = gym.make('auvbench/UTrap-v0'); e.reset(seed=0)\n"
     "[e.step(np.zeros(2, np.float32)) for _ in range(3)]\n"
     "rollout(auvbench.make_planner('mpf-vs'), 'UTrap', [1000000], max_steps=2)\n"
+    "from auvbench.baselines.reference import lattice as lat\n"
+    "h = np.array([-np.inf, np.inf, np.inf, np.inf, -np.inf])  # a chain of 3 free nodes\n"
+    "lat._static_backward(h, np.ones(5), np.zeros(5), np.array([1, -1]), np.ones(2), 0.5,\n"
+    "                     np.array([1]), np.zeros(1), 10.0)\n"
+    "assert h[1:4].tolist() == [-1.0, -2.0, -3.0], h  # settled at 0, 1, 2 s\n"
     "kernels = [geometry.beam_hits, geometry.first_hits, geometry.signed_distances,\n"
-    "           pf.predict_path, pf.path_point]\n"
-    "print(_backend.get_backend(), [bool(k.compiled) for k in kernels])\n"
+    "           pf.predict_path, pf.path_point, lat._static_backward]\n"
+    "print(jit.get_backend(), [bool(k.compiled) for k in kernels])\n"
 )
 
 
 def test_one_switch_for_the_whole_package() -> None:
     default = _run(PROBE)
-    assert default.stdout.split("\n")[0] == "numba [True, True, True, True, True]", default.stderr
+    first = default.stdout.split("\n")[0]
+    assert first == "numba [True, True, True, True, True, True]", default.stderr
     for env in ({"AUVBENCH_NUMBA": "0"}, {"NUMBA_DISABLE_JIT": "1"}):
         out = _run(PROBE, **env)
-        assert out.stdout.split("\n")[0] == "numpy [False, False, False, False, False]", (
+        assert out.stdout.split("\n")[0] == "numpy [False, False, False, False, False, False]", (
             env,
             out.stderr,
         )
     # numba compiles nothing while NUMBA_DISABLE_JIT is set: the numba backend says so
     out = _run(
-        "from auvbench.envs import _backend; _backend.set_backend('numba')", NUMBA_DISABLE_JIT="1"
+        "from auvbench import jit; jit.set_backend('numba')", NUMBA_DISABLE_JIT="1"
     )
     assert out.returncode != 0 and "NUMBA_DISABLE_JIT" in out.stderr

@@ -36,7 +36,7 @@ WIDE_SIMD = (
 _HASHES = """
 import json
 from numpy._core._multiarray_umath import __cpu_features__ as features
-from auvbench.envs._backend import get_backend
+from auvbench.jit import get_backend
 from auvbench.envs.splits import scene_hash, split_scenes
 out = {"features": [k for k, v in features.items() if v], "backend": get_backend()}
 for key in KEYS:

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from auvbench.envs import _backend
+from auvbench import jit
 from auvbench.envs.reward import REWARD_TERMS, WEIGHTS_DTYPE, reward_weights, step_reward
 from auvbench.envs.tasks import RewardWeights
 
@@ -73,9 +73,9 @@ def test_weights_record_has_every_reward_weight() -> None:
 
 
 def test_numba_and_numpy_agree() -> None:
-    with _backend.use_backend("numba"):
+    with jit.use_backend("numba"):
         r1, t1 = _reward(RewardWeights())
-    with _backend.use_backend("numpy"):
+    with jit.use_backend("numpy"):
         r2, t2 = _reward(RewardWeights())
     # the same operations; only numpy's SIMD log may differ from libm's in the last bit
     assert np.allclose(t1, t2, rtol=1e-14, atol=0) and np.allclose(r1, r2, rtol=1e-14, atol=0)

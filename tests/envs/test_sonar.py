@@ -10,8 +10,8 @@ import auvbench  # noqa: F401
 from auvbench.envs import AUVEnv, AUVVectorEnv, NoCurrent, Task
 from auvbench.envs.kinematics import body_to_earth
 from auvbench.envs.obstacles import Sphere, pack
-from auvbench.envs.rollout import VehicleTruth
 from auvbench.envs.sonar import Sonar
+from auvbench.envs.truth import VehicleTruth
 
 
 def test_default_layout_is_240_beams_covering_the_field_of_view() -> None:

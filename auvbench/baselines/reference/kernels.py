@@ -5,7 +5,7 @@ to an off-lattice goal, line-of-sight shortcuts, and above all the waypoint opti
 evaluates dozens of perturbed polylines per gradient). Written as numpy loops over substeps,
 that is a few hundred small array operations per polyline; here the whole march of a batch of
 polylines is one call. The kernels follow the physics core's one-source pattern
-(:func:`auvbench.envs._backend.dual`): the numpy source below is what numba compiles under the
+(:func:`auvbench.jit.dual`): the numpy source below is what numba compiles under the
 numba backend and what runs as plain numpy otherwise, and the current is the world model's own
 :func:`~auvbench.envs.current.jet_velocity` (compiled in place). They know the project's fields
 (:class:`~auvbench.envs.current.NoCurrent`, :class:`~auvbench.envs.current.UniformCurrent`,
@@ -25,7 +25,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auvbench.baselines.velocity_synthesis import synthesize
-from auvbench.envs._backend import dual
 from auvbench.envs.current import (
     CurrentField,
     DoubleGyre,
@@ -35,6 +34,7 @@ from auvbench.envs.current import (
     gyre_velocity,
     jet_velocity,
 )
+from auvbench.jit import dual
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]

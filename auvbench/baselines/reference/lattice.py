@@ -21,12 +21,12 @@ vehicle at constant speed cannot wait: the search then still returns a feasible 
 bound), not necessarily the graph's best, and the result says ``fifo=False``. The pitch limit can
 also close an edge at some times only; that is the same caveat.
 
-``h`` is a static shortest-time search backwards from the goal (numba, Dial's bucket queue) with
+``h`` is a static shortest-time search backwards from the goal (Dial's bucket queue, compiled
+through the package's one JIT switch, :func:`auvbench.jit.dual`; interpreted, the same search) with
 every edge costed at its length / (V + a bound of the current speed within the longest edge of
 its end nearer the goal, over the whole horizon), which is never more than the edge's true time.
 That bound is sampled (a coarse space-time grid, dilated, times a safety factor), so
 admissibility rests on the sampling resolving the field; in a uniform current it is exact.
-Without numba, ``h`` is distance / (V + max current speed): exact, slower.
 
 :func:`search_lattices` runs every (cell, stencil) variant of a scene with one heuristic per
 cell, then the tube lattices: finer cells limited to a tube around the path of the level before,
@@ -54,16 +54,9 @@ from auvbench.baselines.reference.common import (
     segment_time,
     segments_clear,
 )
-from auvbench.envs._backend import dual
 from auvbench.envs.obstacles import signed_distance
 from auvbench.envs.tasks import Scene
-
-try:  # numba is an optional extra ("fast"); the search stays exact without it, only slower.
-    import numba
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - exercised only without numba
-    HAVE_NUMBA = False
+from auvbench.jit import dual
 
 IntArray = NDArray[np.int64]
 
@@ -350,73 +343,72 @@ def coarse_grids(scene: Scene, low: FloatArray, high: FloatArray, horizon: float
 # --------------------------------------------------------------------------------------------
 
 
-if HAVE_NUMBA:
+@dual
+def _bucket_push(nodes, links, size, head, bucket, node):
+    # One entry of the linked list of a bucket; the pool doubles when full.
+    if size == nodes.shape[0]:
+        nodes2 = np.empty(2 * size, dtype=np.int64)
+        links2 = np.empty(2 * size, dtype=np.int64)
+        nodes2[:size] = nodes
+        links2[:size] = links
+        nodes, links = nodes2, links2
+    nodes[size] = node
+    links[size] = head[bucket]
+    head[bucket] = size
+    return nodes, links, size + 1
 
-    @numba.njit(cache=True)
-    def _bucket_push(nodes, links, size, head, bucket, node):  # pragma: no cover - compiled
-        # One entry of the linked list of a bucket; the pool doubles when full.
-        if size == nodes.shape[0]:
-            nodes2 = np.empty(2 * size, dtype=np.int64)
-            links2 = np.empty(2 * size, dtype=np.int64)
-            nodes2[:size] = nodes
-            links2[:size] = links
-            nodes, links = nodes2, links2
-        nodes[size] = node
-        links[size] = head[bucket]
-        head[bucket] = size
-        return nodes, links, size + 1
 
-    @numba.njit(cache=True)
-    def _static_backward(
-        h: np.ndarray,
-        inv: np.ndarray,
-        phi: np.ndarray,
-        flat_off: np.ndarray,
-        lengths: np.ndarray,
-        width: float,
-        seeds: np.ndarray,
-        seed_values: np.ndarray,
-        cap: float,
-    ) -> None:  # pragma: no cover - compiled
-        # Dial's algorithm: bucket b holds the labels in [b width, (b + 1) width); with width
-        # below every edge cost no node can improve another of its own bucket, so each bucket
-        # is final when its turn comes and is processed in any order (no heap).
-        # One array carries the whole state, so that an edge costs one memory access: h is
-        # +inf (unreached), >= 0 (tentative), -1 - value (settled), -inf (blocked or padding;
-        # the padding keeps every stencil neighbour of a free node inside the array). A label
-        # can only improve if it is >= 0, which settled and blocked nodes never are.
-        n_buckets = int(cap / width) + 2
-        head = np.full(n_buckets, -1, dtype=np.int64)
-        nodes = np.empty(1 << 16, dtype=np.int64)
-        links = np.empty(1 << 16, dtype=np.int64)
-        size = 0
-        for s in range(seeds.shape[0]):
-            if seed_values[s] < h[seeds[s]] and seed_values[s] <= cap:
-                h[seeds[s]] = seed_values[s]
-                b = int(seed_values[s] / width)
-                nodes, links, size = _bucket_push(nodes, links, size, head, b, seeds[s])
-        for b in range(n_buckets):
-            entry = head[b]
-            while entry >= 0:
-                u = nodes[entry]
-                entry = links[entry]
-                key = h[u]
-                if not key >= 0.0:
-                    continue  # settled through an earlier entry
-                h[u] = -1.0 - key
-                if key + phi[u] > cap:
-                    continue  # settled but irrelevant: no node it leads to can matter
-                # u's bound covers every point within the longest edge of it, so it bounds
-                # the current along each of its edges.
-                iu = inv[u]
-                for e in range(flat_off.shape[0]):
-                    v = u + flat_off[e]
-                    nk = key + lengths[e] * iu
-                    if nk < h[v]:
-                        h[v] = nk
-                        if nk <= cap:
-                            bv = max(int(nk / width), b + 1)
-                            nodes, links, size = _bucket_push(nodes, links, size, head, bv, v)
+@dual
+def _static_backward(
+    h: np.ndarray,
+    inv: np.ndarray,
+    phi: np.ndarray,
+    flat_off: np.ndarray,
+    lengths: np.ndarray,
+    width: float,
+    seeds: np.ndarray,
+    seed_values: np.ndarray,
+    cap: float,
+) -> None:
+    # Dial's algorithm: bucket b holds the labels in [b width, (b + 1) width); with width
+    # below every edge cost no node can improve another of its own bucket, so each bucket
+    # is final when its turn comes and is processed in any order (no heap).
+    # One array carries the whole state, so that an edge costs one memory access: h is
+    # +inf (unreached), >= 0 (tentative), -1 - value (settled), -inf (blocked or padding;
+    # the padding keeps every stencil neighbour of a free node inside the array). A label
+    # can only improve if it is >= 0, which settled and blocked nodes never are.
+    n_buckets = int(cap / width) + 2
+    head = np.full(n_buckets, -1, dtype=np.int64)
+    nodes = np.empty(1 << 16, dtype=np.int64)
+    links = np.empty(1 << 16, dtype=np.int64)
+    size = 0
+    for s in range(seeds.shape[0]):
+        if seed_values[s] < h[seeds[s]] and seed_values[s] <= cap:
+            h[seeds[s]] = seed_values[s]
+            b = int(seed_values[s] / width)
+            nodes, links, size = _bucket_push(nodes, links, size, head, b, seeds[s])
+    for b in range(n_buckets):
+        entry = head[b]
+        while entry >= 0:
+            u = nodes[entry]
+            entry = links[entry]
+            key = h[u]
+            if not key >= 0.0:
+                continue  # settled through an earlier entry
+            h[u] = -1.0 - key
+            if key + phi[u] > cap:
+                continue  # settled but irrelevant: no node it leads to can matter
+            # u's bound covers every point within the longest edge of it, so it bounds
+            # the current along each of its edges.
+            iu = inv[u]
+            for e in range(flat_off.shape[0]):
+                v = u + flat_off[e]
+                nk = key + lengths[e] * iu
+                if nk < h[v]:
+                    h[v] = nk
+                    if nk <= cap:
+                        bv = max(int(nk / width), b + 1)
+                        nodes, links, size = _bucket_push(nodes, links, size, head, bv, v)
 
 
 def heuristic(
@@ -443,8 +435,6 @@ def heuristic(
     lengths = lat.cell * np.linalg.norm(offsets, axis=1)
     fast = speed + lat.coarse.max_speed * BOUND_SAFETY
     to_goal = lat.distances(np.asarray(lat.scene.goal, dtype=float)) / fast
-    if not HAVE_NUMBA:  # pragma: no cover
-        return to_goal
     phi = lat.distances(lat.origin) / fast
     bound = lat.current_bound(float(lengths.max()))
     if lat.goal_node >= 0:

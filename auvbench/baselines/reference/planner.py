@@ -18,8 +18,8 @@ from auvbench.baselines.reference.flight import Flights, fly
 from auvbench.baselines.reference.lattice import LatticeRecord
 from auvbench.baselines.reference.refine import follow_action, refine_path
 from auvbench.envs.obstacles import signed_distance
-from auvbench.envs.rollout import VehicleTruth
 from auvbench.envs.tasks import Scene, Task
+from auvbench.envs.truth import VehicleTruth
 
 #: Version of the result format and of the algorithm (a cache keyed on it stays valid).
 REFERENCE_VERSION = 2

@@ -35,11 +35,11 @@ from auvbench.baselines.reference.common import (
 from auvbench.baselines.reference.kernels import synthesize_rows
 from auvbench.baselines.reference.optimise import SUBSTEP, optimise_all
 from auvbench.baselines.steering import steering_action
-from auvbench.envs._backend import dual
 from auvbench.envs.current import CurrentField
 from auvbench.envs.physics import Batch
 from auvbench.envs.sonar import Sonar
 from auvbench.envs.tasks import Scene, Task
+from auvbench.jit import dual
 
 #: A waypoint is passed when the vehicle is within this distance of it, m (or past its plane).
 SWITCH_RADIUS = 1e-3

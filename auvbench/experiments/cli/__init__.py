@@ -53,10 +53,11 @@ __all__ = [
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
-    from auvbench import __version__
+    from auvbench.records import versions
 
     parser = OneLineParser(prog="auvbench", description=__doc__, formatter_class=Formatter)
-    parser.add_argument("--version", action="version", version=f"auvbench {__version__}")
+    version = versions()["auvbench"]
+    parser.add_argument("--version", action="version", version=f"auvbench {version}")
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
         command.add_parser(sub)

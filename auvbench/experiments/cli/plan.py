@@ -53,7 +53,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     :raises CliError: an unknown task, planner or perception mode, or a missing ``--model``.
     :return: the summary (also printed).
     """
-    import auvbench  # noqa: F401  (registers the ids)
     from auvbench.envs.auv_env import AUVEnv
     from auvbench.envs.rollout import rollout
     from auvbench.envs.scenes import env_task, task_from_yaml

@@ -100,7 +100,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     import gymnasium as gym
     from tqdm import tqdm
 
-    import auvbench  # noqa: F401  (registers the ids)
     from auvbench.envs.rollout import rollout
     from auvbench.experiments.runs import check_output_dir
     from auvbench.records import atomic_file

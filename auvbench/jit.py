@@ -27,8 +27,8 @@ that numpy evaluates with its own SIMD code and numba with libm (``tanh`` in the
 The first use on a machine compiles the kernels (some tens of seconds of CPU); numba caches them
 next to the sources (``__pycache__``), so later processes load them in well under a second.
 A compiled function may call other decorated functions, but should call only those of its own
-file: numba's cache does not notice edits in other files. (Not yet through this switch: the
-reference lattice's search, ``auvbench/baselines/reference/lattice.py``, imports numba itself.)
+file: numba's cache does not notice edits in other files. Every compiled function of the package
+goes through this switch, the reference lattice's search too.
 """
 
 from __future__ import annotations
