@@ -301,20 +301,23 @@ def tiny_reach_task():
     )
 
 
-#: Settings that learn the tiny reach task in 4,000 steps (tuned on seed 0; measured on the
-#: shared 2-core machine: SAC 38 CPU s -> 100% success, TD3 22-24 CPU s -> 85%, the same policy
-#: bytes on a rerun; untrained 0%).
+#: Settings that learn the tiny reach task in 6,000 steps, chosen so that each training seed
+#: passes with margin, since one seed's bytes differ between hosts (measured on this 2-core
+#: machine, seeds 0-5, success on the 20 evaluation episodes: SAC 100% on each seed, 25-29 CPU
+#: s each (at 4,000 steps 100/75/100/100/100% on seeds 0-4); TD3 with action noise
+#: 0.5: 100/100/100/90/100/100%, 18-20 CPU s (at 4,000 steps and noise 0.3, the settings
+#: before, 85/90/0/0/85%: a coin toss on another host); untrained 0%).
 OFF_POLICY_ORACLE = {
     "curriculum": None, "eval_freq": 0, "checkpoint_freq": 0, "n_envs": 2, "gamma": 0.95,
-    "norm_reward": False, "total_timesteps": 4000, "net_arch": {"pi": [64, 64], "qf": [64, 64]},
+    "norm_reward": False, "total_timesteps": 6000, "net_arch": {"pi": [64, 64], "qf": [64, 64]},
     "learning_starts": 300, "batch_size": 128, "learning_rate": 1e-3, "buffer_size": 20000,
     "gradient_steps": 2,
 }  # fmt: skip
 #: RecurrentPPO on the same task: 20,480 steps, a small LSTM (16 units, the critic without its
 #: own), a high learning rate and 4 epochs over one 512-step batch per rollout (the update is
 #: what costs: the packaged 64-unit LSTMs over 10 epochs run at ~190 steps per CPU second). On
-#: the shared 2-core machine: 17-21 CPU s -> 85% success (seed 0; seeds 1 and 2 gave 100%),
-#: the same policy bytes on a rerun; untrained 0%. (8,000 steps of the packaged settings: 20%.)
+#: the shared 2-core machine, seeds 0-4: 85/100/100/100/80% success, 11-14 CPU s each; untrained
+#: 0%. (8,000 steps of the packaged settings: 20%.)
 RECURRENT_ORACLE = {
     "curriculum": None, "eval_freq": 0, "checkpoint_freq": 0, "n_envs": 4, "n_steps": 128,
     "batch_size": 512, "n_epochs": 4, "gamma": 0.95, "learning_rate": 3e-3, "norm_reward": False,
@@ -323,7 +326,7 @@ RECURRENT_ORACLE = {
 }  # fmt: skip
 ORACLES = {
     "sac": {**OFF_POLICY_ORACLE, "ent_coef": 0.02},
-    "td3": {**OFF_POLICY_ORACLE, "action_noise": 0.3},
+    "td3": {**OFF_POLICY_ORACLE, "action_noise": 0.5},
     "recurrentppo": RECURRENT_ORACLE,
 }
 
