@@ -38,16 +38,19 @@ def test_scene_hash_sees_every_part_of_a_scene() -> None:
     h = scene_hash(base)
     assert h == scene_hash(dataclasses.replace(base))  # equal scenes, equal hashes
     assert len(h) == 64 and int(h, 16) >= 0
-    variants = [
-        dataclasses.replace(base, start=(0, 0, 1e-9)),
+    variants = [  # every part counts down to the hash grid (HASH_QUANTUM = 1e-7)
+        dataclasses.replace(base, start=(0, 0, 2e-7)),
         dataclasses.replace(base, goal=(10, 0, 0.5)),
         dataclasses.replace(base, psi0=0.1),
-        dataclasses.replace(base, obstacles=(Sphere((5, 3, 0), 1.0 + 1e-12),)),
+        dataclasses.replace(base, obstacles=(Sphere((5, 3, 0), 1.0 + 2e-7),)),
         dataclasses.replace(base, obstacles=(Sphere((5, 3, 0), 1.0, influence=4.0),)),
         dataclasses.replace(base, current=MeanderingJet(phase=0.3)),
         dataclasses.replace(base, current=UniformCurrent((0.0, 0.0, 0.0))),
     ]
     assert len({h, *(scene_hash(v) for v in variants)}) == len(variants) + 1
+    # below the grid, the last bits a host's arithmetic rounds its own way: the same hash
+    assert scene_hash(dataclasses.replace(base, start=(0, 0, 1e-9))) == h
+    assert scene_hash(dataclasses.replace(base, obstacles=(Sphere((5, 3, 0), 1.0 + 1e-12),))) == h
     assert '"type":"Sphere"' in scene_json(base) and '"type":"MeanderingJet"' in scene_json(base)
 
 

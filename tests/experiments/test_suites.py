@@ -124,9 +124,12 @@ def test_certification_round_trip_and_resume(tmp_path: Path, monkeypatch) -> Non
     assert calls == []
     text = path.read_text().replace(first["scene_hash"], "0" * 64)
     path.write_text(text)
-    # the job list sees the stale hash too (not only missing rows)
+    # the job list sees the stale hash too (not only missing rows): it stops, naming it, unless
+    # asked to certify again
     one = Suite("one", (SuiteCell("GNRON", "easy", "still"),), test_scenes=3)
-    assert certification_jobs(one, tmp_path) != []
+    with pytest.raises(suites.SuiteError, match="test scene 1000000 hashes"):
+        certification_jobs(one, tmp_path)
+    assert certification_jobs(one, tmp_path, recertify=True) != []
     certify("GNRON", "easy", "still", splits, str(tmp_path))
     assert calls == [("test", 1_000_000)]
     assert read_certification(path) == rows
