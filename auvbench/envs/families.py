@@ -348,7 +348,8 @@ def primitive_draws(
     cube_size: tuple[float, float] | None = None,
 ) -> tuple[float, FloatArray | None, FloatArray | None]:
     """The random draws of :func:`draw_primitive`, in its order: ``(radius, None, None)`` for a
-    sphere, ``(bounding radius, half extents, rotation)`` for a cuboid."""
+    sphere, ``(bounding radius, half extents, Euler angles)`` for a cuboid (the rotation is
+    built only for a draw that is kept, :func:`build_primitive`: most are rejected)."""
     if not cuboid:
         return float(rng.uniform(*size)), None, None
     if cube_size is None:
@@ -356,16 +357,17 @@ def primitive_draws(
         halves = np.array([largest, *rng.uniform(min(0.3, largest), largest, 2)])
     else:
         halves = rng.uniform(*cube_size, 3)
-    rot = euler_to_rotation(*rng.uniform(-math.pi, math.pi, 3))
-    return half_diagonal(tuple(halves)), halves, rot
+    angles = rng.uniform(-math.pi, math.pi, 3)
+    return half_diagonal(tuple(halves)), halves, angles
 
 
 def build_primitive(
-    center: FloatArray, radius: float, halves: FloatArray | None, rot: FloatArray | None
+    center: FloatArray, radius: float, halves: FloatArray | None, angles: FloatArray | None
 ) -> Sphere | Cuboid:
     """The obstacle of :func:`primitive_draws`' values, centred at ``center``."""
     if halves is None:
         return Sphere(tuple(center), radius)
+    rot = euler_to_rotation(*angles)
     return Cuboid(tuple(center), tuple(halves), tuple(map(tuple, rot)))
 
 
@@ -376,8 +378,13 @@ def _sphere_gap(center: FloatArray, radius: float, other: Obstacle) -> float:
 
 
 def _sphere_inside(center: FloatArray, radius: float, low: FloatArray, high: FloatArray) -> bool:
-    """Whether the sphere (``center``, ``radius``) lies inside the box ``low``-``high``."""
-    return bool(np.all(center - radius > low) and np.all(center + radius < high))
+    """Whether the sphere (``center``, ``radius``) lies inside the box ``low``-``high`` (the
+    comparisons of ``np.all(center - radius > low)``, in Python floats: a generator makes this
+    test for every draw)."""
+    return all(
+        float(c) - radius > float(lo) and float(c) + radius < float(hi)
+        for c, lo, hi in zip(center, low, high, strict=True)
+    )
 
 
 def _box_gap(center: FloatArray, radius: float, cup: UShape) -> float:
@@ -549,7 +556,7 @@ def _clutter(p: ClutterParams, rng: np.random.Generator, room: tuple) -> tuple:
                 phi = rng.uniform(0.0, 2.0 * math.pi)
                 center = start + rng.random() * line + r * (math.cos(phi) * u + math.sin(phi) * v)
             cuboid = rng.random() < p.cuboid_fraction
-            radius, halves, rot = primitive_draws(rng, cuboid, p.sphere_radius, p.half_extent)
+            radius, halves, angles = primitive_draws(rng, cuboid, p.sphere_radius, p.half_extent)
             # the gap to a cup is to its outer box, not its bounding sphere, so the clutter
             # comes as close round the cup as round the rest (the same tests without cups)
             prims = placed[n_cups:]
@@ -557,7 +564,7 @@ def _clutter(p: ClutterParams, rng: np.random.Generator, room: tuple) -> tuple:
                 _box_gap(center, radius, cup) < p.min_gap for cup in placed[:n_cups]
             ):
                 continue
-            ob = build_primitive(center, radius, halves, rot)
+            ob = build_primitive(center, radius, halves, angles)
             if fits(ob, prims, p.min_gap, (start, goal), room):
                 placed.append(ob)
         if len(placed) == n:
