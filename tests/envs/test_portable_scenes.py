@@ -20,8 +20,9 @@ from auvbench.envs.splits import (
     DOMAIN_HIGH,
     DOMAIN_LOW,
     TEST_SCENE_BASE,
+    make_scene,
     scene_hash,
-    split_scenes,
+    split_seeds,
 )
 
 #: Scenes per held-out split that the cross-process test hashes.
@@ -37,11 +38,12 @@ _HASHES = """
 import json
 from numpy._core._multiarray_umath import __cpu_features__ as features
 from auvbench.jit import get_backend
-from auvbench.envs.splits import scene_hash, split_scenes
+from auvbench.envs.splits import make_scene, scene_hash, split_seeds
 out = {"features": [k for k, v in features.items() if v], "backend": get_backend()}
 for key in KEYS:
     family, level, split = key.split("/")
-    out[key] = [scene_hash(s) for s in split_scenes(family, level, "paper-jet", split)[:FIRST]]
+    seeds = split_seeds(family, level, split)[:FIRST]
+    out[key] = [scene_hash(make_scene(family, level, "paper-jet", s)) for s in seeds]
 print(json.dumps(out))
 """
 
@@ -103,7 +105,8 @@ def test_held_out_scenes_hash_the_same_whatever_the_dispatch(switch: dict[str, s
         assert got["backend"] == "numpy"
     for key in held_out_keys():
         family, level, split = key.split("/")
-        here = [scene_hash(s) for s in split_scenes(family, level, "paper-jet", split)[:FIRST]]
+        seeds = split_seeds(family, level, split)[:FIRST]
+        here = [scene_hash(make_scene(family, level, "paper-jet", s)) for s in seeds]
         assert got[key] == here, key
 
 
