@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
-import math
 import shutil
 from pathlib import Path
 
@@ -16,8 +16,9 @@ from auvbench.agents import Curriculum, PPOConfig, load_config, read_curve, trai
 from auvbench.agents.config import ConfigError
 from auvbench.agents.curriculum import STATE_FILE, GoalTolerance, ToleranceCurriculum
 from auvbench.agents.safe_io import MANIFEST_FILE, SafeFormatError
-from auvbench.envs import AUVEnv, NoCurrent, Sonar, Task
+from auvbench.envs import AUVEnv, Task
 from auvbench.envs.tasks import TASKS, make_task
+from tests.helpers import tiny_task
 
 S, F = True, False
 
@@ -145,22 +146,10 @@ def test_curriculum_round_trips_through_plain_data() -> None:
 
 
 def near_task() -> Task:
-    """Still water, goal 6 m ahead, 0.5 m tolerance. At a curriculum tolerance of 8 m every
-    episode succeeds on its first step (the start is within 6.9 m of G); at 0.5 m none can
-    succeed in under 30 steps (5.5 m at 0.15 m per step)."""
-    return Task(
-        name="Near",
-        start=(0.0, 0.0, 0.0),
-        goal=(6.0, 0.0, 0.0),
-        current=NoCurrent(),
-        goal_tolerance=0.5,
-        time_limit=12.0,
-        attitude_jitter=math.pi,
-        start_jitter=0.5,
-        domain_low=(-10.0, -10.0, -10.0),
-        domain_high=(16.0, 10.0, 10.0),
-        sonar=Sonar(n_azimuth=3, n_elevation=2),
-    )
+    """The tiny still-water task (goal 6 m ahead, 0.5 m tolerance). At a curriculum tolerance of
+    8 m every episode succeeds on its first step (the start is within 6.9 m of G); at 0.5 m none
+    can succeed in under 30 steps (5.5 m at 0.15 m per step)."""
+    return dataclasses.replace(tiny_task(), name="Near")
 
 
 def near_config(**overrides) -> PPOConfig:
