@@ -35,6 +35,7 @@ This module is below :mod:`auvbench.agents` and :mod:`auvbench.experiments`, and
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import functools
 import importlib.metadata
 import json
@@ -289,6 +290,46 @@ def atomic_folder(final: str | Path) -> Iterator[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     replace_folder(tmp, final)
+
+
+def write_block(path: str | Path, start: str, end: str, body: str) -> bool:
+    """Replace the text between the markers ``start`` and ``end`` of the file ``path`` (the
+    markers kept) by ``body``, atomically (:func:`write_atomic`): the one writer of the
+    README's generated blocks. A file without both markers is left alone.
+
+    :return: whether the block was written.
+    """
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    if start not in text or end not in text:
+        return False
+    block = f"{start}\n{body.strip()}\n{end}"
+    pattern = re.compile(re.escape(start) + ".*?" + re.escape(end), re.S)
+    write_atomic(path, pattern.sub(lambda _: block, text))
+    return True
+
+
+@contextlib.contextmanager
+def file_lock(path: str | Path, blocking: bool = True) -> Iterator[bool]:
+    """Hold an exclusive ``flock`` on ``path`` (made if missing; released however the holder
+    exits, also when it is killed): the one lock of the package's run folders and jobs.
+
+    :param blocking: wait for the lock (the default), or yield ``False`` at once if another
+        process holds it.
+    :return: (yields) whether the lock is held (always ``True`` when ``blocking``).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 # --------------------------------------------------------------------------- done by content

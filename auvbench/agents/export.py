@@ -40,8 +40,8 @@ from auvbench.agents.train_job import (
     train_spec,
 )
 from auvbench.envs.tasks import TRAIN_SEEDS
-from auvbench.records import write_json_atomic
-from auvbench.runner import Job, file_lock, run_graph
+from auvbench.records import file_lock, write_json_atomic
+from auvbench.runner import Job, run_graph
 
 #: Safe-format files copied from a run's ``agent/`` folder into ``models/<task>/seed<k>/``.
 AGENT_FILES = ("policy.pt", "agent.json", "vecnormalize.npz", MANIFEST_FILE)

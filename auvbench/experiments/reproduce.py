@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import functools
 import json
-import re
 import sys
 import time
 from collections.abc import Collection, Sequence
@@ -48,6 +47,7 @@ from auvbench.records import (
     host,
     versions,
     write_atomic,
+    write_block,
     write_json_atomic,
 )
 from auvbench.runner import Job, run_graph
@@ -545,9 +545,6 @@ README_END = "<!-- results:end -->"
 
 def update_readme(readme: Path, out: Path) -> None:
     """Replace the README's results block with the generated summary tables."""
-    text = readme.read_text()
-    if README_START not in text or README_END not in text:
-        return
     body = []
     for cond in CONDITIONS:
         md = (out / f"{cond}.md").read_text()
@@ -556,6 +553,4 @@ def update_readme(readme: Path, out: Path) -> None:
     for name in ("ppo_training.md", learning.ALGORITHMS_MD):
         if (out / name).is_file():
             body.append((out / name).read_text().strip())
-    block = f"{README_START}\n" + "\n\n".join(body) + f"\n{README_END}"
-    pattern = re.compile(re.escape(README_START) + ".*?" + re.escape(README_END), re.S)
-    write_atomic(readme, pattern.sub(lambda _: block, text))
+    write_block(readme, README_START, README_END, "\n\n".join(body))

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import fcntl
 import functools
 import json
 import math
@@ -37,6 +36,7 @@ from auvbench.records import (
     EVALUATION,
     atomic_folder,
     check_done,
+    file_lock,
     finish_record,
     read_record,
     start_record,
@@ -183,18 +183,8 @@ def job_lock(runs_dir: str | Path, name: str, blocking: bool = True) -> Iterator
     """Hold the exclusive lock of run ``name`` in ``runs_dir`` (``flock``; released when the
     holder exits, however it exits). Yields whether the lock is held (always ``True`` when
     ``blocking``)."""
-    path = _lock_path(Path(runs_dir), name)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a") as f:
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
-        except BlockingIOError:
-            yield False
-            return
-        try:
-            yield True
-        finally:
-            fcntl.flock(f, fcntl.LOCK_UN)
+    with file_lock(_lock_path(Path(runs_dir), name), blocking) as held:
+        yield held
 
 
 def write_run(

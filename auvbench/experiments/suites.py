@@ -72,7 +72,7 @@ from auvbench.envs.splits import (
     train_scene,
 )
 from auvbench.envs.tasks import Scene, Task
-from auvbench.records import write_atomic
+from auvbench.records import write_atomic, write_block
 from auvbench.runner import Job
 
 #: Folder of the committed certification data (one CSV per family, level and regime).
@@ -1300,11 +1300,4 @@ def _csv(suite: Suite, stats: dict, scenes: dict, labels: Sequence[str]) -> str:
 
 def update_readme(readme: Path, block: str) -> None:
     """Replace the README's suites block (left alone if the markers are missing)."""
-    import re
-
-    text = readme.read_text()
-    if SUITE_README_START not in text or SUITE_README_END not in text:
-        return
-    new = f"{SUITE_README_START}\n{block.strip()}\n{SUITE_README_END}"
-    pattern = re.compile(re.escape(SUITE_README_START) + ".*?" + re.escape(SUITE_README_END), re.S)
-    write_atomic(readme, pattern.sub(lambda _: new, text))
+    write_block(readme, SUITE_README_START, SUITE_README_END, block)
