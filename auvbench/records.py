@@ -134,6 +134,16 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+def cpu_features() -> dict[str, bool]:
+    """numpy's CPU-feature table (``__cpu_features__``: what it detected and dispatches to), from
+    ``numpy._core`` (numpy >= 2) or ``numpy.core`` (numpy 1.x)."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__
+    except ImportError:  # numpy 1.x
+        from numpy.core._multiarray_umath import __cpu_features__
+    return dict(__cpu_features__)
+
+
 @functools.lru_cache(maxsize=1)
 def host() -> dict[str, Any]:
     """What can make this host's floating-point last bits differ from another's: the CPU
@@ -141,8 +151,6 @@ def host() -> dict[str, Any]:
     chose for this CPU (``threadpoolctl``: e.g. OpenBLAS ``SkylakeX`` or ``Haswell``, the
     source of the scene hashes' former host dependence), plus numba's version (its code is
     compiled for the host CPU)."""
-    from numpy._core._multiarray_umath import __cpu_features__
-
     blas: dict[str, Any] | None = None
     try:  # numpy's own BLAS (other packages' copies load or not, by what was imported)
         import threadpoolctl
@@ -159,7 +167,7 @@ def host() -> dict[str, Any]:
     return {
         "cpu": cpu_model(),
         "machine": platform.machine(),
-        "numpy_simd": sorted(k for k, on in __cpu_features__.items() if on),
+        "numpy_simd": sorted(k for k, on in cpu_features().items() if on),
         "blas": blas,
         "numba": numba_version,
     }

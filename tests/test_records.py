@@ -146,11 +146,10 @@ def test_the_record_holds_config_command_commit_versions_and_times() -> None:
     assert set(versions) == {"python", *records.VERSIONED, "auvbench"}
     assert versions["numba"] == importlib.metadata.version("numba")
     # the host: what can move a computation's last bits from one machine to another
-    from numpy._core._multiarray_umath import __cpu_features__
-
     here = record["host"]
     assert here["numba"] == versions["numba"] and here["machine"] == platform.machine()
-    assert here["numpy_simd"] == sorted(k for k, on in __cpu_features__.items() if on)
+    assert here["numpy_simd"] == sorted(k for k, on in records.cpu_features().items() if on)
+    assert "SSE2" in here["numpy_simd"] or platform.machine() != "x86_64"
     assert here["cpu"] and here["cpu"] != "unknown"
     assert here["blas"] is None or {"internal_api", "architecture"} <= set(here["blas"])
     started = time.mktime(time.strptime(record["started"], "%Y-%m-%dT%H:%M:%S%z"))

@@ -36,10 +36,10 @@ WIDE_SIMD = (
 
 _HASHES = """
 import json
-from numpy._core._multiarray_umath import __cpu_features__ as features
 from auvbench.jit import get_backend
+from auvbench.records import cpu_features
 from auvbench.envs.splits import make_scene, scene_hash, split_seeds
-out = {"features": [k for k, v in features.items() if v], "backend": get_backend()}
+out = {"features": [k for k, v in cpu_features().items() if v], "backend": get_backend()}
 for key in KEYS:
     family, level, split = key.split("/")
     seeds = split_seeds(family, level, split)[:FIRST]
@@ -76,10 +76,11 @@ def wide_groups_here() -> list[str]:
     """The dispatch targets of the widest SIMD that this host's numpy uses: the groups of
     numpy >= 2.4 (``X86_V4`` ...; the single features such as ``AVX512F`` stay listed as the
     CPU's when their group is disabled), or the features of older numpy."""
-    from numpy._core._multiarray_umath import __cpu_features__
+    from auvbench.records import cpu_features
 
-    groups = [k for k in WIDE_SIMD[:4] if k in __cpu_features__] or list(WIDE_SIMD[4:])
-    return [k for k in groups if __cpu_features__.get(k)]
+    features = cpu_features()
+    groups = [k for k in WIDE_SIMD[:4] if k in features] or list(WIDE_SIMD[4:])
+    return [k for k in groups if features.get(k)]
 
 
 @pytest.mark.parametrize(
