@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import platform
 import subprocess
 import sys
 
@@ -33,6 +34,9 @@ WIDE_SIMD = (
     "X86_V4", "X86_V3", "AVX512_ICL", "AVX512_SPR", "AVX512F", "AVX512CD", "AVX512_SKX",
     "AVX512_CLX", "AVX512_CNL", "AVX512_KNL", "AVX512_KNM", "AVX2", "FMA3",
 )  # fmt: skip
+
+#: OpenBLAS with another x86 CPU's kernels (an x86 core type name means nothing elsewhere).
+BLAS_SWITCH = {"OPENBLAS_CORETYPE": "Haswell"} if platform.machine() in ("x86_64", "AMD64") else {}
 
 _HASHES = """
 import json
@@ -88,7 +92,7 @@ def wide_groups_here() -> list[str]:
     [
         # numpy's widest SIMD off, and OpenBLAS's kernels of another CPU (Haswell: AVX2, no
         # AVX-512), the source that moved the last bits here before auvbench.envs.exact
-        {"NPY_DISABLE_CPU_FEATURES": " ".join(WIDE_SIMD), "OPENBLAS_CORETYPE": "Haswell"},
+        {"NPY_DISABLE_CPU_FEATURES": " ".join(WIDE_SIMD), **BLAS_SWITCH},
         {"AUVBENCH_NUMBA": "0"},
     ],
     ids=["numpy-and-blas-dispatch", "no-numba"],
