@@ -25,7 +25,7 @@ import math
 from collections.abc import Sequence
 
 #: The grid a scene's values are hashed on (m for lengths, rad for angles, unitless for
-#: directions and rotation entries): ``round(value / HASH_QUANTUM)``. A tenth of a micrometre,
+#: directions and rotation entries): ``round(value * HASH_SCALE)``. A tenth of a micrometre,
 #: far below every physical scale of the tasks (0.02 m goal tolerance, 0.15 m a step), and far
 #: above round-off (1e-14 for values up to 40 m), so the chance that a last-bit difference
 #: crosses a boundary is about 1e-7 per value.

@@ -425,20 +425,33 @@ def certify(
     return str(path)
 
 
-def outdated_certification(
+def stale_certification(
     root: Path, scene_set: tuple[str, str, str], splits: dict[str, Sequence[int]]
-) -> list[tuple[str, int]]:
-    """The ``(split, seed)`` of ``splits`` without a certification row or whose row's scene
-    hash is not the generator's present one (the levels were recalibrated)."""
+) -> list[tuple[dict[str, Any], str]]:
+    """The certified rows of ``splits`` whose scene hash is not the one the generator gives
+    here, each with the present hash (scenes without a row are not listed)."""
     rows = read_certification(cert_path(root, *scene_set))
     out = []
     for split, seeds in splits.items():
         for seed in seeds:
             row = rows.get((split, int(seed)))
-            scene = scene_of(*scene_set, split, int(seed))
-            if row is None or row["scene_hash"] != scene_hash(scene):
-                out.append((split, int(seed)))
+            if row is not None:
+                present = scene_hash(scene_of(*scene_set, split, int(seed)))
+                if row["scene_hash"] != present:
+                    out.append((row, present))
     return out
+
+
+def outdated_certification(
+    root: Path, scene_set: tuple[str, str, str], splits: dict[str, Sequence[int]]
+) -> list[tuple[str, int]]:
+    """The ``(split, seed)`` of ``splits`` without a certification row or whose row's scene
+    hash is not the generator's present one (:func:`stale_certification`)."""
+    stale = {
+        (row["split"], row["scene_seed"]) for row, _ in stale_certification(root, scene_set, splits)
+    }
+    todo = stale | set(missing_certification(root, scene_set, splits))
+    return [(s, int(x)) for s, seeds in splits.items() for x in seeds if (s, int(x)) in todo]
 
 
 def hash_mismatch(path: Path, row: dict[str, Any], present: str) -> SuiteError:
@@ -456,20 +469,13 @@ def check_certified_hashes(
     root: Path, scene_set: tuple[str, str, str], splits: dict[str, Sequence[int]]
 ) -> None:
     """Raise :func:`hash_mismatch` for the first certified scene of ``splits`` whose present
-    hash is not the certified one (scenes without a row are not checked).
+    hash is not the certified one (:func:`stale_certification`).
 
     :raises SuiteError: a certified scene hashes otherwise here.
     """
-    path = cert_path(root, *scene_set)
-    rows = read_certification(path)
-    for split, seeds in splits.items():
-        for seed in seeds:
-            row = rows.get((split, int(seed)))
-            if row is None:
-                continue
-            present = scene_hash(scene_of(*scene_set, split, int(seed)))
-            if row["scene_hash"] != present:
-                raise hash_mismatch(path, row, present)
+    stale = stale_certification(root, scene_set, splits)
+    if stale:
+        raise hash_mismatch(cert_path(root, *scene_set), *stale[0])
 
 
 def certification_jobs(suite: Suite, root: Path, recertify: bool = False) -> list[Job]:
@@ -535,14 +541,11 @@ def cell_scenes(suite: Suite, cell: SuiteCell, root: Path) -> CellScenes:
             f"{cert_path(root, *cell.scene_set)}: {len(missing)} test scenes of {cell.name} not "
             "certified yet; run `auvbench suites certify`"
         )
-    path = cert_path(root, *cell.scene_set)
-    rows = read_certification(path)
+    check_certified_hashes(root, cell.scene_set, splits)
+    rows = read_certification(cert_path(root, *cell.scene_set))
     out = CellScenes([], [])
     for seed in splits["test"]:
         row = rows[("test", int(seed))]
-        present = scene_hash(scene_of(*cell.scene_set, "test", int(seed)))
-        if row["scene_hash"] != present:
-            raise hash_mismatch(path, row, present)
         (out.seeds if row["solved"] else out.dropped).append(int(seed))
         out.reference_time[int(seed)] = row["reference_time"]
         out.straight_time[int(seed)] = row["straight_time"]
