@@ -252,6 +252,12 @@ def format_estimate(est: Estimate, digits: int, percent: bool = False) -> str:
     return text
 
 
+def format_percent(est: Estimate, kind: str) -> str:
+    """A success estimate as ``63% [41, 80]†``, marked by its interval kind (:data:`MARKS`)."""
+    text = format_estimate(est, 0, percent=True)
+    return text if text == "-" else text + MARKS[kind]
+
+
 def _legend(stats: dict[tuple[str, str], dict[str, Any]]) -> str:
     ns = sorted({(s["n_seeds"], s["n_episodes"]) for s in stats.values()})
     kinds = {s["interval"] for s in stats.values()}

@@ -96,7 +96,7 @@ def _fake_rows(monkeypatch: pytest.MonkeyPatch, unsolved: set[int] = frozenset()
                 "reference_time": 0.9 * straight if solved else math.inf,
                 "straight_time": straight, "remaining_error": 0.01}  # fmt: skip
 
-    monkeypatch.setattr(suites, "certify_scene", fake)
+    monkeypatch.setattr(suites.certification, "certify_scene", fake)
     return calls
 
 
@@ -140,20 +140,20 @@ def test_an_interrupted_certification_keeps_its_finished_chunks(
     tmp_path: Path, monkeypatch
 ) -> None:
     calls = _fake_rows(monkeypatch)
-    real = suites.certify_scene
+    real = suites.certification.certify_scene
 
     def dies_on_the_fourth(*args: Any) -> dict[str, Any]:
         if len(calls) == 3:
             raise KeyboardInterrupt
         return real(*args)
 
-    monkeypatch.setattr(suites, "certify_scene", dies_on_the_fourth)
+    monkeypatch.setattr(suites.certification, "certify_scene", dies_on_the_fourth)
     splits = {"test": list(range(1_000_000, 1_000_005))}
     with pytest.raises(KeyboardInterrupt):
         certify("UTrap", "easy", "still", splits, str(tmp_path), chunk=2)
     path = suites.cert_path(tmp_path, "UTrap", "easy", "still")
     assert len(read_certification(path)) == 2  # the first chunk was written
-    monkeypatch.setattr(suites, "certify_scene", real)
+    monkeypatch.setattr(suites.certification, "certify_scene", real)
     certify("UTrap", "easy", "still", splits, str(tmp_path), chunk=2)
     assert len(read_certification(path)) == 5 and len(calls) == 6  # 3 + the 3 missing
 
@@ -275,12 +275,10 @@ def test_strong_currents_change_the_optimum_and_velocity_synthesis_matters() -> 
 
 
 def test_a_reference_failure_leaves_the_scene_uncertified(monkeypatch, capsys) -> None:
-    import auvbench.baselines.reference as reference
-
     def raises(*args: Any, **kwargs: Any) -> Any:
         raise RuntimeError("lattice edge infeasible on re-integration")
 
-    monkeypatch.setattr(reference, "reference_time", raises)
+    monkeypatch.setattr(suites.certification, "reference_time", raises)
     row = suites.certify_scene("GNRON", "easy", "still", "test", 1_000_000)
     assert row["solved"] is False and row["reference_time"] == math.inf
     assert row["scene_hash"] == scene_hash(suites.scene_of("GNRON", "easy", "still", "test",
@@ -358,7 +356,7 @@ def test_suite_algorithm_agents_export_and_get_test_rows_only(tmp_path: Path, mo
     that name the budget, and the tables rank them; a run of another budget is refused."""
     from auvbench.experiments.sweep import run_sweep, sweep_specs
 
-    monkeypatch.setattr(suites, "ALGORITHM_BUDGET", 1000)
+    monkeypatch.setattr(suites.agents, "ALGORITHM_BUDGET", 1000)
     grid = {"tasks": ["GNRONFamily-mixed"], "seeds": [0, 1], "algos": ["ppo", "sac"],
             "quick": True, "timesteps": 1000,
             "overrides": {"n_eval_episodes": 1, "eval_freq": 1000}}  # fmt: skip
