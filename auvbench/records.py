@@ -51,7 +51,7 @@ import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 #: Keys of the record that every run folder holds (see the module docstring).
 RECORD_KEYS = (
@@ -340,7 +340,7 @@ def file_lock(path: str | Path, blocking: bool = True) -> Iterator[bool]:
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-# --------------------------------------------------------------------------- done by content
+# --------------------------------------------------------------------------- the run folder
 
 
 def read_record(folder: str | Path, layout: Layout) -> dict[str, Any]:
@@ -354,31 +354,108 @@ def read_record(folder: str | Path, layout: Layout) -> dict[str, Any]:
     return record
 
 
+class RunFolder:
+    """One run folder of a :class:`Layout`: where it is, its lock, its record (read from disk
+    once, on first use) and whether it holds a finished run.
+
+    The one protocol of both kinds of run folder, evaluation jobs
+    (:class:`auvbench.experiments.runs.EvaluationRuns`) and training runs
+    (:class:`auvbench.agents.train_job.TrainingRuns`); each kind adds only what its record
+    must hold (:class:`RunKind`). Make a new one to see a folder's files after they change.
+    """
+
+    def __init__(self, path: str | Path, layout: Layout) -> None:
+        self.path = Path(path)
+        self.layout = layout
+
+    def __repr__(self) -> str:
+        return f"RunFolder({str(self.path)!r}, {self.layout.record})"
+
+    @property
+    def name(self) -> str:
+        """The folder's name (``<task>__<planner>__<seed>``)."""
+        return self.path.name
+
+    @property
+    def record_file(self) -> Path:
+        """The record's file (it may not exist)."""
+        return self.path / self.layout.record
+
+    def has_record(self) -> bool:
+        """Whether the record's file exists (readable or not)."""
+        return self.record_file.is_file()
+
+    @functools.cached_property
+    def _read(self) -> tuple[dict[str, Any] | None, str | None]:
+        try:
+            return read_record(self.path, self.layout), None
+        except (OSError, ValueError) as exc:
+            return None, f"{self.layout.record} unreadable ({exc})"
+
+    @property
+    def record(self) -> dict[str, Any] | None:
+        """The record (``None``: no record file, or not a JSON object)."""
+        return self._read[0]
+
+    def lock(self, blocking: bool = True) -> contextlib.AbstractContextManager[bool]:
+        """The run's exclusive lock (:func:`file_lock` on ``<parent>/.locks/<name>.lock``),
+        held while a job checks, runs and writes the folder."""
+        return file_lock(self.path.parent / ".locks" / f"{self.name}.lock", blocking)
+
+    def unfinished(
+        self, content: Callable[[Path, Mapping[str, Any]], str | None] | None = None
+    ) -> str | None:
+        """Why the folder is not a finished run (``None`` if it is one).
+
+        In order: the folder exists; it finished (``layout.done`` exists, or the record's
+        ``finished`` flag is set); its record is readable; and ``content(folder, record)``, the
+        run's own check of its data (the right spec, every episode, valid values, ...), finds
+        nothing wrong.
+        """
+        if not self.path.is_dir():
+            return "no such folder"
+        done = self.layout.done
+        if done is not None and not (self.path / done).is_file():
+            return f"no {done} (the job did not finish)"
+        record, error = self._read
+        if record is None:
+            return error
+        if done is None and record.get("finished") is not True:
+            return f"{self.layout.record} does not say finished (the run did not finish)"
+        return None if content is None else content(self.path, record)
+
+
+class RunKind(Protocol):
+    """A kind of job that writes run folders (an evaluation job, a training run): the folder a
+    spec names, and what its record must hold. The runner's callers ask the three questions of
+    every job in this order before it runs: which folder, does it hold another spec's run
+    (refuse, naming what differs), is it this spec's finished run (skip)."""
+
+    layout: Layout
+
+    def folder(self, runs_dir: str | Path, spec: Mapping[str, Any]) -> RunFolder:
+        """The run folder of ``spec`` in ``runs_dir``."""
+        ...
+
+    def conflict(self, run: RunFolder, spec: Mapping[str, Any]) -> str | None:
+        """How the run in ``run`` differs from ``spec`` in a way that replacing or continuing
+        it would lose a result (``None``: none there, or the same spec)."""
+        ...
+
+    def unfinished(self, run: RunFolder, spec: Mapping[str, Any]) -> str | None:
+        """Why ``run`` does not hold the finished run of ``spec`` (``None``: it does)."""
+        ...
+
+
 def check_done(
     folder: str | Path,
     layout: Layout,
     content: Callable[[Path, Mapping[str, Any]], str | None] | None = None,
 ) -> str | None:
-    """Why ``folder`` is not a finished run (``None`` if it is one).
-
-    In order: the folder exists; it finished (``layout.done`` exists, or the record's
-    ``finished`` flag is set); its record is readable; and ``content(folder, record)``, the
-    run's own check of its data (the right spec, every episode, valid values, ...), finds
-    nothing wrong.
+    """Why ``folder`` is not a finished run (``None`` if it is one): :meth:`RunFolder.unfinished`.
 
     :param folder: the run folder.
     :param layout: :data:`TRAINING` or :data:`EVALUATION`.
     :param content: returns why the folder's data is not the complete run, or ``None``.
     """
-    folder = Path(folder)
-    if not folder.is_dir():
-        return "no such folder"
-    if layout.done is not None and not (folder / layout.done).is_file():
-        return f"no {layout.done} (the job did not finish)"
-    try:
-        record = read_record(folder, layout)
-    except (OSError, ValueError) as exc:
-        return f"{layout.record} unreadable ({exc})"
-    if layout.done is None and record.get("finished") is not True:
-        return f"{layout.record} does not say finished (the run did not finish)"
-    return None if content is None else content(folder, record)
+    return RunFolder(folder, layout).unfinished(content)

@@ -4,12 +4,13 @@ the training jobs (:func:`auvbench.agents.export.run_train_job`).
 
 A job evaluates one planner (one training seed, for PPO) on one task over a list of episode seeds
 and writes ``runs/<task>__<planner>__<seed>/`` atomically. A rerun skips folders that hold the
-complete run of the job's spec (checked by content, :func:`~auvbench.experiments.runs.check_run`)
+complete run of the job's spec (checked by content,
+:meth:`~auvbench.experiments.runs.EvaluationRuns.unfinished`)
 and redoes any other (saying why), so an interrupted job list loses only the jobs in flight.
 A folder made from another spec is never replaced silently: :func:`run_jobs` refuses, naming it
 (:class:`RunConflictError`), before any work starts; the one exception is a run whose spec
-differs only in a pinned digest (:data:`DIGEST_KEYS`: a retrained agent, a suite cell whose
-scenes were regenerated), whose old evaluation is stale and redone.
+differs only in a pinned digest (:data:`~auvbench.experiments.runs.DIGEST_KEYS`: a retrained
+agent, a suite cell whose scenes were regenerated), whose old evaluation is stale and redone.
 """
 
 from __future__ import annotations
@@ -22,15 +23,12 @@ from pathlib import Path
 from typing import Any
 
 from auvbench.experiments.runs import (
+    EVALUATIONS,
     check_output_dir,
-    check_run,
     clean_partial,
-    job_lock,
-    read_spec,
-    run_name,
     write_run,
 )
-from auvbench.records import git_commit, start_record
+from auvbench.records import EVALUATION, RunFolder, git_commit, start_record
 from auvbench.runner import Job, run_graph
 
 #: Keys every job spec has.
@@ -72,75 +70,29 @@ def job_spec(
     return spec
 
 
-def job_dir(runs_dir: Path, spec: dict[str, Any]) -> Path:
-    """Folder of a job's run."""
-    return Path(runs_dir) / run_name(spec["task"], spec["label"], spec["seed"])
+def job_dir(runs_dir: str | Path, spec: dict[str, Any]) -> Path:
+    """Folder of a job's run (:meth:`~auvbench.experiments.runs.EvaluationRuns.folder`)."""
+    return EVALUATIONS.folder(runs_dir, spec).path
 
 
 class RunConflictError(ValueError):
     """A job's folder holds a run of another spec (names the folder and what differs)."""
 
 
-def job_done(runs_dir: Path, spec: dict[str, Any]) -> bool:
-    """A job is done when its folder holds the complete run of this very spec, by content (a
-    retrained agent pins a new manifest SHA-256, so its old evaluation is redone)."""
-    return check_run(job_dir(runs_dir, spec), spec) is None
+def check_conflict(folder: str | Path | RunFolder, spec: dict[str, Any]) -> None:
+    """Refuse to replace the run in ``folder`` if it is a run of another spec (a training run's
+    folder included).
 
-
-#: Pinned digests of a spec's inputs (an agent's manifest in ``params``, a suite cell's scenes in
-#: ``env``): a run that differs only in them is stale, not another spec's, and is redone.
-DIGEST_KEYS = ("manifest_sha256", "scenes_sha256")
-
-
-def _without_digest(spec: dict[str, Any]) -> dict[str, Any]:
-    out = dict(spec)
-    for part in ("params", "env"):
-        value = spec.get(part)
-        value = value if isinstance(value, dict) else {}
-        out[part] = {k: v for k, v in value.items() if k not in DIGEST_KEYS}
-    return out
-
-
-def spec_conflict(folder: Path, spec: dict[str, Any]) -> str | None:
-    """How the run in ``folder`` differs from ``spec`` in a way that makes replacing it lose a
-    result (``None``: no run there, the same spec, or only a pinned digest changed
-    (:data:`DIGEST_KEYS`): the agent was retrained or the scenes were regenerated, so its old
-    evaluation is stale)."""
-    saved = read_spec(folder)
-    if saved is None:
-        return None
-    strip, strip_new = _without_digest(saved), _without_digest(json.loads(json.dumps(spec)))
-    if strip == strip_new:
-        return None
-    diffs = sorted(k for k in set(strip) | set(strip_new) if strip.get(k) != strip_new.get(k))
-    parts = []
-    for k in diffs:
-        if k == "episodes":
-            parts.append(
-                f"episodes: {len(saved.get('episodes', []))} there, {len(spec['episodes'])} asked"
-            )
-        else:
-            parts.append(f"{k}: {strip.get(k)!r} there, {strip_new.get(k)!r} asked")
-    return "; ".join(parts)
-
-
-def check_conflict(folder: Path, spec: dict[str, Any]) -> None:
-    """Refuse to replace the run in ``folder`` if it is a run of another spec.
-
-    :raises RunConflictError: naming the folder and what differs (:func:`spec_conflict`).
+    :raises RunConflictError: naming the folder and what differs
+        (:meth:`~auvbench.experiments.runs.EvaluationRuns.conflict`).
     """
-    from auvbench.agents.run_folder import RUN_FILE
-
-    if read_spec(folder) is None and (Path(folder) / RUN_FILE).is_file():
-        raise RunConflictError(
-            f"{folder} holds a training run ({RUN_FILE}), not an evaluation; nothing was run: "
-            "evaluate into another runs folder than the one the agents trained in"
-        )
-    conflict = spec_conflict(folder, spec)
+    run = folder if isinstance(folder, RunFolder) else RunFolder(folder, EVALUATION)
+    conflict = EVALUATIONS.conflict(run, spec)
     if conflict is not None:
         raise RunConflictError(
-            f"{folder} holds a run of another spec ({conflict}); nothing was run: use "
-            "another runs folder, or remove that folder to replace it"
+            f"{run.path} holds a run of another spec ({conflict}); nothing was run: use "
+            "another runs folder (not the one the agents trained in), or remove that folder "
+            "to replace it"
         )
 
 
@@ -196,11 +148,11 @@ def run_job(
     :param evaluator: how the spec's episodes are run (default :func:`evaluate_spec`; the
         benchmark suites play their certified scenes, :mod:`auvbench.experiments.suites`).
     """
-    out = job_dir(Path(runs_dir), spec)
-    with job_lock(runs_dir, out.name):
-        if job_done(Path(runs_dir), spec):
-            return str(out)
-        return _run_locked(spec, runs_dir, out, command, evaluator)
+    run = EVALUATIONS.folder(runs_dir, spec)
+    with run.lock():
+        if EVALUATIONS.unfinished(run, spec) is None:
+            return str(run.path)
+        return _run_locked(spec, runs_dir, run.path, command, evaluator)
 
 
 def _run_locked(
@@ -231,13 +183,13 @@ def _todo(spec: dict[str, Any], runs_dir: Path) -> bool:
 
     :raises RunConflictError: the folder holds a run of another spec.
     """
-    folder = job_dir(runs_dir, spec)
-    reason = check_run(folder, spec)
+    run = EVALUATIONS.folder(runs_dir, spec)
+    reason = EVALUATIONS.unfinished(run, spec)
     if reason is None:
         return False
-    check_conflict(folder, spec)
-    if folder.exists():
-        print(f"auvbench: redoing {folder}: {reason}", file=sys.stderr, flush=True)
+    check_conflict(run, spec)
+    if run.path.exists():
+        print(f"auvbench: redoing {run.path}: {reason}", file=sys.stderr, flush=True)
     return True
 
 

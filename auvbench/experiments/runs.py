@@ -17,7 +17,6 @@ twice at once, and a temporary folder is removed only by a process that holds it
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import functools
 import json
@@ -25,7 +24,7 @@ import math
 import shutil
 import uuid
 import zipfile
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -34,11 +33,10 @@ import numpy as np
 from auvbench.experiments.evaluate import METRICS
 from auvbench.records import (
     EVALUATION,
+    TRAINING,
+    RunFolder,
     atomic_folder,
-    check_done,
-    file_lock,
     finish_record,
-    read_record,
     start_record,
     temp_folder_owner,
     write_json_atomic,
@@ -174,19 +172,6 @@ def _parse(key: str, value: str | None) -> Any:
     return number
 
 
-def _lock_path(runs_dir: Path, name: str) -> Path:
-    return Path(runs_dir) / ".locks" / f"{name}.lock"
-
-
-@contextlib.contextmanager
-def job_lock(runs_dir: str | Path, name: str, blocking: bool = True) -> Iterator[bool]:
-    """Hold the exclusive lock of run ``name`` in ``runs_dir`` (``flock``; released when the
-    holder exits, however it exits). Yields whether the lock is held (always ``True`` when
-    ``blocking``)."""
-    with file_lock(_lock_path(Path(runs_dir), name), blocking) as held:
-        yield held
-
-
 def write_run(
     runs_dir: Path,
     name: str,
@@ -205,9 +190,9 @@ def write_run(
     :param records: optional per-episode planner records by seed, saved as ``records.json``.
     :param seconds: the job's wall-clock seconds, recorded in ``config.json`` and ``done.json``.
 
-    The caller holds the run's :func:`job_lock`; an existing folder of that name (one that
-    :func:`check_run` refused) is moved aside under a temporary name and removed after the new
-    one is in place.
+    The caller holds the run's lock (:meth:`~auvbench.records.RunFolder.lock`); an existing
+    folder of that name (one that :func:`check_run` refused) is moved aside under a temporary
+    name and removed after the new one is in place.
     """
     record = {**start_record(), **config}
     done: dict[str, Any] = {"episodes": len(rows)}
@@ -232,27 +217,83 @@ def is_complete(run_dir: Path) -> bool:
     return (Path(run_dir) / EVALUATION.done).is_file()
 
 
-def read_spec(run_dir: Path) -> dict[str, Any] | None:
-    """The job spec recorded in ``run_dir/config.json``, or ``None`` (no record, or none there)."""
-    try:
-        spec = read_record(run_dir, EVALUATION).get("spec")
-    except (OSError, ValueError):
-        return None
-    return spec if isinstance(spec, dict) else None
+#: Pinned digests of a spec's inputs (an agent's manifest in ``params``, a suite cell's scenes in
+#: ``env``): a run that differs only in them is stale, not another spec's, and is redone.
+DIGEST_KEYS = ("manifest_sha256", "scenes_sha256")
 
 
-def check_run(run_dir: Path, spec: Mapping[str, Any]) -> str | None:
-    """Why ``run_dir`` is not a complete run of ``spec`` (``None`` if it is one).
+def _without_digest(spec: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(spec)
+    for part in ("params", "env"):
+        value = spec.get(part)
+        value = value if isinstance(value, dict) else {}
+        out[part] = {k: v for k, v in value.items() if k not in DIGEST_KEYS}
+    return out
 
-    A complete run has ``done.json`` (written last), ``config.json`` holding this very spec,
-    and an ``episodes.csv`` of valid rows whose seeds are exactly the spec's episodes, in order;
-    with ``save_paths``, a readable ``paths.npz`` with one path per episode.
-    """
-    return check_done(Path(run_dir), EVALUATION, functools.partial(_spec_content, spec=spec))
+
+class EvaluationRuns:
+    """The evaluation job's kind of run folder (:class:`~auvbench.records.RunKind`):
+    ``<runs>/<task>__<label>__<seed>/`` in the :data:`~auvbench.records.EVALUATION` layout,
+    whose record's ``spec`` is the job spec."""
+
+    layout = EVALUATION
+
+    def folder(self, runs_dir: str | Path, spec: Mapping[str, Any]) -> RunFolder:
+        """The run folder of a job spec."""
+        name = run_name(spec["task"], spec["label"], spec["seed"])
+        return RunFolder(Path(runs_dir) / name, EVALUATION)
+
+    def spec_of(self, run: RunFolder) -> dict[str, Any] | None:
+        """The job spec that ``run``'s record holds (``None``: no record, or no spec in it)."""
+        spec = (run.record or {}).get("spec")
+        return spec if isinstance(spec, dict) else None
+
+    def conflict(self, run: RunFolder, spec: Mapping[str, Any]) -> str | None:
+        """How the run in ``run`` differs from ``spec`` in a way that makes replacing it lose a
+        result (``None``: no run there, the same spec, or only a pinned digest changed
+        (:data:`DIGEST_KEYS`): the agent was retrained or the scenes were regenerated, so its
+        old evaluation is stale). A training run's folder is always a conflict."""
+        saved = self.spec_of(run)
+        if saved is None:
+            if RunFolder(run.path, TRAINING).has_record():
+                return f"a training run ({TRAINING.record}), not an evaluation"
+            return None
+        strip, strip_new = _without_digest(saved), _without_digest(json.loads(json.dumps(spec)))
+        if strip == strip_new:
+            return None
+        diffs = sorted(k for k in set(strip) | set(strip_new) if strip.get(k) != strip_new.get(k))
+        parts = []
+        for k in diffs:
+            if k == "episodes":
+                there, asked = len(saved.get("episodes", [])), len(spec["episodes"])
+                parts.append(f"episodes: {there} there, {asked} asked")
+            else:
+                parts.append(f"{k}: {strip.get(k)!r} there, {strip_new.get(k)!r} asked")
+        return "; ".join(parts)
+
+    def unfinished(self, run: RunFolder, spec: Mapping[str, Any]) -> str | None:
+        """Why ``run`` is not a complete run of ``spec`` (``None`` if it is one).
+
+        A complete run has ``done.json`` (written last), ``config.json`` holding this very
+        spec, and an ``episodes.csv`` of valid rows whose seeds are exactly the spec's episodes,
+        in order; with ``save_paths``, a readable ``paths.npz`` with one path per episode.
+        """
+        return run.unfinished(functools.partial(_spec_content, spec=spec))
+
+
+#: The one :class:`EvaluationRuns`.
+EVALUATIONS = EvaluationRuns()
+
+
+def check_run(run_dir: str | Path, spec: Mapping[str, Any]) -> str | None:
+    """Why the folder ``run_dir`` is not a complete run of ``spec`` (``None`` if it is one):
+    :meth:`EvaluationRuns.unfinished`."""
+    return EVALUATIONS.unfinished(RunFolder(run_dir, EVALUATION), spec)
 
 
 def _spec_content(run_dir: Path, record: Mapping[str, Any], spec: Mapping[str, Any]) -> str | None:
-    """The content check of :func:`check_run` (the hook of :func:`~auvbench.records.check_done`)."""
+    """The content check of :meth:`EvaluationRuns.unfinished` (the hook of
+    :meth:`~auvbench.records.RunFolder.unfinished`)."""
     if record.get("spec") != json.loads(json.dumps(spec)):
         return "made from another spec"
     try:
@@ -289,7 +330,7 @@ def clean_partial(runs_dir: Path) -> int:
         owner = temp_folder_owner(p)
         if owner is None:
             continue
-        with job_lock(runs_dir, owner, blocking=False) as held:
+        with RunFolder(runs_dir / owner, EVALUATION).lock(blocking=False) as held:
             if held:
                 shutil.rmtree(p, ignore_errors=True)
                 removed += 1

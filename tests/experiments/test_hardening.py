@@ -22,18 +22,18 @@ from auvbench.experiments.jobs import (
     job_dir,
     job_spec,
     run_jobs,
-    spec_conflict,
 )
 from auvbench.experiments.reproduce import ReproduceConfig
 from auvbench.experiments.runs import (
+    EVALUATIONS,
     OutputPathError,
     check_output_dir,
     check_run,
     clean_partial,
-    job_lock,
     read_episodes,
 )
 from auvbench.experiments.tables import load_cells
+from auvbench.records import EVALUATION, RunFolder
 
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"
@@ -308,15 +308,19 @@ def test_another_spec_is_refused_and_nothing_is_lost(
     assert len(read_episodes(runs / "GNRON__apf-short__0" / "episodes.csv")) == 2
 
 
+def _conflict(run: Path, spec: dict) -> str | None:
+    return EVALUATIONS.conflict(RunFolder(run, EVALUATION), spec)
+
+
 def test_only_a_retrained_agent_replaces_its_evaluation(tmp_path: Path) -> None:
     old = job_spec("GNRON", "ppo", [1], params={"model": "m", "manifest_sha256": "a" * 64})
     run = tmp_path / "GNRON__ppo__0"
     run.mkdir()
     (run / "config.json").write_text(json.dumps({"spec": old}))
     retrained = job_spec("GNRON", "ppo", [1], params={"model": "m", "manifest_sha256": "b" * 64})
-    assert spec_conflict(run, retrained) is None
+    assert _conflict(run, retrained) is None
     other_model = job_spec("GNRON", "ppo", [1], params={"model": "n", "manifest_sha256": "a" * 64})
-    assert "params" in (spec_conflict(run, other_model) or "")
+    assert "params" in (_conflict(run, other_model) or "")
 
 
 def test_an_evaluation_never_replaces_a_training_run(tmp_path: Path) -> None:
@@ -342,11 +346,11 @@ def test_regenerated_suite_scenes_replace_the_cell_evaluation(tmp_path: Path) ->
     (run / "config.json").write_text(json.dumps({"spec": old}))
     regenerated = job_spec("GNRON-easy-still", "mpf-vs", [1],
                            env={**env, "scenes_sha256": "b" * 64})  # fmt: skip
-    assert spec_conflict(run, regenerated) is None
+    assert _conflict(run, regenerated) is None
     assert check_run(run, regenerated) is not None  # not complete for the new spec: redone
     other = job_spec("GNRON-easy-still", "mpf-vs", [1],
                      env={**env, "level": "hard", "scenes_sha256": "a" * 64})  # fmt: skip
-    assert "env" in (spec_conflict(run, other) or "")
+    assert "env" in (_conflict(run, other) or "")
 
 
 def test_tables_read_only_this_job_list(finished: Path, tmp_path: Path) -> None:
@@ -386,7 +390,7 @@ def test_cleanup_leaves_a_live_jobs_temporaries_alone(tmp_path: Path) -> None:
     name = "GNRON__apf__0"
     tmp = tmp_path / f".tmp-{name}-{'0' * 32}"
     tmp.mkdir()
-    with job_lock(tmp_path, name):  # a live process is writing this job
+    with RunFolder(tmp_path / name, EVALUATION).lock():  # a live process is writing this job
         assert clean_partial(tmp_path) == 0
         assert tmp.is_dir()
     assert clean_partial(tmp_path) == 1  # its owner is gone: the leftover goes
@@ -423,7 +427,7 @@ def test_run_job_waits_for_the_lock_then_finds_the_job_done(finished: Path, tmp_
     runs, run = _copy(finished, tmp_path)
     (run / "done.json").unlink()  # not done: whoever holds the lock redoes it
     result: list[str] = []
-    with job_lock(runs, run.name):
+    with RunFolder(run, EVALUATION).lock():
         worker = threading.Thread(target=lambda: result.append(jobs_mod.run_job(SPEC, str(runs))))
         worker.start()
         worker.join(timeout=1.0)

@@ -49,8 +49,8 @@ def run(args: argparse.Namespace) -> None:
 
     from auvbench.envs.tasks import EVAL_SEEDS
     from auvbench.experiments.evaluate import show_progress
-    from auvbench.experiments.jobs import job_dir, job_done, job_spec, run_jobs
-    from auvbench.experiments.runs import check_output_dir, read_episodes
+    from auvbench.experiments.jobs import job_spec, run_jobs
+    from auvbench.experiments.runs import EVALUATIONS, check_output_dir, read_episodes
     from auvbench.experiments.stats import wilson_interval
 
     task = check_task_id(args.task)
@@ -69,9 +69,10 @@ def run(args: argparse.Namespace) -> None:
         task, planner, seeds, seed=args.seed, params=params, env=env, label=args.label,
         save_paths=args.save_paths,
     )  # fmt: skip
-    if job_done(Path(args.runs), spec):
+    run = EVALUATIONS.folder(args.runs, spec)
+    if EVALUATIONS.unfinished(run, spec) is None:
         print(
-            f"auvbench: reusing {job_dir(Path(args.runs), spec)}: finished earlier with the same "
+            f"auvbench: reusing {run.path}: finished earlier with the same "
             "spec (remove it, or use another --runs or --label, to run again)",
             file=sys.stderr,
         )
