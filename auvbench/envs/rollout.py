@@ -1,7 +1,8 @@
 """One episode loop for every caller: :func:`rollout` runs a policy on N vehicles at once.
 
-Evaluation, ``auvbench plan``, ``auvbench demo``, the reference planner's replays and the tests
-all run episodes through :func:`rollout`; there is no second episode loop in the package.
+Evaluation, ``auvbench plan``, ``auvbench demo``, the reference planner's flights of its
+candidate paths (``auvbench.baselines.reference.refine.simulate``) and the tests all run episodes
+through :func:`rollout`; there is no second episode loop in the package.
 
 The policy protocol is Stable-Baselines3's ``predict``::
 

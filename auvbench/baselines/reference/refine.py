@@ -10,9 +10,10 @@
    then passes the exact tests, otherwise the shortcut path is kept. :func:`bow` gives it a
    start it can leave where the pitch limit blocks every shortcut (descents steeper than the
    limit). :func:`refine_path` runs both and returns the candidates.
-3. :func:`simulate` flies waypoint paths through the environment's own physics core
-   (:class:`~auvbench.envs.physics.Batch`, i.e. :func:`~auvbench.envs.kinematics.integrate` and
-   the swept goal and collision tests) with the same steering law that
+3. :func:`simulate` flies waypoint paths in the environment: one episode per path through the
+   package's one episode loop, :func:`~auvbench.envs.rollout.rollout`, on a vector env (its
+   physics core, :func:`~auvbench.envs.kinematics.integrate` and the swept goal and collision
+   tests), steered by :func:`follow_action`, the steering that
    :class:`~auvbench.baselines.reference.ReferencePlanner` uses in the env, so its travel time is
    the time that planner achieves: a feasible time, hence an upper bound on the optimum.
 """
@@ -36,9 +37,10 @@ from auvbench.baselines.reference.kernels import synthesize_rows
 from auvbench.baselines.reference.optimise import SUBSTEP, optimise_all
 from auvbench.baselines.steering import steering_action
 from auvbench.envs.current import CurrentField
-from auvbench.envs.physics import Batch
+from auvbench.envs.rollout import rollout
 from auvbench.envs.sonar import Sonar
 from auvbench.envs.tasks import Scene, Task
+from auvbench.envs.truth import Truth
 from auvbench.jit import dual
 
 #: A waypoint is passed when the vehicle is within this distance of it, m (or past its plane).
@@ -321,6 +323,42 @@ class Replay:
     """(T + 1, 3) positions per path (only when requested)."""
 
 
+class _Follower:
+    """:func:`follow_action` as a :func:`~auvbench.envs.rollout.rollout` policy: slot i flies
+    ``waypoints[i]`` (a slot whose episode starts aims at its waypoint 1 again).
+
+    :param waypoints: (N, W, 3) waypoint paths, m (shorter ones padded with their goal).
+    :param last: (N,) index of each path's own last waypoint.
+    :param field: the scene's current field (the reference knows it in advance).
+    """
+
+    uses_truth = True
+
+    def __init__(self, waypoints: FloatArray, last: NDArray[np.int64], field: CurrentField) -> None:
+        self.waypoints, self.last, self.field = waypoints, last, field
+        self.target = np.ones(len(waypoints), dtype=np.int64)
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: object = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+        truth: Truth | None = None,
+    ) -> tuple[np.ndarray, None]:
+        """``(actions (N, 2) float32, None)`` from the true states, currents and times."""
+        if truth is None:
+            raise ValueError("the reference's follower reads the true state: run it with rollout")
+        if episode_start is not None:
+            self.target[np.asarray(episode_start, dtype=bool)] = 1
+        action, target, _ = follow_action(
+            truth.state, truth.current, self.waypoints, self.target, truth.task, self.field,
+            truth.time,
+        )  # fmt: skip
+        self.target = np.minimum(target, self.last)
+        return action, None
+
+
 def simulate(
     task: Task,
     scene: Scene,
@@ -328,7 +366,8 @@ def simulate(
     time_limit: float | None = None,
     record: bool = False,
 ) -> Replay:
-    """Fly each waypoint path through :class:`~auvbench.envs.physics.Batch` (one slot each).
+    """Fly each waypoint path in the env: one :func:`~auvbench.envs.rollout.rollout` episode
+    per path, all at once in the slots of one vector env (the steering of :class:`_Follower`).
 
     :param task: the task (its vehicle, dt and goal tolerance are used; the sonar is replaced
         by a single beam, which nothing here reads).
@@ -346,38 +385,15 @@ def simulate(
         sonar=Sonar(n_azimuth=1, n_elevation=1),
         time_limit=time_limit if time_limit is not None else task.episode_time_limit(scene),
     )
-    batch = Batch.start(sim_task, [scene] * n, [np.random.default_rng(0) for _ in range(n)])
-    target = np.ones(n, dtype=np.int64)
-    last = np.array([len(w) - 1 for w in waypoints])
-    running = np.ones(n, dtype=bool)
-    out_time = np.zeros(n)
-    traj = [[batch.state[i, :3].copy()] for i in range(n)] if record else []
-    success = np.zeros(n, dtype=bool)
-    collision = np.zeros(n, dtype=bool)
-    clearance = np.zeros(n)
-    length = np.zeros(n)
-    while running.any():
-        action, target, _ = follow_action(
-            batch.state, batch.current_here, wp, target, sim_task, scene.current, batch.time
-        )
-        target = np.minimum(target, last)
-        result = batch.step(action.astype(np.float64))
-        done = (result.terminated | result.truncated) & running
-        if record:
-            for i in np.flatnonzero(running):
-                traj[i].append(batch.state[i, :3].copy())
-        # Finished slots keep being stepped with the others; their outcome is frozen here.
-        out_time[done] = batch.time[done]
-        success[done] = batch.success[done]
-        collision[done] = batch.collision[done]
-        clearance[done] = batch.min_clearance[done]
-        length[done] = batch.path_length[done]
-        running &= ~done
+    last = np.array([len(w) - 1 for w in waypoints], dtype=np.int64)
+    follower = _Follower(wp, last, scene.current)
+    episodes = rollout(follower, sim_task, [0] * n, num_envs=n, scenes=[scene] * n)
+    info = [e.info for e in episodes]
     return Replay(
-        time=out_time,
-        success=success,
-        collision=collision,
-        min_clearance=clearance,
-        path_length=length,
-        trajectories=[np.asarray(t) for t in traj],
+        time=np.array([i["time"] for i in info], dtype=float),
+        success=np.array([i["success"] for i in info], dtype=bool),
+        collision=np.array([i["collision"] for i in info], dtype=bool),
+        min_clearance=np.array([i["min_clearance"] for i in info], dtype=float),
+        path_length=np.array([i["path_length"] for i in info], dtype=float),
+        trajectories=[e.positions for e in episodes] if record else [],
     )
