@@ -27,7 +27,15 @@ beside the run's own content: a training run's ``config`` (the resolved PPO sett
 Files are replaced atomically (:func:`write_atomic`, :func:`write_json_atomic`,
 :func:`atomic_file`: a temporary name unique to the call, then a rename), so a reader sees the
 old file or the new one, never a part. A folder is trusted by its content
-(:func:`check_done`: the record says it finished, and the run's own check of its data agrees).
+(:meth:`RunFolder.unfinished`: the record says it finished, and the run's own check of its data
+agrees).
+
+**One run-folder protocol.** :class:`RunFolder` is a run folder of either layout: its path, its
+lock (``<parent>/.locks/<name>.lock``, :func:`file_lock`), its record (read once) and whether it
+holds a finished run. A kind of job (:class:`RunKind`: the evaluation job,
+:class:`auvbench.experiments.runs.EvaluationRuns`, and the training run,
+:class:`auvbench.agents.train_job.TrainingRuns`) says which folder a spec names, whether the
+folder holds another spec's run, and whether it holds this spec's finished run.
 
 This module is below :mod:`auvbench.agents` and :mod:`auvbench.experiments`, and imports neither.
 """
@@ -51,7 +59,7 @@ import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 #: Keys of the record that every run folder holds (see the module docstring).
 RECORD_KEYS = (
@@ -425,6 +433,7 @@ class RunFolder:
         return None if content is None else content(self.path, record)
 
 
+@runtime_checkable
 class RunKind(Protocol):
     """A kind of job that writes run folders (an evaluation job, a training run): the folder a
     spec names, and what its record must hold. The runner's callers ask the three questions of

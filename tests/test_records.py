@@ -210,3 +210,47 @@ def test_done_is_decided_by_the_record_and_the_content_hook(tmp_path: Path) -> N
     assert check_done(job, EVALUATION, content) is None
     os.remove(job / "config.json")
     assert "config.json unreadable" in (check_done(job, EVALUATION, content) or "")
+
+
+# --------------------------------------------------------------------------- the run folder
+
+
+def test_a_run_folder_reads_its_record_once(tmp_path: Path, monkeypatch) -> None:
+    # a job's decision (conflict, finished, status) asks its record several times; the folder
+    # reads it from disk once, and a new RunFolder sees a changed file
+    reads = []
+    real = records.read_record
+    monkeypatch.setattr(records, "read_record", lambda *a: reads.append(a) or real(*a))
+    write_json_atomic(tmp_path / "run.json", {"finished": True, "n": 1})
+    run = records.RunFolder(tmp_path, TRAINING)
+    assert run.unfinished() is None and run.record == {"finished": True, "n": 1}
+    assert run.unfinished(lambda folder, record: None) is None
+    assert len(reads) == 1
+    write_json_atomic(tmp_path / "run.json", {"finished": False})
+    assert run.unfinished() is None  # the record it read
+    assert "does not say finished" in (records.RunFolder(tmp_path, TRAINING).unfinished() or "")
+
+
+def test_both_job_kinds_follow_one_run_folder_protocol(tmp_path: Path) -> None:
+    from auvbench.agents.train_job import TRAININGS, train_spec
+    from auvbench.experiments.jobs import job_spec
+    from auvbench.experiments.runs import EVALUATIONS
+
+    evaluation = job_spec("GNRON", "ppo", [1], params={"model": "m"})
+    training = train_spec("GNRON", 0)
+    for kind, spec in ((EVALUATIONS, evaluation), (TRAININGS, training)):
+        assert isinstance(kind, records.RunKind)
+        run = kind.folder(tmp_path, spec)
+        assert run.path == tmp_path / "GNRON__ppo__0" and run.layout is kind.layout
+        assert kind.conflict(run, spec) is None  # nothing there yet
+        assert kind.unfinished(run, spec) == "no such folder"
+        with run.lock(), kind.folder(tmp_path, spec).lock(blocking=False) as second:
+            assert second is False  # one lock per folder, whichever kind holds it
+        assert (tmp_path / ".locks" / "GNRON__ppo__0.lock").is_file()
+    # the two kinds share the folder name: each refuses the other's run
+    run = TRAININGS.folder(tmp_path, training)
+    run.path.mkdir()
+    (run.path / TRAINING.record).write_text("not json")
+    assert TRAININGS.conflict(run, training) == "run.json unreadable"
+    assert "training run" in (EVALUATIONS.conflict(EVALUATIONS.folder(tmp_path, evaluation),
+                                                   evaluation) or "")  # fmt: skip

@@ -30,17 +30,15 @@ from auvbench.agents.run_folder import (
 )
 from auvbench.agents.safe_io import MANIFEST_FILE, read_json, verify
 from auvbench.agents.train_job import (
-    check_spec,
+    TRAININGS,
     exported,
-    lock_path,
     monitor_steps,
     train_dir,
-    train_done,
     train_run,
     train_spec,
 )
 from auvbench.envs.tasks import TRAIN_SEEDS
-from auvbench.records import file_lock, write_json_atomic
+from auvbench.records import write_json_atomic
 from auvbench.runner import Job, run_graph
 
 #: Safe-format files copied from a run's ``agent/`` folder into ``models/<task>/seed<k>/``.
@@ -117,10 +115,9 @@ def export_finished_runs(
     totals); unfinished runs are skipped. Returns the folders written."""
     done = []
     for spec in specs:
-        run_dir = train_dir(runs_dir, dict(spec))
-        record = run_dir / RUN_FILE
-        if record.is_file() and read_json(record).get("finished"):
-            done.append(export_agent(run_dir, dest_of(spec)))
+        run = TRAININGS.folder(runs_dir, spec)
+        if run.record is not None and run.record.get("finished"):
+            done.append(export_agent(run.path, dest_of(spec)))
     return done
 
 
@@ -135,7 +132,7 @@ def run_train_job(spec: dict[str, Any], runs_dir: str, command: Sequence[str]) -
     :param runs_dir: the runs folder.
     :param command: the command line to record in the run folder.
     """
-    with file_lock(lock_path(runs_dir, spec)):
+    with TRAININGS.folder(runs_dir, spec).lock():
         run_dir = train_run(spec, runs_dir, command)
         if spec["export"] is not None and not exported(run_dir, Path(spec["export"])):
             export_agent(run_dir, spec["export"])
@@ -198,14 +195,15 @@ def committed_agent_jobs(
             spec = train_spec(
                 short, seed, quick=quick, hyperparams=hyperparams, vec=vec, export=dest
             )
-            cfg = check_spec(runs, spec)
-            run_dir = train_dir(runs, spec)
-            status = run_status(run_dir, cfg.total_timesteps)
+            run = TRAININGS.folder(runs, spec)  # its record is read once, for all three
+            run_dir = run.path
+            cfg = TRAININGS.checked_config(run, spec)
+            status = run_status(run, cfg.total_timesteps)
             agents.setdefault(short, {})[seed] = dest
             if status == "new" and not retrain and (dest / MANIFEST_FILE).is_file():
                 verify(dest)  # a committed agent: keep it (its checksums must hold)
                 print(f"{short} seed {seed}: committed agent kept ({dest})", flush=True)
-            elif train_done(runs, spec, cfg):
+            elif TRAININGS.unfinished(run, spec, cfg) is None:
                 print(f"{short} seed {seed}: reused, finished earlier ({run_dir})", flush=True)
             else:
                 print(f"{short} seed {seed}: {STATUS_WORDS[status]} ({run_dir})", flush=True)

@@ -36,7 +36,7 @@ import dataclasses
 import functools
 import json
 import shutil
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -46,7 +46,7 @@ from auvbench.agents.config import AgentConfig
 from auvbench.agents.curves import rewind_eval_logs
 from auvbench.agents.safe_io import SafeFormatError, read_json
 from auvbench.envs.tasks import Task
-from auvbench.records import TRAINING, check_done, start_record, write_json_atomic
+from auvbench.records import TRAINING, RunFolder, start_record, write_json_atomic
 
 #: The record of a run (the training layout of :mod:`auvbench.records`).
 RUN_FILE = TRAINING.record
@@ -138,22 +138,32 @@ def record_resume(
     record["config"] = cfg.to_dict()
 
 
-def run_status(run_dir: str | Path, total_timesteps: int) -> str:
+def run_status(run: str | Path | RunFolder, total_timesteps: int) -> str:
     """``"new"`` (no record), ``"finished"`` (the record says finished, with at least
     ``total_timesteps`` trained or stopped early), ``"resume"`` (not finished, with a
-    checkpoint to continue from) or ``"stale"`` (started, no checkpoint yet)."""
-    run_dir = Path(run_dir)
-    if not (run_dir / RUN_FILE).is_file():
+    checkpoint to continue from) or ``"stale"`` (started, no checkpoint yet).
+
+    :param run: the run folder (a :class:`~auvbench.records.RunFolder` reuses the record it
+        has read).
+    """
+    run = run if isinstance(run, RunFolder) else RunFolder(run, TRAINING)
+    if not run.has_record():
         return "new"
     # The agent is exported before the record says "finished".
-    trained = functools.partial(_trained_enough, total_timesteps=total_timesteps)
-    if check_done(run_dir, TRAINING, trained) is None:
+    if run.unfinished(trained_enough(total_timesteps)) is None:
         return "finished"
-    return "resume" if latest_checkpoint(run_dir) is not None else "stale"
+    return "resume" if latest_checkpoint(run.path) is not None else "stale"
+
+
+def trained_enough(total_timesteps: int) -> Callable[[Path, Mapping[str, Any]], str | None]:
+    """The content check of a finished training run (a hook of
+    :meth:`~auvbench.records.RunFolder.unfinished`): at least ``total_timesteps`` trained, or
+    stopped early."""
+    return functools.partial(_trained_enough, total_timesteps=total_timesteps)
 
 
 def _trained_enough(run_dir: Path, record: Mapping[str, Any], total_timesteps: int) -> str | None:
-    """The content check of :func:`run_status` (a hook of :func:`~auvbench.records.check_done`)."""
+    """:func:`trained_enough`'s check."""
     steps = record.get("num_timesteps", 0)
     if steps >= total_timesteps or record.get("stopped_early"):
         return None

@@ -9,7 +9,9 @@ finished agent is exported. Its folder is ``<runs>/<variant>/<task>__<algo>__<se
 overrides: ``<runs>/<task>__ppo__<seed>/``, the layout of ``auvbench train``), so a rerun of a
 sweep finds each of its runs: a finished run is skipped, an interrupted one resumes from its
 latest checkpoint, one started without a checkpoint starts again. A folder that holds a run of
-other settings is never resumed or replaced: :func:`train_conflict` names what differs.
+other settings is never resumed or replaced: :meth:`TrainingRuns.conflict` names what differs.
+:class:`TrainingRuns` is the training kind of the one run-folder protocol
+(:class:`~auvbench.records.RunFolder`, :class:`~auvbench.records.RunKind`).
 """
 
 from __future__ import annotations
@@ -19,14 +21,22 @@ import inspect
 import json
 import re
 import shutil
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from auvbench.agents.config import ConfigError, PPOConfig, load_config
-from auvbench.agents.run_folder import AGENT_DIR, MONITOR_DIR, RUN_FILE, run_status, short_name
-from auvbench.agents.safe_io import MANIFEST_FILE, read_json
+from auvbench.agents.run_folder import (
+    AGENT_DIR,
+    MONITOR_DIR,
+    RUN_FILE,
+    run_status,
+    short_name,
+    trained_enough,
+)
+from auvbench.agents.safe_io import MANIFEST_FILE
 from auvbench.agents.training import train
+from auvbench.records import TRAINING, RunFolder
 
 #: The algorithm of a spec that names none.
 DEFAULT_ALGO = "ppo"
@@ -124,47 +134,69 @@ def _check_algo(algo: str) -> None:
         raise ConfigError(f"algo: {algo!r}: this version trains only {DEFAULT_ALGO!r}")
 
 
-def train_conflict(run_dir: str | Path, cfg: PPOConfig) -> str | None:
-    """How the run in ``run_dir`` differs from settings ``cfg`` (``None``: no run there, or the
-    same settings up to ``total_timesteps``, which a resume may raise)."""
-    run_file = Path(run_dir) / RUN_FILE
-    if not run_file.is_file():
-        return None
-    saved = read_json(run_file).get("config") or {}
-    asked = json.loads(json.dumps(cfg.to_dict()))
-    diffs = sorted(
-        k
-        for k in set(saved) | set(asked)
-        if k != "total_timesteps" and saved.get(k) != asked.get(k)
-    )
-    if not diffs:
-        return None
-    return "; ".join(f"{k}: {saved.get(k)!r} there, {asked.get(k)!r} asked" for k in diffs)
+class TrainingRuns:
+    """The training run's kind of run folder (:class:`~auvbench.records.RunKind`):
+    ``<runs>/[<variant>/]<task>__<algo>__<seed>/`` in the :data:`~auvbench.records.TRAINING`
+    layout, whose record holds the resolved settings (``config``). A spec's settings are
+    resolved from it by :func:`resolve_config`; a caller that has them passes ``cfg``."""
 
+    layout = TRAINING
 
-def check_spec(runs_dir: str | Path, spec: dict[str, Any]) -> PPOConfig:
-    """The spec's settings, checked against what its folder holds.
+    def folder(self, runs_dir: str | Path, spec: Mapping[str, Any]) -> RunFolder:
+        """The run folder of a training spec (:func:`train_dir`)."""
+        return RunFolder(train_dir(runs_dir, dict(spec)), TRAINING)
 
-    :raises ConfigError: invalid settings; :class:`TrainConflictError`: the folder holds a run
-        of other settings.
-    """
-    cfg = resolve_config(spec)
-    run_dir = train_dir(runs_dir, spec)
-    conflict = train_conflict(run_dir, cfg)
-    if conflict is not None:
-        raise TrainConflictError(
-            f"{run_dir} holds a run of other settings ({conflict}); nothing was run: use "
-            "another runs folder, or remove that folder to train it again"
+    def conflict(
+        self, run: RunFolder, spec: Mapping[str, Any], cfg: PPOConfig | None = None
+    ) -> str | None:
+        """How the run in ``run`` differs from the spec's settings (``None``: no run there, or
+        the same settings up to ``total_timesteps``, which a resume may raise)."""
+        if not run.has_record():
+            return None
+        if run.record is None:
+            return f"{RUN_FILE} unreadable"
+        cfg = resolve_config(dict(spec)) if cfg is None else cfg
+        saved = run.record.get("config") or {}
+        asked = json.loads(json.dumps(cfg.to_dict()))
+        diffs = sorted(
+            k
+            for k in set(saved) | set(asked)
+            if k != "total_timesteps" and saved.get(k) != asked.get(k)
         )
-    return cfg
+        if not diffs:
+            return None
+        return "; ".join(f"{k}: {saved.get(k)!r} there, {asked.get(k)!r} asked" for k in diffs)
+
+    def unfinished(
+        self, run: RunFolder, spec: Mapping[str, Any], cfg: PPOConfig | None = None
+    ) -> str | None:
+        """Why ``run`` is not the finished run of the spec, exported where it asks (``None``:
+        it is)."""
+        cfg = resolve_config(dict(spec)) if cfg is None else cfg
+        reason = run.unfinished(trained_enough(cfg.total_timesteps))
+        if reason is None and spec["export"] is not None:
+            if not exported(run.path, Path(spec["export"])):
+                reason = f"not exported to {spec['export']}"
+        return reason
+
+    def checked_config(self, run: RunFolder, spec: Mapping[str, Any]) -> PPOConfig:
+        """The spec's settings, checked against what ``run`` holds.
+
+        :raises ConfigError: invalid settings; :class:`TrainConflictError`: the folder holds a
+            run of other settings.
+        """
+        cfg = resolve_config(dict(spec))
+        conflict = self.conflict(run, spec, cfg)
+        if conflict is not None:
+            raise TrainConflictError(
+                f"{run.path} holds a run of other settings ({conflict}); nothing was run: use "
+                "another runs folder, or remove that folder to train it again"
+            )
+        return cfg
 
 
-def train_done(runs_dir: str | Path, spec: dict[str, Any], cfg: PPOConfig) -> bool:
-    """The run is finished (with ``cfg``'s steps) and exported where the spec asks."""
-    run_dir = train_dir(runs_dir, spec)
-    if run_status(run_dir, cfg.total_timesteps) != "finished":
-        return False
-    return spec["export"] is None or exported(run_dir, Path(spec["export"]))
+#: The one :class:`TrainingRuns`.
+TRAININGS = TrainingRuns()
 
 
 def exported(run_dir: Path, dest: Path) -> bool:
@@ -175,15 +207,17 @@ def exported(run_dir: Path, dest: Path) -> bool:
 
 def train_run(spec: dict[str, Any], runs_dir: str | Path, command: Sequence[str]) -> Path:
     """Train, resume or skip (finished) the run of ``spec``; returns its folder. The caller holds
-    the run's lock (:func:`lock_path`); the export is :func:`auvbench.agents.export.run_train_job`.
+    the run's lock (:meth:`~auvbench.records.RunFolder.lock`); the export is
+    :func:`auvbench.agents.export.run_train_job`.
 
     :param spec: a :func:`train_spec`.
     :param runs_dir: the runs folder.
     :param command: the command line to record in the run folder.
     """
-    run_dir = train_dir(runs_dir, spec)
-    cfg = check_spec(runs_dir, spec)
-    status = run_status(run_dir, cfg.total_timesteps)
+    run = TRAININGS.folder(runs_dir, spec)
+    run_dir = run.path
+    cfg = TRAININGS.checked_config(run, spec)
+    status = run_status(run, cfg.total_timesteps)
     if status == "stale":
         shutil.rmtree(run_dir)  # started, but nothing to resume from: start again
         status = "new"
@@ -201,12 +235,6 @@ def train_run(spec: dict[str, Any], runs_dir: str | Path, command: Sequence[str]
     elif status == "new":
         train(spec["task"], spec["seed"], config=cfg, **session)
     return run_dir
-
-
-def lock_path(runs_dir: str | Path, spec: dict[str, Any]) -> Path:
-    """The lock file of a spec's run (held while it trains and exports)."""
-    run_dir = train_dir(runs_dir, spec)
-    return run_dir.parent / ".locks" / f"{run_dir.name}.lock"
 
 
 def monitor_steps(run_dir: str | Path) -> int:

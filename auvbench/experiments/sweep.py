@@ -39,14 +39,12 @@ import yaml
 
 from auvbench.agents.config import ConfigError
 from auvbench.agents.export import train_job
-from auvbench.agents.run_folder import RUN_FILE, run_status
-from auvbench.agents.safe_io import read_json
+from auvbench.agents.run_folder import run_status
 from auvbench.agents.train_job import (
     DEFAULT_ALGO,
-    check_spec,
+    TRAININGS,
     resolve_config,
     train_dir,
-    train_done,
     train_spec,
     variant_name,
 )
@@ -210,13 +208,13 @@ def sweep_status(runs_dir: str | Path, specs: Sequence[dict[str, Any]]) -> list[
     """
     rows = []
     for spec in specs:
-        cfg = check_spec(runs_dir, spec)
-        run_dir = train_dir(runs_dir, spec)
-        record = read_json(run_dir / RUN_FILE) if (run_dir / RUN_FILE).is_file() else {}
+        run = TRAININGS.folder(runs_dir, spec)
+        cfg = TRAININGS.checked_config(run, spec)
+        record = run.record or {}
         rows.append({
-            "folder": str(run_dir), "task": spec["task"], "algo": spec["algo"],
+            "folder": str(run.path), "task": spec["task"], "algo": spec["algo"],
             "seed": spec["seed"], "variant": variant_name(spec["overrides"]),
-            "status": run_status(run_dir, cfg.total_timesteps),
+            "status": run_status(run, cfg.total_timesteps),
             **{k: record.get(k) for k in SUMMARY_COLUMNS[6:]},
         })  # fmt: skip
     return rows
@@ -256,8 +254,9 @@ def run_sweep(
     command = list(sys.argv if command is None else command)
     todo = []
     for spec in specs:
-        cfg = check_spec(runs_dir, spec)
-        if not train_done(runs_dir, spec, cfg):
+        run = TRAININGS.folder(runs_dir, spec)
+        cfg = TRAININGS.checked_config(run, spec)
+        if TRAININGS.unfinished(run, spec, cfg) is not None:
             todo.append(train_job(spec, runs_dir, command))
     if len(todo) < len(specs):
         print(
