@@ -25,14 +25,14 @@ field, e.g. ``GNRON.learning_rte: unknown field``.
 from __future__ import annotations
 
 import dataclasses
-import math
-import types
-import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, Literal, Union
+from typing import Any, ClassVar, Literal
 
 import yaml
+
+from auvbench.envs._validate import FieldTypeError, TypeChecker, field_types
 
 #: The hyperparameter file shipped with the package.
 DEFAULT_HYPERPARAMS = Path(__file__).with_name("hyperparams.yaml")
@@ -492,95 +492,26 @@ def _plain(value: Any) -> Any:
 # --------------------------------------------------------------------------- type checks
 
 
-def _type_name(tp: Any) -> str:
-    origin = typing.get_origin(tp)
-    if origin in (Union, types.UnionType):
-        return " or ".join(_type_name(a) for a in typing.get_args(tp))
-    if origin is Literal:
-        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
-    if tp is type(None):
-        return "null"
-    if tp is Schedule:
-        return "a schedule {schedule, start, end}"
-    if tp is Curriculum:
-        return "a curriculum {start, end, factor, promote_at, window}"
-    if origin is not None:
-        return str(tp).replace("typing.", "")
-    return getattr(tp, "__name__", str(tp))
-
-
 def _convert(value: Any, tp: Any, where: str) -> Any:
-    """Check ``value`` against the annotation ``tp`` and return it in its dataclass form."""
-    origin = typing.get_origin(tp)
-    if tp is Any:
-        return value
-    if origin in (Union, types.UnionType):
-        errors = []
-        for option in typing.get_args(tp):
-            try:
-                return _convert(value, option, where)
-            except ConfigError as exc:
-                errors.append(str(exc))
-        # A value of the right type but out of range (e.g. nan): report that, not the type.
-        specific = [e for e in errors if not e.startswith(f"{where}: expected")]
-        raise ConfigError(
-            specific[0] if specific else f"{where}: expected {_type_name(tp)}, got {value!r}"
-        )
-    if origin is Literal:
-        if value in typing.get_args(tp) and isinstance(value, str):
-            return value
-        raise ConfigError(f"{where}: expected {_type_name(tp)}, got {value!r}")
-    if tp is type(None):
-        if value is None:
-            return None
-        raise ConfigError(f"{where}: expected null, got {value!r}")
-    if tp is bool:
-        if isinstance(value, bool):
-            return value
-        raise ConfigError(f"{where}: expected a boolean, got {value!r}")
-    if tp is int:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-        raise ConfigError(f"{where}: expected an integer, got {value!r}")
-    if tp is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            if not math.isfinite(value):
-                raise ConfigError(f"{where}: must be finite, got {value!r}")
-            return float(value)
-        raise ConfigError(f"{where}: expected a number, got {value!r}")
-    if tp is str:
-        if isinstance(value, str):
-            return value
-        raise ConfigError(f"{where}: expected a string, got {value!r}")
-    if tp in (Schedule, Curriculum):
-        if not isinstance(value, dict):
-            raise ConfigError(f"{where}: expected {_type_name(tp)}, got {value!r}")
-        return _dataclass_from(tp, value, where)
-    if origin is list:
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{where}: expected a list, got {value!r}")
-        (item,) = typing.get_args(tp)
-        return [_convert(v, item, f"{where}[{i}]") for i, v in enumerate(value)]
-    if origin is dict:
-        if not isinstance(value, dict):
-            raise ConfigError(f"{where}: expected a mapping, got {value!r}")
-        key_tp, item_tp = typing.get_args(tp)
-        out = {}
-        for k, v in value.items():
-            _convert(k, key_tp, f"{where} key {k!r}")
-            out[k] = _convert(v, item_tp, f"{where}.{k}")
-        return out
-    raise ConfigError(f"{where}: unsupported type {tp!r}")  # pragma: no cover (a code bug)
+    """``value`` checked against the annotation ``tp`` (by :data:`SETTINGS_TYPES`) and in its
+    dataclass form (a float for ``float``, a :class:`Schedule` or :class:`Curriculum` for a
+    mapping), or a :class:`ConfigError` naming the field in YAML's words (``expected an
+    integer, got 1.5``)."""
+    try:
+        return SETTINGS_TYPES.check(where, value, tp)
+    except FieldTypeError as exc:
+        raise ConfigError(f"{exc.field}: expected {exc.expected}, got {exc.value!r}") from None
+    except ValueError as exc:  # out of range, or a nested section's ConfigError
+        raise ConfigError(str(exc)) from None
 
 
-def _dataclass_from(cls: type, mapping: dict[str, Any], where: str) -> Any:
-    if not isinstance(mapping, dict):
+def _dataclass_from(cls: type, mapping: Mapping[str, Any], where: str) -> Any:
+    if not isinstance(mapping, Mapping):
         raise ConfigError(f"{where}: expected a mapping, got {mapping!r}")
-    hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls)]
+    hints = dict(field_types(cls))
     for key in mapping:
-        if key not in names:
-            raise ConfigError(f"{where}.{key}: unknown field; valid: {sorted(names)}")
+        if key not in hints:
+            raise ConfigError(f"{where}.{key}: unknown field; valid: {sorted(hints)}")
     kwargs = {k: _convert(v, hints[k], f"{where}.{k}") for k, v in mapping.items()}
     try:
         return cls(**kwargs)
@@ -588,6 +519,13 @@ def _dataclass_from(cls: type, mapping: dict[str, Any], where: str) -> Any:
         raise ConfigError(f"{where}.{exc}") from None
     except TypeError as exc:  # a missing required field
         raise ConfigError(f"{where}: {exc}") from None
+
+
+#: How a setting is checked against its annotation: the world model's one checker
+#: (:class:`~auvbench.envs._validate.TypeChecker`) with a settings file's rules: any finite
+#: number (``max_grad_norm: 1e9``: no clipping in effect), and a schedule or a curriculum written as
+#: a mapping of its fields.
+SETTINGS_TYPES = TypeChecker(bounded=False, build=_dataclass_from)
 
 
 def _positive(name: str, value: float, allow_zero: bool = False) -> None:
@@ -738,8 +676,7 @@ def check_field(key: str, value: Any, where: str, cls: type = PPOConfig) -> None
 
     :raises ConfigError: an unknown key or a value of the wrong type, naming ``where.key``.
     """
-    names = {f.name for f in dataclasses.fields(cls)}
-    hints = typing.get_type_hints(cls)
-    if key not in names:
-        raise ConfigError(f"{where}.{key}: unknown field; valid: {sorted(names)}")
+    hints = dict(field_types(cls))
+    if key not in hints:
+        raise ConfigError(f"{where}.{key}: unknown field; valid: {sorted(hints)}")
     _convert(value, hints[key], f"{where}.{key}")

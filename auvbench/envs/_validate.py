@@ -11,7 +11,10 @@ Two kinds of error, as Python's own conventions have them:
 Every dataclass of the world model calls :func:`check_fields` first in its ``__post_init__``: it
 walks the fields with their annotations (``float``, ``int``, ``bool``, ``str``, ``X | None``,
 ``tuple[float, float, float]``, ``tuple[X, ...]``, classes), so a new field is checked by its
-annotation alone. Stepping an episode that has ended raises :class:`ResetNeededError`.
+annotation alone. The same walk (:class:`TypeChecker`) also reads ``Literal[...]``, ``list[X]``,
+``dict[K, V]`` and unions of any of these; the agents' settings files are checked by it with
+their own rules (any finite number; a dataclass field may be written as a mapping of its
+fields). Stepping an episode that has ended raises :class:`ResetNeededError`.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import types
 import typing
 from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import gymnasium
 import numpy as np
@@ -43,7 +46,18 @@ class FieldTypeError(TypeError, ValueError):
 
     A ``TypeError``; also a ``ValueError`` because the checks before it raised ``ValueError`` for
     these inputs (as numpy's ``AxisError`` is both a ``ValueError`` and an ``IndexError``).
+
+    :param message: the message, starting with the field name.
+    :param field: the field name (``""`` where the raiser gave none); the annotation checks
+        always give it, with ``expected`` and ``value``, so a caller can word the message its
+        own way (the agents' settings say ``expected an integer, got 1.5``).
+    :param expected: what the field must hold, in words (:meth:`TypeChecker.describe`).
+    :param value: the value refused.
     """
+
+    def __init__(self, message: str, *, field: str = "", expected: str = "", value: Any = None):
+        super().__init__(message)
+        self.field, self.expected, self.value = field, expected, value
 
 
 class ResetNeededError(gymnasium.error.ResetNeeded, RuntimeError):
@@ -122,23 +136,38 @@ def is_integer(value: Any) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
 
 
-def check_real(name: str, value: Any) -> float:
-    """Raise naming ``name`` unless ``value`` is a real number, finite and within
+def _wrong_type(name: str, expected: str, value: Any) -> FieldTypeError:
+    """The :class:`FieldTypeError` of ``name`` holding ``value`` where it must hold
+    ``expected`` (words, e.g. ``"a real number"``)."""
+    return FieldTypeError(
+        f"{name}: must be {expected}, got {_typed(value)}",
+        field=name,
+        expected=expected,
+        value=value,
+    )
+
+
+def check_real(name: str, value: Any, *, bounded: bool = True) -> float:
+    """Raise naming ``name`` unless ``value`` is a real number, finite and (``bounded``) within
     :data:`MAX_MAGNITUDE`.
 
+    :param bounded: also refuse a magnitude above :data:`MAX_MAGNITUDE` (the world model's
+        fields); ``False``: any finite number.
     :raises FieldTypeError: not a real number (a str, a bool, None, ...).
-    :raises ValueError: NaN, inf or larger in magnitude than :data:`MAX_MAGNITUDE`.
+    :raises ValueError: NaN, inf or (``bounded``) larger in magnitude than
+        :data:`MAX_MAGNITUDE`.
     :return: the value as a float.
     """
     if not is_real(value):
-        raise FieldTypeError(f"{name}: must be a real number, got {_typed(value)}")
+        raise _wrong_type(name, "a real number", value)
     try:
         v = float(value)
-    except OverflowError:  # an int beyond the float range: too big, not infinite
-        v = 2.0 * MAX_MAGNITUDE if value > 0 else -2.0 * MAX_MAGNITUDE
+    except OverflowError:  # an int beyond the float range: too big (unbounded: not finite)
+        big = 2.0 * MAX_MAGNITUDE if bounded else math.inf
+        v = big if value > 0 else -big
     if not math.isfinite(v):
         raise ValueError(f"{name}: must be finite, got {_show(value)}")
-    if abs(v) > MAX_MAGNITUDE:
+    if bounded and abs(v) > MAX_MAGNITUDE:
         raise ValueError(
             f"{name}: must be at most {MAX_MAGNITUDE:g} in magnitude (MAX_MAGNITUDE), "
             f"got {_show(value)}"
@@ -158,7 +187,7 @@ def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
 
 
 @functools.cache
-def _field_types(cls: type) -> tuple[tuple[str, Any], ...]:
+def field_types(cls: type) -> tuple[tuple[str, Any], ...]:
     """``(name, annotation)`` of each dataclass field of ``cls``, resolved once per class."""
     hints = typing.get_type_hints(cls)
     return tuple((f.name, hints[f.name]) for f in dataclasses.fields(cls))
@@ -175,8 +204,8 @@ def check_fields(obj: Any, owner: str | None = None) -> None:
     :param owner: prefix of the field names in messages (default: the class name).
     """
     owner = type(obj).__name__ if owner is None else owner
-    for name, hint in _field_types(type(obj)):
-        check_type(f"{owner}.{name}", getattr(obj, name), hint)
+    for name, hint in field_types(type(obj)):
+        WORLD.check(f"{owner}.{name}", getattr(obj, name), hint)
 
 
 #: Words for the scalar annotations, singular and plural.
@@ -192,82 +221,175 @@ _SCALAR_CHECKS: dict[Any, Callable[[Any], bool]] = {
     bool: lambda v: isinstance(v, bool | np.bool_),
     str: lambda v: isinstance(v, str),
 }
+#: ``build(cls, mapping, name)``: the dataclass ``cls`` from a mapping of its fields, raising
+#: a ``ValueError`` that names the field (see :attr:`TypeChecker.build`).
+Builder = Callable[[type, Mapping[str, Any], str], Any]
+
+
+@dataclass(frozen=True)
+class TypeChecker:
+    """Checks a value against an annotation and returns it in the annotated form; every error
+    names the field. :data:`WORLD` holds the world model's rules (:func:`check_type`).
+
+    ``float``: a real number (:func:`check_real`; as a float); ``int``: an integer (as an int);
+    ``bool``: a bool or numpy bool; ``str``: a str; ``Literal[a, b]``: one of the values, of
+    the same type; ``X | None`` and other unions: a value of one of the options (the first
+    that takes it); ``tuple[X, Y, Z]``: a tuple, list or array of that length, element by
+    element (returned as it is); ``tuple[X, ...]``: of any length; ``list[X]``: a list or tuple
+    (as a new list); ``dict[K, V]``: a mapping (as a new dict, keys and values checked); a
+    class: an instance (a ``runtime_checkable`` protocol too), or with :attr:`build` a
+    dataclass given as a mapping of its fields; ``Any``: anything.
+    """
+
+    bounded: bool = True
+    """Real numbers within :data:`MAX_MAGNITUDE` (the world model's fields); ``False``: any
+    finite number (a setting such as a gradient-clipping norm may be huge)."""
+    build: Builder | None = None
+    """Builds a dataclass annotation's value from a mapping of its fields (the nested sections
+    of a settings file); ``None``: such a field takes only an instance. Messages then describe
+    the dataclass by its fields (``a schedule {schedule, start, end}``)."""
+
+    def describe(self, hint: Any, plural: bool = False) -> str:
+        """The annotation ``hint`` in words, for messages (``"a tuple of 3 real numbers"``)."""
+        if hint in _NOUNS:
+            return _NOUNS[hint][plural]
+        origin, args = typing.get_origin(hint), typing.get_args(hint)
+        if origin is tuple:
+            head = "tuples" if plural else "a tuple"
+            if len(args) == 2 and args[1] is Ellipsis:
+                return f"{head} of {self.describe(args[0], True)}"
+            if len(set(args)) == 1:
+                return f"{head} of {len(args)} {self.describe(args[0], True)}"
+            return f"{head} ({', '.join(self.describe(a) for a in args)})"
+        if origin is list:
+            return f"{'lists' if plural else 'a list'} of {self.describe(args[0], True)}"
+        if origin is dict:
+            keys, values = (self.describe(a, True) for a in args)
+            return f"{'mappings' if plural else 'a mapping'} of {keys} to {values}"
+        if origin is Literal:
+            return "one of " + ", ".join(repr(a) for a in args)
+        if origin is typing.Union or origin is types.UnionType:
+            words = [self.describe(a, plural) for a in args if a is not type(None)]
+            return " or ".join(words) + (" or None" if type(None) in args else "")
+        if hint is Any:
+            return "anything"
+        name = getattr(hint, "__name__", repr(hint))
+        if self.build is not None and dataclasses.is_dataclass(hint):
+            fields = ", ".join(f.name for f in dataclasses.fields(hint))
+            return f"{name.lower()}s {{{fields}}}" if plural else f"a {name.lower()} {{{fields}}}"
+        return f"{name}s" if plural else f"a {name}"
+
+    def check(self, name: str, value: Any, hint: Any) -> Any:
+        """``value`` in the form of the annotation ``hint`` (see the class), or an error naming
+        ``name``.
+
+        :raises FieldTypeError: the wrong type (a str for a number, a number for a sequence, a
+            value outside a ``Literal``, ...).
+        :raises ValueError: a non-finite or (:attr:`bounded`) huge number, a sequence of the
+            wrong length, or what :attr:`build` refused.
+        """
+        if hint is Any:
+            return value
+        if hint is float:
+            return check_real(name, value, bounded=self.bounded)
+        if hint in _SCALAR_CHECKS:
+            if not _SCALAR_CHECKS[hint](value):
+                raise self.wrong(name, hint, value)
+            return hint(value)
+        origin, args = typing.get_origin(hint), typing.get_args(hint)
+        if origin is typing.Union or origin is types.UnionType:
+            return self._union(name, value, hint, args)
+        if origin is Literal:
+            if any(type(value) is type(a) and value == a for a in args):
+                return value
+            raise self.wrong(name, hint, value)
+        if origin is tuple:
+            self._tuple(name, value, hint, args)
+            return value
+        if origin in (list, dict):
+            return self._collection(name, value, hint, args)
+        if not isinstance(hint, type):  # pragma: no cover - a programming error in an annotation
+            raise NotImplementedError(f"check_type: unsupported annotation {hint!r}")
+        if isinstance(value, hint):
+            return value
+        if self.build is not None and dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
+            return self.build(hint, value, name)
+        raise self.wrong(name, hint, value)
+
+    def wrong(self, name: str, hint: Any, value: Any) -> FieldTypeError:
+        """The error of ``name`` holding ``value``, not a value of ``hint``."""
+        return _wrong_type(name, self.describe(hint), value)
+
+    def _union(self, name: str, value: Any, hint: Any, args: tuple[Any, ...]) -> Any:
+        """:meth:`check` for a union: ``None`` where it is an option, else the first option
+        that takes the value."""
+        if value is None and type(None) in args:
+            return None
+        rest = [a for a in args if a is not type(None)]
+        if len(rest) == 1:  # X | None: X's own message
+            if value is None:
+                raise self.wrong(name, hint, value)
+            return self.check(name, value, rest[0])
+        errors: list[ValueError] = []
+        for option in rest:
+            try:
+                return self.check(name, value, option)
+            except ValueError as exc:  # FieldTypeError is one too
+                errors.append(exc)
+        # A value of a right type but refused (nan for `float | Schedule`, a schedule with a
+        # bad field): say that, not the list of types.
+        for exc in errors:
+            if not (isinstance(exc, FieldTypeError) and exc.field == name):
+                raise exc
+        raise self.wrong(name, hint, value)
+
+    def _tuple(self, name: str, value: Any, hint: Any, args: tuple[Any, ...]) -> None:
+        """:meth:`check` for ``tuple[...]``: a tuple, list or array, element by element."""
+        if not isinstance(value, tuple | list | np.ndarray) or np.ndim(value) == 0:
+            raise self.wrong(name, hint, value)
+        if len(args) == 2 and args[1] is Ellipsis:
+            args = (args[0],) * len(value)
+        elif len(value) != len(args):
+            raise ValueError(f"{name}: must have {len(args)} components, got {len(value)}")
+        for i, (v, a) in enumerate(zip(value, args, strict=True)):
+            self.check(f"{name}[{i}]", v, a)
+
+    def _collection(self, name: str, value: Any, hint: Any, args: tuple[Any, ...]) -> Any:
+        """:meth:`check` for ``list[X]`` (a list or tuple) and ``dict[K, V]`` (a mapping): a new
+        list or dict of the checked items."""
+        if typing.get_origin(hint) is list:
+            if not isinstance(value, list | tuple):
+                raise self.wrong(name, hint, value)
+            return [self.check(f"{name}[{i}]", v, args[0]) for i, v in enumerate(value)]
+        if not isinstance(value, Mapping):
+            raise self.wrong(name, hint, value)
+        key_hint, item_hint = args
+        return {
+            self.check(f"{name} key {k!r}", k, key_hint): self.check(f"{name}.{k}", v, item_hint)
+            for k, v in value.items()
+        }
+
+
+#: The world model's rules: real numbers within :data:`MAX_MAGNITUDE`, a dataclass field
+#: holds an instance.
+WORLD = TypeChecker()
 
 
 def describe(hint: Any, plural: bool = False) -> str:
-    """The annotation ``hint`` in words, for messages (``"a tuple of 3 real numbers"``)."""
-    if hint in _NOUNS:
-        return _NOUNS[hint][plural]
-    origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if origin is tuple:
-        head = "tuples" if plural else "a tuple"
-        if len(args) == 2 and args[1] is Ellipsis:
-            return f"{head} of {describe(args[0], True)}"
-        if len(set(args)) == 1:
-            return f"{head} of {len(args)} {describe(args[0], True)}"
-        return f"{head} ({', '.join(describe(a) for a in args)})"
-    if origin is typing.Union or origin is types.UnionType:
-        words = [describe(a, plural) for a in args if a is not type(None)]
-        return " or ".join(words) + (" or None" if type(None) in args else "")
-    name = getattr(hint, "__name__", repr(hint))
-    return f"{name}s" if plural else f"a {name}"
+    """The annotation ``hint`` in words, for messages (:meth:`TypeChecker.describe` of
+    :data:`WORLD`)."""
+    return WORLD.describe(hint, plural)
 
 
-def check_type(name: str, value: Any, hint: Any) -> None:
-    """Raise naming ``name`` unless ``value`` matches the annotation ``hint``.
-
-    ``float``: a real number (:func:`check_real`: finite, within :data:`MAX_MAGNITUDE`);
-    ``int``: an integer; ``bool``: a bool or numpy bool; ``str``: a str; ``X | None``: None or
-    an ``X``; ``tuple[X, Y, Z]``: a tuple, list or array of that length (element by element);
-    ``tuple[X, ...]``: of any length; a class: an instance (a ``runtime_checkable`` protocol
-    too); ``Any``: anything.
+def check_type(name: str, value: Any, hint: Any) -> Any:
+    """Raise naming ``name`` unless ``value`` matches the annotation ``hint``, by the world
+    model's rules (:data:`WORLD`, :meth:`TypeChecker.check`).
 
     :raises FieldTypeError: the wrong type (a str for a number, a number for a sequence, ...).
     :raises ValueError: a non-finite or huge number, or a sequence of the wrong length.
+    :return: the value in the annotated form (a float for ``float``, ...).
     """
-    if hint is Any:
-        return
-    if hint is float:
-        check_real(name, value)
-        return
-    if hint in _SCALAR_CHECKS:
-        if not _SCALAR_CHECKS[hint](value):
-            raise FieldTypeError(f"{name}: must be {describe(hint)}, got {_typed(value)}")
-        return
-    origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if origin is typing.Union or origin is types.UnionType:
-        if value is None and type(None) in args:
-            return
-        rest = [a for a in args if a is not type(None)]
-        if len(rest) == 1:
-            if value is None:
-                raise FieldTypeError(f"{name}: must be {describe(hint)}, got None")
-            check_type(name, value, rest[0])
-            return
-        if not all(isinstance(a, type) for a in rest):  # pragma: no cover - not in our fields
-            raise NotImplementedError(f"check_type: unsupported annotation {hint!r}")
-        if not isinstance(value, tuple(rest)):
-            raise FieldTypeError(f"{name}: must be {describe(hint)}, got {_typed(value)}")
-        return
-    if origin is tuple:
-        _check_sequence(name, value, hint, args)
-        return
-    if not isinstance(hint, type):  # pragma: no cover - a programming error in an annotation
-        raise NotImplementedError(f"check_type: unsupported annotation {hint!r}")
-    if not isinstance(value, hint):
-        raise FieldTypeError(f"{name}: must be {describe(hint)}, got {_typed(value)}")
-
-
-def _check_sequence(name: str, value: Any, hint: Any, args: tuple[Any, ...]) -> None:
-    """:func:`check_type` for ``tuple[...]`` annotations: a tuple, list or array, by element."""
-    if not isinstance(value, tuple | list | np.ndarray) or np.ndim(value) == 0:
-        raise FieldTypeError(f"{name}: must be {describe(hint)}, got {_typed(value)}")
-    if len(args) == 2 and args[1] is Ellipsis:
-        args = (args[0],) * len(value)
-    elif len(value) != len(args):
-        raise ValueError(f"{name}: must have {len(args)} components, got {len(value)}")
-    for i, (v, a) in enumerate(zip(value, args, strict=True)):
-        check_type(f"{name}[{i}]", v, a)
+    return WORLD.check(name, value, hint)
 
 
 # ------------------------------------------------------------------------ env arguments

@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -40,7 +41,14 @@ from auvbench.envs import (
     sonar,
     tasks,
 )
-from auvbench.envs._validate import MAX_MAGNITUDE, FieldTypeError, Interval
+from auvbench.envs._validate import (
+    MAX_MAGNITUDE,
+    FieldTypeError,
+    Interval,
+    TypeChecker,
+    check_type,
+    field_types,
+)
 from auvbench.envs.tasks import MAX_EPISODE_STEPS
 
 IDS = ["auvbench/GNRON-v0", "auvbench/UTrap-v0", "auvbench/Clutter-v0", "auvbench/Random-v0"]
@@ -184,6 +192,100 @@ def test_numpy_and_python_numbers_are_accepted() -> None:
     env.reset(seed=0)
     _, reward, *_ = env.step(np.zeros(2, np.float32))
     assert math.isfinite(reward)
+
+
+@dataclass(frozen=True)
+class _Pair:
+    """A nested section for the checker tests."""
+
+    low: float
+    high: float = 1.0
+
+
+def _build(cls: type, mapping: Any, name: str) -> Any:
+    hints = dict(field_types(cls))
+    return cls(**{k: SETTINGS.check(f"{name}.{k}", v, hints[k]) for k, v in mapping.items()})
+
+
+#: The checker with a settings file's rules (as auvbench.agents.config uses it).
+SETTINGS = TypeChecker(bounded=False, build=_build)
+
+
+@pytest.mark.parametrize(
+    ("value", "hint", "expected"),
+    [
+        (3, float, 3.0),
+        (np.int64(3), int, 3),
+        (np.bool_(True), bool, True),
+        ("relu", Literal["tanh", "relu"], "relu"),
+        ((1, 2), list[int], [1, 2]),
+        ({"pi": (64,)}, dict[str, list[int]], {"pi": [64]}),
+        ("auto", float | Literal["auto"], "auto"),
+        (2, float | Literal["auto"], 2.0),
+        (None, list[str] | None, None),
+        ({"low": 0}, _Pair | None, _Pair(0.0)),
+        ({"low": 0, "high": 2}, float | _Pair, _Pair(0.0, 2.0)),
+        (1e300, float, 1e300),  # unbounded: any finite number
+    ],
+)
+def test_the_checker_returns_the_value_in_its_annotated_form(
+    value: Any, hint: Any, expected: Any
+) -> None:
+    got = SETTINGS.check("x", value, hint)
+    assert got == expected and type(got) is type(expected)
+
+
+@pytest.mark.parametrize(
+    ("value", "hint", "error", "message"),
+    [
+        (
+            "sigmoid",
+            Literal["tanh", "relu"],
+            FieldTypeError,
+            "f: must be one of 'tanh', 'relu', got str 'sigmoid'",
+        ),
+        (1, Literal["1"], FieldTypeError, "f: must be one of '1', got int 1"),
+        ((1, "x"), list[int], FieldTypeError, "f[1]: must be an integer, got str 'x'"),
+        ("ab", list[str], FieldTypeError, "f: must be a list of strs, got str 'ab'"),
+        ({1: [2]}, dict[str, list[int]], FieldTypeError, "f key 1: must be a str, got int 1"),
+        (
+            {"pi": [True]},
+            dict[str, list[int]],
+            FieldTypeError,
+            "f.pi[0]: must be an integer, got bool True",
+        ),
+        (
+            "fast",
+            float | Literal["auto"],
+            FieldTypeError,
+            "f: must be a real number or one of 'auto', got str 'fast'",
+        ),
+        # a value of a right type but refused: that error, not the list of types
+        (math.nan, float | Literal["auto"], ValueError, "f: must be finite, got nan"),
+        ({"low": "x"}, float | _Pair, FieldTypeError, "f.low: must be a real number, got str"),
+        (0.5, _Pair | None, FieldTypeError, "f: must be a _pair {low, high}, got float 0.5"),
+        (math.inf, float, ValueError, "f: must be finite, got inf"),
+    ],
+)
+def test_the_checker_names_the_field_of_a_refused_value(
+    value: Any, hint: Any, error: type, message: str
+) -> None:
+    with pytest.raises(error, match=re.escape(message)) as info:
+        SETTINGS.check("f", value, hint)
+    if error is FieldTypeError:  # the parts a caller words its own message from
+        assert message.startswith(f"{info.value.field}: must be {info.value.expected}, got")
+
+
+def test_the_world_model_rules_bound_numbers_and_take_no_mapping_for_a_dataclass() -> None:
+    with pytest.raises(ValueError, match="MAX_MAGNITUDE"):
+        check_type("f", 1e300, float)
+    with pytest.raises(ValueError, match="MAX_MAGNITUDE"):
+        check_type("f", 10**400, float)
+    with pytest.raises(ValueError, match="f: must be finite"):
+        SETTINGS.check("f", 10**400, float)
+    with pytest.raises(FieldTypeError, match=re.escape("f: must be a _Pair, got dict")):
+        check_type("f", {"low": 0.0}, _Pair | None)
+    assert check_type("f", _Pair(0.0), _Pair | None) == _Pair(0.0)
 
 
 # --------------------------------------------------------------------------------- bounds
