@@ -30,8 +30,11 @@ def _yaml(tmp_path: Path, text: str) -> Path:
 @pytest.mark.parametrize("quick", [False, True])
 def test_packaged_file_resolves_for_every_task(task: str, quick: bool) -> None:
     cfg = load_config(task, quick=quick)
-    # The rollout buffer must hold at least one minibatch, also in the quick budget.
-    assert cfg.batch_size <= cfg.n_steps * cfg.n_envs
+    # Every minibatch is full: the batch size divides the rollout buffer (SB3 warns of a
+    # truncated last minibatch otherwise; that it fits at all, PPOConfig checks itself).
+    assert (cfg.n_steps * cfg.n_envs) % cfg.batch_size == 0
+    # The run evaluates (its curve and checkpoint choice have a point), also in the quick budget.
+    assert 0 < cfg.eval_freq <= cfg.total_timesteps
     if quick:
         assert cfg.total_timesteps <= 10_000
 
