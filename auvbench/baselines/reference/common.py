@@ -123,13 +123,8 @@ def segment_march(
     """
     p0 = np.ascontiguousarray(p0, dtype=float)
     p1 = np.ascontiguousarray(p1, dtype=float)
-    code = field_code(field)
-    if code is not None:
-        limit = math.inf if max_pitch is None else pitch_limit(speed, max_pitch)
-        steps = np.full(len(p0), int(n_sub), dtype=np.int64)
-        t = np.ascontiguousarray(t0, dtype=float)
-        return march_rows(p0, p1, t, steps, speed, limit, code.kind, code.uniform, code.jet)
-    return _march_generic(field, p0, p1, t0, speed, max_pitch, n_sub)
+    steps = np.full(len(p0), int(n_sub), dtype=np.int64)
+    return segment_march_rows(field, p0, p1, np.asarray(t0, dtype=float), speed, max_pitch, steps)
 
 
 def segment_march_rows(
@@ -144,7 +139,7 @@ def segment_march_rows(
     """:func:`segment_march` with substeps per row ``n_sub`` (N,)."""
     code = field_code(field)
     if code is not None:
-        limit = math.inf if max_pitch is None else pitch_limit(speed, max_pitch)
+        limit = march_limit(speed, max_pitch)
         p0, p1 = np.ascontiguousarray(p0, dtype=float), np.ascontiguousarray(p1, dtype=float)
         t = np.ascontiguousarray(t0, dtype=float)
         steps = np.ascontiguousarray(n_sub, dtype=np.int64)
@@ -161,6 +156,11 @@ def segment_march_rows(
 def pitch_limit(speed: float, max_pitch: float) -> float:
     """Largest vertical water speed ``V sin(max_pitch)``, m/s, with a round-off allowance."""
     return speed * math.sin(max_pitch) * (1.0 + 1e-12)
+
+
+def march_limit(speed: float, max_pitch: float | None) -> float:
+    """The ``limit`` of the compiled marches: :func:`pitch_limit`, ``inf`` when unchecked."""
+    return math.inf if max_pitch is None else pitch_limit(speed, max_pitch)
 
 
 def _march_generic(

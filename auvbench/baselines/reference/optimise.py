@@ -26,7 +26,7 @@ from scipy.optimize import minimize
 
 from auvbench.baselines.reference.common import (
     FloatArray,
-    pitch_limit,
+    march_limit,
     segment_march,
     segment_march_rows,
     segments_clear,
@@ -86,7 +86,7 @@ def path_march(
     """
     code = field_code(field)
     if code is not None:
-        limit = math.inf if max_pitch is None else pitch_limit(speed, max_pitch)
+        limit = march_limit(speed, max_pitch)
         steps = np.asarray(n_sub, dtype=np.int64)
         wps = np.ascontiguousarray(waypoints, dtype=float)
         return march_paths(wps, steps, speed, limit, code.kind, code.uniform, code.jet)

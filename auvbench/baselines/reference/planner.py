@@ -16,7 +16,7 @@ from auvbench.baselines.reference import lattice as lat_mod
 from auvbench.baselines.reference.common import FloatArray
 from auvbench.baselines.reference.flight import Flights, fly
 from auvbench.baselines.reference.lattice import LatticeRecord
-from auvbench.baselines.reference.refine import follow_action, refine_path
+from auvbench.baselines.reference.refine import Follower, refine_path
 from auvbench.envs.obstacles import signed_distance
 from auvbench.envs.tasks import Scene, Task
 from auvbench.envs.truth import VehicleTruth
@@ -215,21 +215,14 @@ def _result(
     ref_time = flights.point_time(pick)
     lower, remaining = _stated_error(run, ref_time)
     return ReferenceResult(
-        task=task.name,
-        start=scene.start,
-        goal=scene.goal,
-        speed=task.speed,
-        margin=margin,
+        **_scene_fields(task, scene, margin, run),
         time=ref_time,
         success=math.isfinite(ref_time),
         min_clearance=float(flights.outcome(pick, flights.point)["min_clearance"]),
         path_time=flights.zermelo[pick],
         shortcut_time=shortcut_time,
-        lattice=run.records,
         tubes=run.tubes,
         waypoints=[tuple(map(float, w)) for w in flights.paths[pick]],
-        max_current_speed=run.max_current_speed,
-        fifo=bool(task.speed > run.max_current_speed),
         lower_estimate=lower,
         remaining_error=remaining,
         rate_limited=flights.outcome(pick, flights.rate) if flights.rate else None,
@@ -251,23 +244,31 @@ def _stated_error(run: lat_mod.LatticeRun, ref_time: float) -> tuple[float, floa
 def _failed(task: Task, scene: Scene, margin: float, run: lat_mod.LatticeRun) -> ReferenceResult:
     """The result when no lattice path reaches the goal within the horizon."""
     return ReferenceResult(
-        task=task.name,
-        start=scene.start,
-        goal=scene.goal,
-        speed=task.speed,
-        margin=margin,
+        **_scene_fields(task, scene, margin, run),
         time=math.inf,
         success=False,
         min_clearance=math.inf,
         path_time=math.inf,
         shortcut_time=math.inf,
-        lattice=run.records,
         waypoints=[],
-        max_current_speed=run.max_current_speed,
-        fifo=bool(task.speed > run.max_current_speed),
         lower_estimate=0.0,
         remaining_error=1.0,
     )
+
+
+def _scene_fields(task: Task, scene: Scene, margin: float, run: lat_mod.LatticeRun) -> dict:
+    """The fields of a result that the task, the scene and the lattices give, whether a path
+    was found or not."""
+    return {
+        "task": task.name,
+        "start": scene.start,
+        "goal": scene.goal,
+        "speed": task.speed,
+        "margin": margin,
+        "lattice": run.records,
+        "max_current_speed": run.max_current_speed,
+        "fifo": bool(task.speed > run.max_current_speed),
+    }
 
 
 class ReferencePlanner(Planner):
@@ -298,7 +299,7 @@ class ReferencePlanner(Planner):
         self.config = dict(config)
         self._cache: dict[tuple[Task, Scene], ReferenceResult] = {}
         self.waypoints: FloatArray | None = None
-        self._target = np.ones(1, dtype=np.int64)
+        self._follower: Follower | None = None
 
     def reset(self, task: Task, seed: int | None = None, scene: Scene | None = None) -> None:
         """Compute (or look up) the reference of ``scene`` and restart at its first waypoint."""
@@ -323,7 +324,8 @@ class ReferencePlanner(Planner):
             raise RuntimeError("the reference found no path for this scene")
         self.reference = result
         self.waypoints = np.asarray(result.waypoints, dtype=float)
-        self._target = np.ones(1, dtype=np.int64)
+        last = np.array([len(self.waypoints) - 1], dtype=np.int64)
+        self._follower = Follower(self.waypoints[None], last, scene.current)
 
     def record(self) -> dict[str, Any]:
         """The reference of the episode's scene, as JSON data (cached in the run folder)."""
@@ -331,13 +333,8 @@ class ReferencePlanner(Planner):
 
     def act(self, observation: dict[str, np.ndarray], truth: VehicleTruth) -> np.ndarray:
         """Steer towards the next waypoint (reads the true state, current and time)."""
-        if self.waypoints is None:
+        if self._follower is None:
             raise ValueError("ReferencePlanner.act needs a reset first")
         st = np.asarray(truth.state, dtype=float)[None]
         cur = np.asarray(truth.current, dtype=float)[None]
-        now = np.array([truth.time])
-        action, self._target, _ = follow_action(
-            st, cur, self.waypoints, self._target, self.task, self.scene.current, now
-        )
-        self._target = np.minimum(self._target, len(self.waypoints) - 1)
-        return action[0]
+        return self._follower.steer(st, cur, np.array([truth.time]), self.task)[0]

@@ -323,9 +323,13 @@ class Replay:
     """(T + 1, 3) positions per path (only when requested)."""
 
 
-class _Follower:
-    """:func:`follow_action` as a :func:`~auvbench.envs.rollout.rollout` policy: slot i flies
-    ``waypoints[i]`` (a slot whose episode starts aims at its waypoint 1 again).
+class Follower:
+    """The reference's steering along waypoint paths, one per vehicle, with its targets.
+
+    :meth:`steer` is :func:`follow_action` with each target kept at or before its path's last
+    waypoint; :meth:`predict` makes it a :func:`~auvbench.envs.rollout.rollout` policy (what
+    :func:`simulate` flies), and :class:`~auvbench.baselines.reference.ReferencePlanner` steers
+    one vehicle with it in the env.
 
     :param waypoints: (N, W, 3) waypoint paths, m (shorter ones padded with their goal).
     :param last: (N,) index of each path's own last waypoint.
@@ -338,25 +342,25 @@ class _Follower:
         self.waypoints, self.last, self.field = waypoints, last, field
         self.target = np.ones(len(waypoints), dtype=np.int64)
 
-    def predict(
-        self,
-        observation: dict[str, np.ndarray],
-        state: object = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-        truth: Truth | None = None,
-    ) -> tuple[np.ndarray, None]:
-        """``(actions (N, 2) float32, None)`` from the true states, currents and times."""
-        if truth is None:
-            raise ValueError("the reference's follower reads the true state: run it with rollout")
-        if episode_start is not None:
-            self.target[np.asarray(episode_start, dtype=bool)] = 1
+    def steer(
+        self, state: FloatArray, current: FloatArray, now: FloatArray, task: Task
+    ) -> np.ndarray:
+        """The actions (N, 2) float32 of :func:`follow_action` at true states ``state`` (N, 5),
+        currents at the vehicles ``current`` (N, 3) and episode times ``now`` (N,); the targets
+        move on."""
         action, target, _ = follow_action(
-            truth.state, truth.current, self.waypoints, self.target, truth.task, self.field,
-            truth.time,
-        )  # fmt: skip
+            state, current, self.waypoints, self.target, task, self.field, now
+        )
         self.target = np.minimum(target, self.last)
-        return action, None
+        return action
+
+    def predict(
+        self, observation: object, state: object, starts: BoolArray, *_: object, truth: Truth
+    ) -> tuple[np.ndarray, None]:
+        """Rollout's ``predict``: :meth:`steer` on ``truth`` (a slot in ``starts`` aims at its
+        waypoint 1 again)."""
+        self.target[np.asarray(starts, dtype=bool)] = 1
+        return self.steer(truth.state, truth.current, truth.time, truth.task), None
 
 
 def simulate(
@@ -386,7 +390,7 @@ def simulate(
         time_limit=time_limit if time_limit is not None else task.episode_time_limit(scene),
     )
     last = np.array([len(w) - 1 for w in waypoints], dtype=np.int64)
-    follower = _Follower(wp, last, scene.current)
+    follower = Follower(wp, last, scene.current)
     episodes = rollout(follower, sim_task, [0] * n, num_envs=n, scenes=[scene] * n)
     info = [e.info for e in episodes]
     return Replay(
