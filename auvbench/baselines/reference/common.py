@@ -20,6 +20,7 @@ from auvbench.envs.obstacles import PackedObstacles, signed_distance
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
 
 #: Segment clearance tests call a segment blocked when its clearance above the margin may drop
 #: below this, m.
