@@ -51,11 +51,11 @@ import numpy as np
 
 from auvbench.agents.config import Curriculum
 from auvbench.agents.curriculum import STATE_FILE, ToleranceCurriculum, save_state
-from auvbench.agents.safe_io import (
+from auvbench.agents.obs_normalizer import ObsNormalizer
+from auvbench.agents.safe_files import (
     MANIFEST_FILE,
     NORM_FILE,
     POLICY_FILE,
-    ObsNormalizer,
     SafeFormatError,
     check_finite,
     check_manifest,
