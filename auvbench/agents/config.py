@@ -28,7 +28,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, get_args
 
 import yaml
 
@@ -119,8 +119,17 @@ class Curriculum:
         return dataclasses.asdict(self)
 
 
-#: The learning algorithms, by the name ``--algo`` and the run folders use.
-ALGOS = ("ppo", "sac", "td3", "recurrentppo")
+#: A learning algorithm, by the name ``--algo`` and the run folders use.
+Algo = Literal["ppo", "sac", "td3", "recurrentppo"]
+#: The learning algorithms (the values of :data:`Algo`).
+ALGOS: tuple[str, ...] = get_args(Algo)
+#: A training ``VecEnv`` layout (:func:`~auvbench.agents.venvs.make_train_venv`; all three step
+#: the same episodes): ``native`` one batched :class:`~auvbench.agents.sb3_vec_env.AUVSB3VecEnv`,
+#: ``dummy`` all envs in this process, ``subproc`` one process per env.
+VecLayout = Literal["native", "dummy", "subproc"]
+#: The layout of a new run that names none (``auvbench train`` and
+#: :func:`~auvbench.agents.training.train` alike); a resumed run keeps its recorded one.
+DEFAULT_VEC = "native"
 
 
 @dataclass(frozen=True)

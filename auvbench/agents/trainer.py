@@ -73,7 +73,13 @@ from auvbench.agents.checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
-from auvbench.agents.config import AgentConfig, ConfigError, from_mapping, load_config
+from auvbench.agents.config import (
+    DEFAULT_VEC,
+    AgentConfig,
+    ConfigError,
+    from_mapping,
+    load_config,
+)
 from auvbench.agents.curriculum import ToleranceCurriculum
 from auvbench.agents.curves import CURVE_FILE
 from auvbench.agents.run_folder import (
@@ -177,7 +183,7 @@ class Trainer:
     :param record: the run's record (``run.json``), new or read from the folder.
     :param command: the command line of this session.
     :param checkpoint: the checkpoint to resume from, or ``None`` (a new run).
-    :param vec: the training ``VecEnv`` layout (see :func:`~auvbench.agents.venvs.make_train_venv`).
+    :param vec: the training ``VecEnv`` layout (:data:`~auvbench.agents.config.VecLayout`).
     :param verbose: SB3 verbosity (0: none of SB3's tables and messages).
     :param progress_bar: SB3's progress bar (default: only when stderr is a terminal).
     :param tensorboard_log: TensorBoard folder (default ``<run>/tb``).
@@ -197,7 +203,7 @@ class Trainer:
         *,
         command: Sequence[str],
         checkpoint: SavedCheckpoint | None = None,
-        vec: str = "dummy",
+        vec: str = DEFAULT_VEC,
         verbose: int = 1,
         progress_bar: bool | None = None,
         tensorboard_log: str | Path | None = None,
@@ -245,7 +251,8 @@ class Trainer:
         **session: Any,
     ) -> Trainer:
         """A new run in ``<out>/<task>__<algo>__<seed>`` (the arguments of
-        :func:`~auvbench.agents.training.train`; ``session``: the class's keyword arguments).
+        :func:`~auvbench.agents.training.train`; ``session``: the class's keyword arguments,
+        ``vec`` by default :data:`~auvbench.agents.config.DEFAULT_VEC`).
 
         :raises FileExistsError: the run folder already holds a run.
         :raises ConfigError: ``config`` of another algorithm than ``algo``, or invalid
@@ -264,7 +271,7 @@ class Trainer:
             cfg = load_config(name, hyperparams, quick=quick, overrides=overrides, algo=algo)
         else:
             cfg = config.replace(**overrides) if overrides else config
-        session.setdefault("vec", "dummy")
+        session.setdefault("vec", DEFAULT_VEC)
         record = new_run_record(name, seed, cfg, session["vec"], command)
         return cls(task, seed, cfg, run_dir, record, command=command, **session)
 
@@ -283,7 +290,7 @@ class Trainer:
         """The run in ``<out>/<task>__<algo>__<seed>``, continued from its newest checkpoint
         with its saved config (``timesteps`` may raise the total); every file of the checkpoint
         is checked (and nothing unpickled) before an env or a model is built. ``session``: the
-        class's keyword arguments.
+        class's keyword arguments, ``vec`` by default the run's recorded layout.
 
         :raises FileNotFoundError: nothing to resume.
         :raises SafeFormatError: the record or the checkpoint is refused (see
@@ -301,7 +308,7 @@ class Trainer:
         if timesteps is not None:
             cfg = cfg.replace(total_timesteps=timesteps)
         checkpoint = read_checkpoint(resume_point(run_dir, cfg).folder, seed, cfg.curriculum, algo)
-        session.setdefault("vec", record.get("vec", "dummy"))
+        session.setdefault("vec", record.get("vec", DEFAULT_VEC))
         return cls(task, seed, cfg, run_dir, record, command=command, checkpoint=checkpoint,
                    **session)  # fmt: skip
 

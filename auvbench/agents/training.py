@@ -51,9 +51,11 @@ def train(
         ``resume``, a larger value extends a finished run).
     :param quick: use the ``quick`` budget of the hyperparameter file.
     :param out: parent folder of the run folder ``<out>/<task>__<algo>__<seed>``.
-    :param vec: ``"dummy"`` (all envs in this process; the default of a new run),
-        ``"subproc"`` (a process per env) or ``"native"`` (one batched env, see
-        :func:`~auvbench.agents.venvs.make_train_venv`); a resume defaults to the run's own.
+    :param vec: ``"native"`` (one batched env, see
+        :func:`~auvbench.agents.venvs.make_train_venv`; the default of a new run,
+        :data:`~auvbench.agents.config.DEFAULT_VEC`), ``"dummy"`` (all envs in this process) or
+        ``"subproc"`` (a process per env), all on the same episodes; a resume defaults to the
+        run's own.
     :param resume: continue the run in its folder from its latest checkpoint (the safe
         ``checkpoints/<N>/`` format; nothing is unpickled), with its saved config (``timesteps``
         may raise the total; the run's recorded ``vec`` unless one is given).

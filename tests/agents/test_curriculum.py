@@ -181,9 +181,11 @@ def test_goal_tolerance_wrapper_changes_only_the_next_episode() -> None:
 
 
 def test_training_tightens_the_training_envs_but_never_the_evaluation(tmp_path: Path) -> None:
+    # dummy: a monitor file per env, and a tolerance change reaches each env's next episode
     result = train(
-        near_task(), 0, config=near_config(), out=tmp_path, verbose=0, progress_bar=False
-    )
+        near_task(), 0, config=near_config(), out=tmp_path, vec="dummy", verbose=0,
+        progress_bar=False,
+    )  # fmt: skip
     for rank in range(2):
         rows = monitor_rows(result.run_dir / "monitor" / f"train_0_{rank}.monitor.csv")
         tolerances = [float(r["goal_tolerance"]) for r in rows]
@@ -204,7 +206,9 @@ def test_training_tightens_the_training_envs_but_never_the_evaluation(tmp_path: 
 
 def test_resume_continues_at_the_saved_tolerance(tmp_path: Path) -> None:
     cfg = near_config(checkpoint_freq=256)
-    first = train(near_task(), 1, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
+    first = train(
+        near_task(), 1, config=cfg, out=tmp_path, vec="dummy", verbose=0, progress_bar=False
+    )  # dummy: a monitor file per env (the resume keeps the layout)
     ckpt = first.run_dir / "checkpoints"
     saved = json.loads((ckpt / "256" / STATE_FILE).read_text())
     shutil.rmtree(ckpt / "512")

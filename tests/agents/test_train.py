@@ -22,7 +22,9 @@ from auvbench.agents import (
     train,
     train_committed_agents,
 )
+from auvbench.agents.config import DEFAULT_VEC
 from auvbench.agents.safe_io import verify
+from auvbench.agents.trainer import Trainer
 from auvbench.agents.venvs import make_train_venv
 from auvbench.envs import (
     EVAL_SEEDS,
@@ -333,7 +335,7 @@ def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) ->
     cfg = quick_config(total_timesteps=512, eval_freq=256, checkpoint_freq=256)
     first = train(
         tiny_task(), 2, config=cfg, out=tmp_path, verbose=0, progress_bar=False,
-        command=["auvbench", "train", "--task", "Tiny"],
+        command=["auvbench", "train", "--task", "Tiny"], vec="dummy",  # a monitor file per env
     )  # fmt: skip
     run = first.run_dir
     assert run == tmp_path / "Tiny__ppo__2"
@@ -356,6 +358,12 @@ def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) ->
         train(tiny_task(), 2, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
     with pytest.raises(ValueError, match="already has 256 steps"):
         train(tiny_task(), 2, out=tmp_path, resume=True, timesteps=256, verbose=0)
+    # No layout given: a resume keeps the run's recorded one (not DEFAULT_VEC).
+    assert record["vec"] == "dummy" != DEFAULT_VEC
+    assert Trainer.resume(tiny_task(), 2, out=tmp_path, command=[], timesteps=1024).vec == "dummy"
+    assert Trainer.new(tiny_task(), 2, out=tmp_path / "new", command=[], config=cfg).vec == (
+        DEFAULT_VEC  # and a new run the one default
+    )
 
     second = train(
         tiny_task(), 2, timesteps=1024, out=tmp_path, resume=True, verbose=0, progress_bar=False
@@ -419,7 +427,7 @@ def test_cli_parses_the_documented_command() -> None:
     assert (defaults.seed, defaults.n_timesteps, defaults.vec, defaults.resume) == (
         0,
         None,
-        None,  # native for a new run, the run's own for a resume (chosen in run())
+        None,  # DEFAULT_VEC for a new run, the run's own for a resume (chosen by the Trainer)
         False,
     )
     assert (defaults.algo, defaults.params, defaults.verbose) == ("ppo", [], 0)

@@ -161,7 +161,6 @@ def run(args: argparse.Namespace) -> None:
     if params and args.resume:
         raise CliError("-params: a resumed run keeps its recorded settings")
     check_output_dir(args.out, "--out")  # before the envs are built
-    vec = args.vec if args.vec is not None or args.resume else "native"
     try:
         result = train(
             args.task,
@@ -169,7 +168,7 @@ def run(args: argparse.Namespace) -> None:
             timesteps=args.n_timesteps,
             quick=args.quick,
             out=args.out,
-            vec=vec,
+            vec=args.vec,  # None: DEFAULT_VEC for a new run, the run's own for a resume
             resume=args.resume,
             hyperparams=args.hyperparams,
             algo=args.algo,
