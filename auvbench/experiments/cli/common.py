@@ -160,12 +160,18 @@ def episode_env_overrides(args: argparse.Namespace) -> dict[str, Any]:
 
 
 class Formatter(argparse.RawDescriptionHelpFormatter):
-    """``--help`` shows each option's default (where it has one worth saying) and keeps the
+    """``--help`` shows each option's default (where it has one worth saying: not ``None``, not
+    for a switch, which takes no value, nor where the help says it) and keeps the
     description's line breaks."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if action.default in (None, False, argparse.SUPPRESS) or "default" in text:
+        if (
+            action.default is None
+            or action.default is argparse.SUPPRESS
+            or action.nargs == 0  # store_true, -v counts, --x/--no-x
+            or "default" in text
+        ):
             return text
         return f"{text} (default: %(default)s)"
 
