@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import shutil
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +24,7 @@ from auvbench.agents import (
     train,
     train_committed_agents,
 )
-from auvbench.agents.config import DEFAULT_VEC
+from auvbench.agents.config import ALGOS, DEFAULT_VEC, VecLayout
 from auvbench.agents.safe_io import verify
 from auvbench.agents.trainer import Trainer
 from auvbench.agents.venvs import make_train_venv
@@ -433,6 +435,40 @@ def test_cli_parses_the_documented_command() -> None:
     assert (defaults.algo, defaults.params, defaults.verbose) == ("ppo", [], 0)
     with pytest.raises(SystemExit):
         _parser().parse_args(["train", "--task", "GNRON", "--vec", "ray"])
+    args = _parser().parse_args(
+        "train --task GNRON --n-timesteps 5 -params gamma=0.9 n_epochs=2 -vv --no-progress".split()
+    )
+    assert (args.n_timesteps, args.params, args.verbose, args.progress) == (
+        5,
+        ["gamma=0.9", "n_epochs=2"],
+        2,
+        False,
+    )
+
+
+def test_cli_options_are_the_fields_of_train_args() -> None:
+    """``auvbench train``'s options are generated from :class:`TrainArgs`: one per field, with
+    the field's docstring as its help and the field's default; the choices are the config's."""
+    from auvbench.experiments.cli.common import field_docs
+    from auvbench.experiments.cli.train import TrainArgs
+
+    parser = add_train_parser(argparse.ArgumentParser(prog="auvbench").add_subparsers())
+    actions = {a.dest: a for a in parser._actions if a.dest != "help"}
+    docs = field_docs(TrainArgs)
+    assert list(actions) == [f.name for f in dataclasses.fields(TrainArgs)] == list(docs)
+    for f in dataclasses.fields(TrainArgs):
+        action = actions[f.name]
+        assert action.help == docs[f.name] and len(docs[f.name]) > 5, f.name
+        if f.default is dataclasses.MISSING:
+            assert action.required, f.name
+        else:
+            default = list(f.default) if isinstance(f.default, tuple) else f.default
+            assert action.default == default, f.name
+    assert "--timesteps" in actions["n_timesteps"].option_strings
+    assert "-params" in actions["params"].option_strings
+    assert tuple(actions["algo"].choices) == ALGOS
+    assert tuple(actions["vec"].choices) == typing.get_args(VecLayout)
+    assert DEFAULT_VEC in actions["vec"].choices and DEFAULT_VEC in actions["vec"].help
 
 
 def test_cli_errors_are_cli_errors(tmp_path: Path) -> None:

@@ -1,11 +1,17 @@
-"""What every ``auvbench`` command shares: the one-line error, the parser class, argument types
-and the task / planner checks."""
+"""What every ``auvbench`` command shares: the one-line error, the parser class, argument types,
+options generated from a settings dataclass, and the task / planner checks."""
 
 from __future__ import annotations
 
 import argparse
+import ast
+import dataclasses
+import inspect
+import textwrap
+import types
+import typing
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, Literal, NoReturn
 
 from auvbench.runner import BACKENDS, available_cores
 
@@ -40,6 +46,82 @@ def positive_int(text: str) -> int:
 
 nonnegative_int.__name__ = "non-negative integer"  # how argparse names the type in errors
 positive_int.__name__ = "positive integer"
+#: The ``argparse`` type of an ``int`` option, by its field's ``metadata["minimum"]``.
+INT_TYPES: dict[int | None, Any] = {None: int, 0: nonnegative_int, 1: positive_int}
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """The docstring under each field of the dataclass ``cls`` and of its dataclass bases (the
+    string literal after the field's annotated line), whitespace folded. Read from the source,
+    so the class's reader and ``--help`` see one text; none where the source cannot be read."""
+    docs: dict[str, str] = {}
+    for klass in reversed(cls.__mro__):
+        if not dataclasses.is_dataclass(klass):
+            continue
+        try:
+            body = ast.parse(textwrap.dedent(inspect.getsource(klass))).body[0].body
+        except (OSError, TypeError):  # no source (a build without .py files)
+            continue
+        for node, after in zip(body, body[1:], strict=False):
+            if (
+                isinstance(node, ast.AnnAssign)
+                and isinstance(node.target, ast.Name)
+                and isinstance(after, ast.Expr)
+                and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str)
+            ):
+                docs[node.target.id] = " ".join(after.value.value.split())
+    return docs
+
+
+def add_dataclass_options(parser: argparse.ArgumentParser, cls: type) -> None:
+    """One option of ``parser`` per field of the dataclass ``cls`` (CleanRL's settings dataclass,
+    read by ``argparse``): the field's docstring is the help (:func:`field_docs`), its default
+    the default (none: a required option), its name the destination, ``metadata["flags"]`` the
+    flags (default ``--<name>`` with dashes), ``metadata["metavar"]`` the metavar, and its
+    annotation the kind of option (:func:`option_kind`).
+    """
+    docs = field_docs(cls)
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        flags = f.metadata.get("flags", ("--" + f.name.replace("_", "-"),))
+        kwargs = option_kind(hints[f.name], f.metadata)
+        kwargs.update(dest=f.name, help=docs.get(f.name, "").replace("%", "%%"))
+        if "metavar" in f.metadata:
+            kwargs["metavar"] = f.metadata["metavar"]
+        if f.default is dataclasses.MISSING:
+            kwargs["required"] = True
+        else:  # a list, as argparse gives one or more values
+            kwargs["default"] = list(f.default) if isinstance(f.default, tuple) else f.default
+        parser.add_argument(*flags, **kwargs)
+
+
+def option_kind(hint: Any, metadata: Any) -> dict[str, Any]:
+    """The ``argparse`` keyword arguments of an option annotated ``hint``: ``bool`` a switch,
+    ``bool | None`` a ``--x/--no-x`` pair, ``Literal[...]`` its values as choices, ``int`` a
+    number (:data:`INT_TYPES` by ``metadata["minimum"]``; ``metadata["count"]``: counted, as
+    ``-vv``), ``tuple[str, ...]`` one or more values, ``str`` a value; ``X | None``: as ``X``.
+
+    :raises TypeError: an annotation with no kind of option (a programming error).
+    """
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        (hint,) = [a for a in typing.get_args(hint) if a is not type(None)]
+        if hint is bool:
+            return {"action": argparse.BooleanOptionalAction}
+    origin = typing.get_origin(hint)
+    if hint is bool:
+        return {"action": "store_true"}
+    if hint is int:
+        if metadata.get("count"):
+            return {"action": "count"}
+        return {"type": INT_TYPES[metadata.get("minimum")]}
+    if origin is Literal:
+        return {"choices": typing.get_args(hint)}
+    if origin is tuple:
+        return {"nargs": "+"}
+    if hint is str:
+        return {}
+    raise TypeError(f"option_kind: no kind of option for {hint!r}")
 
 
 def add_runner_arguments(parser: argparse.ArgumentParser, unit: str = "job") -> None:

@@ -9,18 +9,63 @@ Wired into the console script by :func:`add_parser`; errors become
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from auvbench.experiments.cli.common import CliError, nonnegative_int, positive_int
+from auvbench.agents.config import Algo, VecLayout
+from auvbench.experiments.cli.common import CliError, add_dataclass_options
 
-#: The algorithms ``--algo`` takes (:data:`auvbench.agents.config.ALGOS`, repeated here so that
-#: ``--help`` imports no learning code).
-ALGOS = ("ppo", "sac", "td3", "recurrentppo")
+
+@dataclass(frozen=True)
+class TrainArgs:
+    """The options of ``auvbench train``, from which :func:`add_parser` generates the parser
+    (:func:`~auvbench.experiments.cli.common.add_dataclass_options`): each field's annotation
+    is the kind of option (the choices of ``--algo`` and ``--vec`` are
+    :data:`~auvbench.agents.config.Algo` and :data:`~auvbench.agents.config.VecLayout`), its
+    default the option's, its docstring the ``--help`` line (so written as argparse's own,
+    lower case), its ``metadata`` the flags where they are not ``--<name>``."""
+
+    task: str
+    """task name: GNRON, UTrap, Clutter (the paper tasks) or Random, a suite family's level
+    (e.g. UTrapFamily-hard) or mixed task (GNRONFamily-mixed, AllFamilies-mixed)"""
+    algo: Algo = "ppo"
+    """learning algorithm"""
+    seed: int = field(default=0, metadata={"minimum": 0})
+    """run seed"""
+    n_timesteps: int | None = field(
+        default=None, metadata={"flags": ("--n-timesteps", "--timesteps"), "minimum": 1}
+    )
+    """total training steps, summed over envs (default: from YAML; --timesteps is an alias)"""
+    params: tuple[str, ...] = field(
+        default=(), metadata={"flags": ("-params", "--params"), "metavar": "KEY=VALUE"}
+    )
+    """hyperparameter overrides, YAML literals (e.g. -params learning_rate=1e-3
+    'net_arch={pi: [64, 64], qf: [64, 64]}'); each key is checked against the algorithm's
+    settings"""
+    tensorboard_log: str | None = field(default=None, metadata={"metavar": "DIR"})
+    """TensorBoard folder (default <run folder>/tb)"""
+    quick: bool = False
+    """a small budget (smoke runs, tests)"""
+    out: str = "runs"
+    """parent folder of the run folder"""
+    vec: VecLayout | None = None
+    """native: one batched AUVSB3VecEnv (the default of a new run; the same training episodes
+    as dummy, faster); dummy: all envs in this process; subproc: one process per env (a resume
+    keeps the run's own unless given)"""
+    verbose: int = field(default=0, metadata={"flags": ("-v", "--verbose"), "count": True})
+    """SB3's output too (-v: rollout tables and evaluations, -vv: more)"""
+    progress: bool | None = None
+    """SB3's progress bar (default: on when stderr is a terminal)"""
+    resume: bool = False
+    """continue the run from its latest checkpoint"""
+    hyperparams: str | None = None
+    """a hyperparameter YAML file to use instead"""
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add the ``train`` subcommand to an ``argparse`` subparsers object.
+    """Add the ``train`` subcommand (the options of :class:`TrainArgs`) to an ``argparse``
+    subparsers object.
 
     :param subparsers: what ``ArgumentParser.add_subparsers()`` returned.
     :return: the ``train`` parser.
@@ -44,66 +89,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
             "tables."
         ),
     )
-    p.add_argument(
-        "--task",
-        required=True,
-        help="task name: GNRON, UTrap, Clutter (the paper tasks) or Random, a suite family's "
-        "level (e.g. UTrapFamily-hard) or mixed task (GNRONFamily-mixed, AllFamilies-mixed)",
-    )
-    p.add_argument("--algo", choices=ALGOS, default="ppo", help="learning algorithm (default ppo)")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="run seed (default 0)")
-    p.add_argument(
-        "--n-timesteps",
-        "--timesteps",
-        dest="n_timesteps",
-        type=positive_int,
-        default=None,
-        help="total training steps, summed over envs (default: from YAML; --timesteps is an alias)",
-    )
-    p.add_argument(
-        "-params",
-        "--params",
-        dest="params",
-        nargs="+",
-        default=[],
-        metavar="KEY=VALUE",
-        help="hyperparameter overrides, YAML literals (e.g. -params learning_rate=1e-3 "
-        "'net_arch={pi: [64, 64], qf: [64, 64]}'); each key is checked against the "
-        "algorithm's settings",
-    )
-    p.add_argument(
-        "--tensorboard-log",
-        default=None,
-        metavar="DIR",
-        help="TensorBoard folder (default <run folder>/tb)",
-    )
-    p.add_argument("--quick", action="store_true", help="a small budget (smoke runs, tests)")
-    p.add_argument("--out", default="runs", help="parent folder of the run folder (default runs)")
-    p.add_argument(
-        "--vec",
-        choices=("native", "dummy", "subproc"),
-        default=None,
-        help="native: one batched AUVSB3VecEnv (the default of a new run; the same training "
-        "episodes as dummy, faster); dummy: all envs in this process; subproc: one process per "
-        "env (a resume keeps the run's own unless given)",
-    )
-    p.add_argument(
-        "-v",
-        "--verbose",
-        action="count",
-        default=0,
-        help="SB3's output too (-v: rollout tables and evaluations, -vv: more)",
-    )
-    p.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="SB3's progress bar (default: on when stderr is a terminal)",
-    )
-    p.add_argument(
-        "--resume", action="store_true", help="continue the run from its latest checkpoint"
-    )
-    p.add_argument("--hyperparams", default=None, help="a hyperparameter YAML file to use instead")
+    add_dataclass_options(p, TrainArgs)
     p.set_defaults(func=run)
     return p
 
