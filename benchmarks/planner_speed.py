@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 import auvbench  # noqa: F401
-from auvbench.baselines.potential_field import _MPF, predict_path
+from auvbench.baselines.potential_field import Field, FieldObstacles, predict_path
 from auvbench.baselines.potentials import HAVE_NUMBA
 from auvbench.envs.rollout import rollout
 from auvbench.envs.tasks import EVAL_SEEDS
@@ -94,28 +94,14 @@ def measure(
 
 @jit
 def _judged_paths(
-    positions: np.ndarray,
-    path: np.ndarray,
-    n: int,
-    step: float,
-    goal: np.ndarray,
-    spheres: np.ndarray,
-    box_c: np.ndarray,
-    box_r: np.ndarray,
-    box_h: np.ndarray,
-    groups: np.ndarray,
-    l1: float,
-    l2: float,
-    a: float,
-    u_repmax: float,
+    positions: np.ndarray, path: np.ndarray, n: int, step: float, field: Field
 ) -> float:
     """MPF-VS's judged path from each of ``positions``, in one compiled loop (no call from
     Python per path); returns the sum of the H values (so nothing is optimised away)."""
     total = 0.0
     for i in range(positions.shape[0]):
         path[0, 0], path[0, 1], path[0, 2] = positions[i, 0], positions[i, 1], positions[i, 2]
-        _, _, h = predict_path(path, n, step, n, goal, spheres, box_c, box_r, box_h, groups,
-                               _MPF, l1, l2, a, True, u_repmax, 1.0, 0.0)  # fmt: skip
+        _, _, h = predict_path(path, n, step, n, field, 1.0, 0.0)
         total += h
     return total
 
@@ -125,19 +111,20 @@ def path_cost(task: str, repeats: int = 20) -> dict[str, float]:
     (``EVAL_SEEDS[1]``), with the scene's obstacles and with none, and its number of points.
 
     The paths run in one compiled loop; ``call_us`` is what one call of :func:`predict_path`
-    from Python costs on top (numba's dispatch of its 18 arguments), which the batched planner
+    from Python costs on top (numba's dispatch of its arguments), which the batched planner
     pays once per step for all its slots, not per path."""
     planner = make_planner("mpf-vs")
     episode = rollout(planner, task, EVAL_SEEDS[1:2])[0]
     slot = planner.slot_planner(0)
-    field, p, n = slot._map, slot.params, slot._n_judge
+    field, settings = slot.field, slot.task_settings
+    n, step = settings.n_judge, settings.step
     path = np.zeros((n + 1, 3))
     positions = np.ascontiguousarray(episode.positions, dtype=float)
     out = {"points": float(n)}
     for label, keep in (("obstacles", None), ("none", 0)):
-        arrays = [np.ascontiguousarray(a[:keep]) for a in (field.spheres, field.box_centers,
-                  field.box_rotations, field.box_halves, field.groups)]  # fmt: skip
-        args = (path, n, slot._step, slot._goal, *arrays, p.l1, p.l2, p.a, p.u_repmax)
+        arrays = FieldObstacles(*(np.ascontiguousarray(a[:keep]) for a in field.obstacles))
+        kept = field._replace(obstacles=arrays)
+        args = (path, n, step, kept)
         _judged_paths(positions[:1], *args)  # compile (or load from the cache)
         t0 = time.process_time()
         for _ in range(repeats):
@@ -148,8 +135,7 @@ def path_cost(task: str, repeats: int = 20) -> dict[str, float]:
             for _ in range(repeats):
                 for x in positions:
                     path[0] = x
-                    predict_path(path, n, slot._step, n, slot._goal, *arrays, _MPF, p.l1, p.l2,
-                                 p.a, True, p.u_repmax, 1.0, 0.0)  # fmt: skip
+                    predict_path(path, n, step, n, kept, 1.0, 0.0)
             per_call = 1e6 * (time.process_time() - t0) / (repeats * len(positions))
             out["call_us"] = per_call - out[label]
     return out

@@ -7,7 +7,7 @@ import math
 import gymnasium as gym
 
 import auvbench  # noqa: F401
-from auvbench.baselines.potential_field import _MPF, field_force
+from auvbench.baselines.potential_field import field_force
 from auvbench.envs.rollout import rollout
 from auvbench.envs.tasks import EVAL_SEEDS, make_task
 from auvbench.experiments.registry import make_planner
@@ -20,16 +20,14 @@ def test_b_is_exp_of_minus_the_force_at_x_to_the_m_with_no_memory() -> None:
     obs, _ = env.reset(seed=0)
     planner = make_planner("mpf-paper-b")
     planner.reset(env.unwrapped.task, seed=0, scene=env.unwrapped.scene)
-    p, m = planner.params, planner.params.m
-    arrays = planner._map
+    m = planner.params.m
+    field = planner.field
     smallest = math.inf
     for _ in range(400):
         truth = env.unwrapped.truth().slot(0)
         action = planner.act(obs, truth)
         x = truth.state[:3]
-        f = field_force(*x, planner._goal, arrays.spheres, arrays.box_centers,
-                        arrays.box_rotations, arrays.box_halves, arrays.groups, _MPF, p.l1,
-                        p.l2, p.a, True, p.u_repmax, 1.0, 0.0)  # fmt: skip
+        f = field_force(*x, field, 1.0, 0.0)
         h = math.sqrt(f[0] ** 2 + f[1] ** 2 + f[2] ** 2)
         assert planner.last["stagnation"] == h
         assert planner.last["attenuation"] == math.exp(-(h**m))

@@ -21,6 +21,7 @@ from auvbench.envs.rollout import rollout
 from auvbench.envs.tasks import EVAL_SEEDS, make_task
 from auvbench.envs.truth import VehicleTruth
 from auvbench.experiments.registry import PLANNERS, make_planner
+from auvbench.jit import use_backend
 
 SCRIPTED = ("apf", "apf-vs", "mpf-vs", "mpf-no-m", "mpf-no-rotation", "mpf-no-vs", "mpf-paper-b")
 
@@ -205,7 +206,7 @@ def test_slot_planner_edits_carry_into_the_batch() -> None:
         if k == 40:
             for planner in (fast, ref):
                 planner.slot_planner(1).act({key: v[1] for key, v in obs.items()}, truth.slot(1))
-                planner.slot_planner(2)._b = 0.75
+                planner.slot_planner(2).attenuation = 0.75
         for i in range(3):
             assert fast.slot_planner(i).last == ref.slot_planner(i).last
         obs, _, terminated, truncated, _ = venv.step(a)
@@ -213,6 +214,33 @@ def test_slot_planner_edits_carry_into_the_batch() -> None:
         starts[:] = False
     assert fast.episode_record(1) == ref.episode_record(1)
     assert fast.slot_planner(3) is None and fast.episode_record(5) == {}
+
+
+@pytest.mark.parametrize(("name", "obstacles"), [("mpf-vs", "map"), ("apf-vs", "sonar")])
+def test_the_planner_step_is_the_same_compiled_and_interpreted(name: str, obstacles: str) -> None:
+    # The numpy backend runs plan_slots and the kernels it calls as the present source. numba's
+    # cache of plan_slots does not notice edits of the kernels in the package's other files, so
+    # this test also fails on a stale cache. The same actions and records, bit for bit, with the
+    # MPF's rotation acting.
+    venv = AUVVectorEnv("UTrap", 3, autoreset_mode=AutoresetMode.DISABLED)
+    obs, _ = venv.reset(seed=list(EVAL_SEEDS[:3]))
+    compiled, interpreted = (make_planner(name, obstacles=obstacles) for _ in range(2))
+    starts, turned = np.ones(3, dtype=bool), 0
+    for k in range(120):
+        truth = venv.truth()
+        a, _ = compiled.predict(obs, None, starts, truth=truth)
+        with use_backend("numpy"):
+            b, _ = interpreted.predict(obs, None, starts, truth=truth)
+        assert np.array_equal(a, b), k
+        for i in range(3):
+            last = compiled.slot_planner(i).last
+            assert last == interpreted.slot_planner(i).last, (k, i)
+            turned += last["rotation"] != 0.0
+        obs, _, terminated, truncated, _ = venv.step(a)
+        if (terminated | truncated).any():
+            break
+        starts[:] = False
+    assert k > 50 and (turned > 0 or name == "apf-vs")
 
 
 @pytest.mark.parametrize("vectorised", [True, False])

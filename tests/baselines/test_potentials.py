@@ -7,24 +7,26 @@ import numpy as np
 import pytest
 
 from auvbench.baselines import potentials as pt
-from auvbench.baselines.potential_field import (
-    _APF,
-    _MPF,
+from auvbench.baselines.potential_field.field import (
+    APF_MODEL,
+    MPF_MODEL,
+    Field,
     FieldObstacles,
+    Gains,
     box_frame,
     box_gap,
     box_offset,
-    cycle_force,
     field_force,
-    first_steps,
     group_repulsion,
     nearest_box_group,
-    predict_path,
     sphere_repulsion,
 )
+from auvbench.baselines.potential_field.path import cycle_force, first_steps, predict_path
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape
 
 RNG = np.random.default_rng(20240501)
+#: Gains of the kernels' tests after the model: lambda_1, lambda_2, a, use_m, U_repmax.
+GAINS = (2.0, 3.0, 0.5, True, 30.0)
 
 
 def _grad(f, x: np.ndarray, h: float = 1e-6) -> np.ndarray:
@@ -159,9 +161,9 @@ def test_distance_factor_keeps_the_attraction_from_decaying() -> None:
 
 def test_cycle_force() -> None:
     a, b = (5.0, 1.0, 0.0), (-23.0, 1.0, 0.0)
-    assert cycle_force(*a, *b) == pytest.approx(1.0)  # opposed along x: the y part remains
-    assert cycle_force(3.0, 0, 0, 4.0, 0, 0) == pytest.approx(3.0)  # same way: the smaller
-    assert cycle_force(0, 0, 0, 0, 0, 0) == 0.0
+    assert cycle_force(a, b) == pytest.approx(1.0)  # opposed along x: the y part remains
+    assert cycle_force((3.0, 0, 0), (4.0, 0, 0)) == pytest.approx(3.0)  # same way: the smaller
+    assert cycle_force((0, 0, 0), (0, 0, 0)) == 0.0
 
 
 def test_nearest_box_group_matches_the_world_model() -> None:
@@ -169,15 +171,14 @@ def test_nearest_box_group_matches_the_world_model() -> None:
     box = Cuboid.from_euler((-3.0, 0.0, 1.0), (0.5, 1.0, 0.3), yaw=0.7, pitch=0.2)
     arrays = FieldObstacles.from_obstacles((cup, box), None, 1.0)
     pts = RNG.uniform(-6, 6, (300, 3))
+    boxes = (arrays.box_centers, arrays.box_rotations, arrays.box_halves)
     for ob, (first, end) in zip((cup, box), arrays.groups[:, :2].astype(int), strict=True):
         sd = ob.signed_distance(pts)
         cp = ob.closest_point(pts)
         for p, dist, q in zip(pts, sd, cp, strict=True):
             if dist <= 1e-6:
                 continue
-            d, nx, ny, nz = nearest_box_group(
-                *p, arrays.box_centers, arrays.box_rotations, arrays.box_halves, first, end
-            )
+            d, nx, ny, nz = nearest_box_group(*p, *boxes, first, end)
             assert d == pytest.approx(dist, abs=1e-12)
             assert np.allclose([nx, ny, nz], (p - q) / dist, atol=1e-9)
 
@@ -189,46 +190,31 @@ def _scene_total(model: int, use_m: bool):
     arrays = FieldObstacles.from_obstacles((sphere, box), None, 0.0)
     goal = np.array([0.2, 3.0, -0.8])
     l1, l2, a = 2.0, 3.0, 0.5
+    field = Field(goal, arrays, Gains(model, l1, l2, a, use_m, 30.0))
 
     def potential(x: np.ndarray) -> float:
         r = float(np.linalg.norm(goal - x))
-        if model == _APF:
+        if model == APF_MODEL:
             u = pt.attractive_potential(r, l1)
         else:
             u = l1 * (0.5 * r * r + (math.log(r) if use_m else 0.0))
         for ob in (sphere, box):
             d = float(ob.signed_distance(x[None])[0])
-            if model == _APF:
+            if model == APF_MODEL:
                 u += pt.repulsive_potential(d, l2, 3.0)
             else:
                 u += pt.modified_repulsive_potential(d, r, l2, 3.0, a)
         return pt.total_potential(u, 0.0)
 
     def force(x: np.ndarray) -> np.ndarray:
-        return np.array(
-            field_force(
-                *x,
-                goal,
-                arrays.spheres,
-                arrays.box_centers,
-                arrays.box_rotations,
-                arrays.box_halves,
-                arrays.groups,
-                model,
-                l1,
-                l2,
-                a,
-                use_m,
-                30.0,
-                1.0,
-                0.0,
-            )  # fmt: skip
-        )
+        return np.array(field_force(*x, field, 1.0, 0.0))
 
     return sphere, box, goal, potential, force
 
 
-@pytest.mark.parametrize(("model", "use_m"), [(_APF, False), (_MPF, False), (_MPF, True)])
+@pytest.mark.parametrize(
+    ("model", "use_m"), [(APF_MODEL, False), (MPF_MODEL, False), (MPF_MODEL, True)]
+)
 def test_field_force_is_minus_the_gradient_of_the_total_potential(model: int, use_m: bool) -> None:
     sphere, box, goal, potential, force = _scene_total(model, use_m)
     checked = 0
@@ -242,24 +228,21 @@ def test_field_force_is_minus_the_gradient_of_the_total_potential(model: int, us
 
 
 def test_rotation_turns_only_the_attraction_about_z() -> None:
-    _, _, goal, _, _ = _scene_total(_MPF, True)
-    arrays = FieldObstacles.from_obstacles((), None, 0.0)
+    _, _, goal, _, _ = _scene_total(MPF_MODEL, True)
+    field = Field(goal, FieldObstacles.from_obstacles((), None, 0.0), Gains(MPF_MODEL, *GAINS))
     x = np.array([5.0, -5.0, 2.0])
-    args = (goal, arrays.spheres, arrays.box_centers, arrays.box_rotations, arrays.box_halves)
-    plain = np.array(field_force(*x, *args, arrays.groups, _MPF, 2.0, 3.0, 0.5, True, 30.0, 1, 0))
+    plain = np.array(field_force(*x, field, 1.0, 0.0))
     c, s = pt.rotation(0.6, 2.5)
-    turned = np.array(field_force(*x, *args, arrays.groups, _MPF, 2.0, 3.0, 0.5, True, 30.0, c, s))
+    turned = np.array(field_force(*x, field, c, s))
     assert np.allclose(turned, _rz(0.6 * 2.5) @ plain, atol=1e-12)
 
 
 def test_compiled_and_python_kernels_agree() -> None:
-    sphere, box, goal, _, _ = _scene_total(_MPF, True)
+    sphere, box, goal, _, _ = _scene_total(MPF_MODEL, True)
     arrays = FieldObstacles.from_obstacles((sphere, box), None, 0.0)
+    field = Field(goal, arrays, Gains(MPF_MODEL, *GAINS))
     for x in RNG.uniform(-4, 4, (50, 3)):
-        args = (
-            *x, goal, arrays.spheres, arrays.box_centers, arrays.box_rotations, arrays.box_halves,
-            arrays.groups, _MPF, 2.0, 3.0, 0.5, True, 30.0, math.cos(1.0), math.sin(1.0),
-        )  # fmt: skip
+        args = (*x, field, math.cos(1.0), math.sin(1.0))
         assert np.allclose(field_force(*args), field_force.py_func(*args), rtol=1e-12, atol=0)
 
 
@@ -270,11 +253,9 @@ def test_inner_regime_of_an_open_obstacle_uses_the_maximum_repulsion() -> None:
     arrays = FieldObstacles.from_obstacles((cup,), None, 1.0)
     assert FieldObstacles.from_obstacles((Sphere((0, 0, 0), 1.0),), None, 1.0).spheres[0, 5] == 0
     goal = np.array([30.0, 0.0, 0.0])
-    args = (goal, arrays.spheres, arrays.box_centers, arrays.box_rotations, arrays.box_halves)
+    field = Field(goal, arrays, Gains(MPF_MODEL, *GAINS))
     for x, inner in ((np.array([0.3, 0.4, -0.2]), True), (np.array([0.3, 1.2, -0.2]), False)):
-        total = np.array(
-            field_force(*x, *args, arrays.groups, _MPF, 2.0, 3.0, 0.5, True, 30.0, 1, 0)
-        )
+        total = np.array(field_force(*x, field, 1.0, 0.0))
         r = np.linalg.norm(goal - x)
         n_xg = (goal - x) / r
         att = pt.modified_attractive_force(r, 2.0, pt.distance_factor(r)) * n_xg
@@ -301,8 +282,10 @@ def _clutter() -> tuple[FieldObstacles, np.ndarray]:
     return FieldObstacles.from_obstacles(obstacles, None, 1.0), np.array([6.0, 5.0, -2.0])
 
 
-@pytest.mark.parametrize(("model", "use_m", "angle"), [(_APF, True, 0.0), (_MPF, True, 0.0),
-                                                      (_MPF, False, 2.4)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("model", "use_m", "angle"),
+    [(APF_MODEL, True, 0.0), (MPF_MODEL, True, 0.0), (MPF_MODEL, False, 2.4)],
+)
 def test_predict_path_steps_along_field_force_bit_for_bit(
     model: int, use_m: bool, angle: float
 ) -> None:
@@ -311,16 +294,15 @@ def test_predict_path_steps_along_field_force_bit_for_bit(
     # there, to the bit, and H the smallest cycle_force.
     arrays, goal = _clutter()
     c, s = math.cos(angle), math.sin(angle)
-    kern = (goal, arrays.spheres, arrays.box_centers, arrays.box_rotations, arrays.box_halves,
-            arrays.groups, model, 2.0, 3.0, 0.5, use_m, 30.0, c, s)  # fmt: skip
+    field = Field(goal, arrays, Gains(model, 2.0, 3.0, 0.5, use_m, 30.0))
     step, reached_goal = 0.15, 0
     for _ in range(60):
         path = np.zeros((61, 3))
         path[0] = RNG.uniform(-9, 9, 3)
-        n, reached, h = predict_path(path, 60, step, 60, *kern)
+        n, reached, h = predict_path(path, 60, step, 60, field, c, s)
         assert n == 61 or reached
         reached_goal += reached
-        forces = [field_force(*path[k], *kern) for k in range(n - 1)]  # one per step
+        forces = [field_force(*path[k], field, c, s) for k in range(n - 1)]  # one per step
         for k in range(n - 1):
             fx, fy, fz = forces[k]
             if reached and k == n - 2:
@@ -331,7 +313,7 @@ def test_predict_path_steps_along_field_force_bit_for_bit(
             expected = (px + step * fx / fn, py + step * fy / fn, pz + step * fz / fn)
             assert tuple(path[k + 1]) == expected, k
         cycles = [math.sqrt(sum(v * v for v in forces[0]))]
-        cycles += [cycle_force(*forces[k - 1], *forces[k]) for k in range(1, len(forces))]
+        cycles += [cycle_force(forces[k - 1], forces[k]) for k in range(1, len(forces))]
         assert h == min(cycles)
     assert reached_goal > 0 or angle != 0.0  # some paths end on the goal
 
@@ -340,6 +322,7 @@ def test_first_steps_bounds_where_an_obstacle_can_act() -> None:
     # Obstacle i cannot act at a point within first * step of X (any point, not only the path's):
     # the bound predict_path relies on to skip it there.
     arrays, goal = _clutter()
+    gains = Gains(MPF_MODEL, *GAINS)
     boxes = (arrays.box_centers, arrays.box_rotations, arrays.box_halves)
     step, n_steps = 0.15, 50
     first_s = np.empty(len(arrays.spheres), dtype=np.int64)
@@ -347,8 +330,7 @@ def test_first_steps_bounds_where_an_obstacle_can_act() -> None:
     skipped = 0
     for _ in range(200):
         x = RNG.uniform(-15, 15, 3)
-        first_steps(*x, n_steps, step, arrays.spheres, *boxes, arrays.groups, _MPF, first_s,
-                    first_g)  # fmt: skip
+        first_steps(*x, n_steps, step, arrays, MPF_MODEL, first_s, first_g)
         assert ((0 <= first_s) & (first_s <= n_steps)).all()
         assert ((0 <= first_g) & (first_g <= n_steps)).all()
         skipped += int(first_s.sum() + first_g.sum())
@@ -358,17 +340,16 @@ def test_first_steps_bounds_where_an_obstacle_can_act() -> None:
             k = np.linalg.norm(p - x) / step  # p could be path point ceil(k) or later
             r = float(np.linalg.norm(goal - p))
             for i in np.flatnonzero(first_s > k):
-                assert not sphere_repulsion(*p, arrays.spheres, i, r, _MPF, 3.0, 0.5)[0]
+                assert not sphere_repulsion(*p, arrays.spheres, i, r, gains)[0]
             for g in range(len(arrays.groups)):
                 first, end = arrays.groups[g, :2].astype(int)
-                d, ux, uy, uz = nearest_box_group(*p, *boxes, first, end)
-                hit = group_repulsion(*p, arrays.groups, g, d, ux, uy, uz, r, _MPF, 3.0, 0.5, 30.0)
+                nearest = nearest_box_group(*p, *boxes, first, end)
+                hit = group_repulsion(*p, arrays.groups, g, nearest, r, gains)
                 inner = np.linalg.norm(p - arrays.groups[g, 2:5]) < arrays.groups[g, 6]
                 assert not (first_g[g] > k and (hit[0] or inner))
     # the slab bound of box_gap is a lower bound of box_offset's distance
     for x in RNG.uniform(-8, 8, (500, 3)):
         for j in range(len(arrays.box_centers)):
-            _, _, _, *local = box_frame(*x, arrays.box_centers, arrays.box_rotations, j)
-            gap = box_gap(*local, arrays.box_halves, j)
+            gap = box_gap(box_frame(*x, arrays.box_centers, arrays.box_rotations, j), boxes[2], j)
             assert gap <= box_offset(*x, *boxes, j)[0] + 1e-12
     assert skipped > 0

@@ -318,10 +318,9 @@ def test_backend_switch() -> None:
 def test_the_switch_reaches_the_baselines_and_python_errors_stay_python_errors() -> None:
     # a potential-field kernel under either backend: the same force
     ob = pf.FieldObstacles.from_obstacles((Sphere((1.0, 1.0, 0.0), 1.0),), 3.0, 0.0)
-    args = (
-        0.5, -1.0, 0.2, np.array([5.0, 5.0, 0.0]), ob.spheres, ob.box_centers,
-        ob.box_rotations, ob.box_halves, ob.groups, 1, 2.0, 3.0, 0.5, True, 30.0, 1.0, 0.0,
-    )  # fmt: skip
+    gains = pf.Gains(pf.MPF_MODEL, 2.0, 3.0, 0.5, True, 30.0)
+    field = pf.Field(np.array([5.0, 5.0, 0.0]), ob, gains)
+    args = (0.5, -1.0, 0.2, field, 1.0, 0.0)
     a, b = both(pf.field_force, *args)
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=0)
     # ``jit`` code keeps Python's error model compiled as interpreted: d_xo = 0 divides by 0
@@ -356,7 +355,7 @@ PROBE = (
     "                     np.array([1]), np.zeros(1), 10.0)\n"
     "assert h[1:4].tolist() == [-1.0, -2.0, -3.0], h  # settled at 0, 1, 2 s\n"
     "kernels = [geometry.beam_hits, geometry.first_hits, geometry.signed_distances,\n"
-    "           pf.predict_path, pf.path_point, lat._static_backward]\n"
+    "           pf.plan_slots, lat._static_backward]\n"
     "print(jit.get_backend(), [bool(k.compiled) for k in kernels])\n"
 )
 
@@ -364,10 +363,10 @@ PROBE = (
 def test_one_switch_for_the_whole_package() -> None:
     default = _run(PROBE)
     first = default.stdout.split("\n")[0]
-    assert first == "numba [True, True, True, True, True, True]", default.stderr
+    assert first == "numba [True, True, True, True, True]", default.stderr
     for env in ({"AUVBENCH_NUMBA": "0"}, {"NUMBA_DISABLE_JIT": "1"}):
         out = _run(PROBE, **env)
-        assert out.stdout.split("\n")[0] == "numpy [False, False, False, False, False, False]", (
+        assert out.stdout.split("\n")[0] == "numpy [False, False, False, False, False]", (
             env,
             out.stderr,
         )
