@@ -19,9 +19,10 @@ reads it during training. A second evaluation, on the first ``n_eval_episodes`` 
 (``select: best``) and stops early (``stop_success``), so no choice made in training ever sees
 an evaluation episode. Neither evaluation touches the training's random streams: the agents are
 the same with or without them. A family task (:mod:`auvbench.envs.splits`) trains on its
-``train`` split; its learning curve plays its ``test`` scenes and its validation its
-``validation`` scenes (:func:`~auvbench.agents.venvs.held_out_task`), so held-out scenes, not
-only held-out seeds, keep them apart.
+``train`` split; its learning curve and its validation both play its ``validation`` scenes
+(:func:`~auvbench.agents.venvs.held_out_task`; the curve on the evaluation seeds, the choice on
+the validation seeds), and no test scene is drawn while a run trains: the whole run is inside
+:func:`~auvbench.envs.splits.no_test_scenes`, whose guard raises on a test-split reset.
 
 Curriculum. With ``config.curriculum`` the training envs start at its ``start`` tolerance and
 tighten it as the training success rate allows (:mod:`auvbench.agents.curriculum`); the
@@ -113,6 +114,7 @@ from auvbench.agents.venvs import (
     make_train_venv,
     vec_normalize,
 )
+from auvbench.envs.splits import no_test_scenes
 from auvbench.envs.tasks import EVAL_SEEDS, VALIDATION_SEEDS, Task
 from auvbench.records import atomic_folder, finish_record, git_commit, host, versions
 
@@ -328,10 +330,11 @@ class Trainer:
     def run(self) -> TrainResult:
         """Every stage, in order; the envs are closed however it ends."""
         try:
-            self.open_run()
-            self.build_model()
-            self.learn()
-            self.export()
+            with no_test_scenes("training"):  # the curves and the checkpoint choice included
+                self.open_run()
+                self.build_model()
+                self.learn()
+                self.export()
         finally:
             self.close()
         return self.finish()
@@ -355,7 +358,7 @@ class Trainer:
             rewind_run(run_dir, checkpoint.steps)
         self.record["finished"] = False
         write_run_record(run_dir, self.record)
-        curve_task, val_task = (held_out_task(self.eval_task, s) for s in ("test", "validation"))
+        curve_task = val_task = held_out_task(self.eval_task, "validation")
         self.eval_venv = make_eval_venv(curve_task, cfg, self.vec, EVAL_SEEDS)
         self.val_venv = make_eval_venv(val_task, cfg, self.vec, VALIDATION_SEEDS)
 

@@ -66,8 +66,9 @@ def build_task(task: str | Task, cfg: AgentConfig) -> Task:
 
 def held_out_task(task: Task, split: str) -> Task:
     """The task an evaluation during training plays: a family task's scenes of ``split``
-    (``test`` for the learning curve, ``validation`` for the checkpoint choice), or any other
-    task itself (its evaluation and validation seeds keep those episodes apart)."""
+    (``validation``, for the learning curve and the checkpoint choice: a training run never
+    draws a test scene), or any other task itself (its evaluation and validation seeds keep
+    those episodes apart)."""
     if isinstance(task, FamilyTask | MixedFamilyTask):
         return task.replace(split=split)
     return task

@@ -25,10 +25,13 @@ regime="jet-0.7", split="test")``.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import hashlib
 import json
+import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -92,6 +95,49 @@ def scene_hash(scene: Scene) -> str:
     """SHA-256 (hex) of :func:`scene_json`: scenes equal on the hash grid, and only they, share
     it (the same on every CPU: :mod:`auvbench.envs.exact`)."""
     return hashlib.sha256(scene_json(scene).encode()).hexdigest()
+
+
+#: Environment variable set while a training run (or any tuning) runs: its value names what
+#: runs. A family task that would then play a test-split scene raises :class:`SplitGuardError`.
+#: An environment variable, so the envs of a ``SubprocVecEnv`` inherit it.
+TEST_GUARD = "AUVBENCH_NO_TEST_SCENES"
+
+
+class SplitGuardError(RuntimeError):
+    """A test-split scene drawn inside :func:`no_test_scenes` (training, calibration or
+    checkpoint choice): test scenes are for the final evaluation only."""
+
+
+@contextlib.contextmanager
+def no_test_scenes(what: str) -> Iterator[None]:
+    """While the block runs, a reset of a family task on its ``test`` split raises
+    :class:`SplitGuardError` (in this process and in the processes it starts): the guard that
+    training, level calibration and checkpoint selection never see a test scene.
+
+    :param what: what runs (named in the error), e.g. ``"training"``.
+    """
+    before = os.environ.get(TEST_GUARD)
+    os.environ[TEST_GUARD] = what
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(TEST_GUARD, None)
+        else:
+            os.environ[TEST_GUARD] = before
+
+
+def check_test_guard(name: str, split: str) -> None:
+    """Refuse to hand a test-split scene to an episode inside :func:`no_test_scenes`.
+
+    :raises SplitGuardError: naming the task and what runs.
+    """
+    what = os.environ.get(TEST_GUARD)
+    if split == "test" and what:
+        raise SplitGuardError(
+            f"{name}: a test-split scene was drawn during {what}; test scenes are never trained "
+            "on, tuned on or used to choose a checkpoint (use split='validation')"
+        )
 
 
 def _check_split(level: str, split: str) -> None:
@@ -246,6 +292,7 @@ class FamilyTask(Task):
 
         :param rng: the env's generator (``env.np_random``).
         """
+        check_test_guard(self.name, self.split)
         args = (self.family, self.level, self.regime)
         if self.scene_seed is None:
             return draw_scene(*args, self.split, rng)
@@ -322,6 +369,7 @@ class MixedFamilyTask(Task):
 
     def sample(self, rng: np.random.Generator) -> Scene:
         """A scene of the split: family, level, then the scene, each drawn from ``rng``."""
+        check_test_guard(self.name, self.split)
         family = self.families[int(rng.integers(len(self.families)))]
         level = self.levels[int(rng.integers(len(self.levels)))]
         return draw_scene(family, level, self.regime, self.split, rng)
