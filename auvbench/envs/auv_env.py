@@ -67,8 +67,20 @@ class AUVEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     declared there with its dtype, shape and units): ``success`` (also as ``is_success``),
     ``collision``, ``out_of_domain``, ``position``, ``time``, ``steps``, ``distance_to_goal``,
     ``closest_approach``, ``min_clearance``, ``path_length``, ``goal_tolerance``,
-    ``reward_terms``, ``action_clipped`` and the true state ``state``, ``current``,
-    ``sonar_ranges``; numbers as Python scalars, arrays of their own.
+    ``reward_terms``, ``action_clipped``, the true state ``state``, ``current``,
+    ``sonar_ranges``, and success at several goal radii; numbers as Python scalars, arrays of
+    their own.
+
+    | key | shape | meaning |
+    |---|---|---|
+    | ``success_at`` | (4,) bool | per radius of ``SUCCESS_RADII`` (0.02, 0.1, 0.25, 0.5 m): a |
+    |  |  | swept step passed within it of G before any collision (first passage, kept) |
+    | ``passage_time`` | (4,) float | episode time of that first passage, s; inf before |
+
+    A radius is judged with the success test itself (the goal's distance to the step's segment,
+    and whether the step's obstacle hit comes before the segment's closest point to G), so at
+    ``goal_tolerance`` it is ``success``. As the episode terminates at ``goal_tolerance``, a
+    smaller radius counts only where the terminating step's segment passes within it.
 
     ## Starting state
     The task's start (jittered by up to 0.5 m per axis in the randomised form), pointing at G

@@ -2,8 +2,10 @@
 
 :class:`Batch` holds the state of N episodes (one scene each) and advances them with the batched
 kernels: :func:`~auvbench.envs.kinematics.integrate` (eq. 1 + current), the swept collision and
-goal tests, the clearance and the sonar ray-cast. :class:`~auvbench.envs.auv_env.AUVEnv` is a
-``Batch`` of one, :class:`~auvbench.envs.vector_env.AUVVectorEnv` a ``Batch`` of N.
+goal tests (success at the task's tolerance, and the first passage within each radius of
+:data:`~auvbench.envs.schema.SUCCESS_RADII`), the clearance and the sonar ray-cast.
+:class:`~auvbench.envs.auv_env.AUVEnv` is a ``Batch`` of one,
+:class:`~auvbench.envs.vector_env.AUVVectorEnv` a ``Batch`` of N.
 
 The arithmetic of a step lives in small functions written once in the numpy subset that numba
 compiles (:func:`~auvbench.jit.dual`): the numba backend runs them compiled, the numpy
@@ -29,6 +31,7 @@ from auvbench.envs.current import CurrentField, PhasedField
 from auvbench.envs.kinematics import _segment_point, body_to_earth, integrate
 from auvbench.envs.obstacles import PackedObstacles, raycast, signed_distance, stack_packed
 from auvbench.envs.reward import REWARD_TERMS, reward_weights, step_reward
+from auvbench.envs.schema import SUCCESS_RADII
 from auvbench.envs.tasks import Scene, Task
 from auvbench.envs.truth import Truth
 from auvbench.jit import dual
@@ -129,6 +132,39 @@ def _resolve(
     frac = np.minimum(np.maximum(frac, 0.0), 1.0)
     new[:, :3] = p0 + np.expand_dims(frac, 1) * seg
     return success, collision, frac
+
+
+@dual
+def _first_passage(
+    goal_dist: FloatArray,
+    s: FloatArray,
+    hit: FloatArray,
+    seg_len: FloatArray,
+    time: FloatArray,
+    dt: float,
+    radii: FloatArray,
+    passage: NDArray[np.bool_],
+    passage_time: FloatArray,
+) -> None:
+    """Success at several goal radii, in place: row k of ``passage`` (R, N) becomes True, and
+    row k of ``passage_time`` the episode time, where this step first passes within
+    ``radii[k]`` of the goal before any collision.
+
+    The test is the one of success in :func:`_resolve`, at radius ``radii[k]`` instead of the
+    task's tolerance: the goal's distance to the step's segment is at most the radius, and the
+    step's obstacle hit (if any) does not come before the segment's closest point to the goal
+    (parameter ``s``). The time is that of the closest point, ``time + s * dt`` (``time``: the
+    episode time at the start of the step), the very sum the step's ``time`` is when the step
+    ends there; so at the task's tolerance the record equals ``success`` and its time
+    ``time``, bit for bit. An episode terminates at the tolerance, so a radius below it is
+    reached only where the terminating step's segment passes within it.
+    """
+    ahead = np.logical_not((hit <= seg_len) & (hit < s * seg_len))
+    when = time + s * dt
+    for k in range(radii.shape[0]):
+        first = (goal_dist <= radii[k]) & ahead & np.logical_not(passage[k])
+        passage[k] |= first
+        passage_time[k] = np.where(first, when, passage_time[k])
 
 
 #: Rows of :attr:`Batch._tally`, the running sums and extremes of each episode.
@@ -275,6 +311,12 @@ class Batch:
         self.episode_seed = np.full(n, -1, dtype=np.int64)
         self._flags = np.zeros((3, n), dtype=bool)
         self.success, self.collision, self.out_of_domain = self._flags
+        #: success at each radius of :data:`SUCCESS_RADII` this episode, (R, N), and the
+        #: episode time of its first passage, s (inf before: never reached so far;
+        #: :func:`_first_passage`)
+        self._radii = np.asarray(SUCCESS_RADII, dtype=float)
+        self.passage = np.zeros((len(SUCCESS_RADII), n), dtype=bool)
+        self.passage_time = np.full((len(SUCCESS_RADII), n), np.inf)
         #: the last step's reward terms, (5, N), rows in the order of REWARD_TERMS (and as a
         #: dict of the rows)
         self.reward_rows = np.zeros((len(REWARD_TERMS), n))
@@ -326,6 +368,8 @@ class Batch:
         self.path_length[slots] = 0.0
         self.clipped[slots] = 0
         self._flags[:, slots] = False
+        self.passage[:, slots] = False
+        self.passage_time[:, slots] = np.inf
         self.reward_rows[:, slots] = 0.0
         self._refresh_world(slots)
         pos = self.state[slots, :3]
@@ -451,6 +495,9 @@ class Batch:
         goal_dist, s = _segment_point(p0, p1, self.goal)
         success, collision, frac = _resolve(
             p0, seg, seg_len, safe_len, hit, goal_dist, s, task.goal_tolerance, new
+        )
+        _first_passage(
+            goal_dist, s, hit, seg_len, self.time, dt, self._radii, self.passage, self.passage_time
         )
         self.state = new
         pos = new[:, :3].copy()

@@ -127,6 +127,23 @@ def _one(rows: Rows) -> bool:
     return isinstance(rows, int | np.integer)
 
 
+#: The goal radii at which every episode's success is recorded, m (``info["success_at"]``,
+#: ``info["passage_time"]``, in this order): the paper's 0.02 m, then 0.1, 0.25 and 0.5 m.
+#: Declared here, with the keys that report them; the physics core records them
+#: (:meth:`auvbench.envs.physics.Batch.step`).
+SUCCESS_RADII: tuple[float, ...] = (0.02, 0.1, 0.25, 0.5)
+
+
+def _radii(task: Task) -> tuple[int, ...]:
+    return (len(SUCCESS_RADII),)
+
+
+def _per_radius(name: str) -> Callable[[Batch, Rows], Any]:
+    """Read the batch's ``(len(SUCCESS_RADII), N)`` array ``name`` with the slots first."""
+    get = operator.attrgetter(name)
+    return lambda b, rows: get(b)[:, rows].T
+
+
 #: Every key of every step's and reset's ``info``, in the order the dicts hold them.
 INFO_FIELDS: tuple[InfoField, ...] = (
     _number("success", np.bool_, "The swept step passed within goal_tolerance of the goal "
@@ -161,6 +178,14 @@ INFO_FIELDS: tuple[InfoField, ...] = (
               "dropout), m, rows top to bottom, port to starboard. A fixed shape, so vector envs "
               "can stack it; the hit points are Sonar.hit_points(position, body_to_earth(theta, "
               "psi), sonar_ranges).", _attr("true_ranges"), lambda task: task.sonar.shape),
+    InfoField("success_at", Kind.ARRAY, np.bool_, "Per radius of SUCCESS_RADII (0.02, 0.1, "
+              "0.25, 0.5 m): a swept step of this episode passed within that radius of the goal "
+              "before any collision (the test of success at another tolerance; first passage, "
+              "kept once reached).", _per_radius("passage"), _radii),
+    InfoField("passage_time", Kind.ARRAY, np.float64, "Per radius of SUCCESS_RADII: the "
+              "episode time of the first passage within it, s (at the closest point of that "
+              "step's segment to the goal), inf until then (not NaN: an info compares equal to "
+              "itself, as Gymnasium's check_env needs).", _per_radius("passage_time"), _radii),
 )  # fmt: skip
 
 #: Keys a vector env reports on request (after those of :data:`INFO_FIELDS`, in this order).

@@ -15,6 +15,7 @@ from tqdm import tqdm
 from auvbench.baselines.base import Planner
 from auvbench.envs.rollout import Episode, Policy, rollout
 from auvbench.envs.scenes import env_task
+from auvbench.envs.schema import SUCCESS_RADII
 from auvbench.envs.tasks import Scene, Task
 from auvbench.experiments.registry import make_planner
 
@@ -34,10 +35,29 @@ def show_progress(enabled: bool = True) -> Iterator[None]:
         _PROGRESS.reset(token)
 
 
-#: Distance at which the vehicle-scale success is counted, m.
+#: Distance at which the vehicle-scale success is counted, m (``success_near``, from the closest
+#: approach after the fact; ``success_50cm`` is the same radius judged by the env's swept test).
 NEAR_DISTANCE = 0.5
 
-#: Per-episode metrics, in CSV column order (SPEC section 8).
+
+def radius_label(radius: float) -> str:
+    """The column suffix of a goal radius: ``0.02`` -> ``"2cm"``."""
+    return f"{round(100 * radius)}cm"
+
+
+#: Per radius of :data:`~auvbench.envs.schema.SUCCESS_RADII`: ``(radius m, success column,
+#: first-passage time column)``, e.g. ``(0.02, "success_2cm", "time_to_2cm")``.
+RADIUS_COLUMNS: tuple[tuple[float, str, str], ...] = tuple(
+    (r, f"success_{radius_label(r)}", f"time_to_{radius_label(r)}") for r in SUCCESS_RADII
+)
+
+#: Per-episode metrics, in CSV column order (SPEC section 8). ``success`` is judged at the task's
+#: tolerance (the env's termination); ``success_2cm`` ... ``success_50cm`` and ``time_to_2cm`` ...
+#: ``time_to_50cm`` are the env's own record of success at each goal radius (``info["success_at"]``
+#: and ``info["passage_time"]``: the swept path's first passage within r before any collision; time
+#: NaN if never). ``success_near`` / ``time_to_near`` are the older form of the 0.5 m column, from
+#: the closest approach after the fact (it also counts a segment's part beyond a collision point,
+#: and its time is that of the step's end); ``success_50cm`` is the swept first-passage version.
 METRICS: tuple[str, ...] = (
     "seed",
     "success",
@@ -46,6 +66,8 @@ METRICS: tuple[str, ...] = (
     "out_of_domain",
     "success_near",
     "time_to_near",
+    *(success for _, success, _ in RADIUS_COLUMNS),
+    *(time for _, _, time in RADIUS_COLUMNS),
     "travel_time",
     "path_length",
     "straight_line",
@@ -99,6 +121,12 @@ def episode_metrics(
     near = np.flatnonzero(episode.closest <= NEAR_DISTANCE)
     success = bool(info["success"])
     travel = float(info["time"])
+    reached, passage = info["success_at"], info["passage_time"]
+    radii: dict[str, Any] = {}
+    for k, (_, success_col, _) in enumerate(RADIUS_COLUMNS):
+        radii[success_col] = bool(reached[k])
+    for k, (_, _, time_col) in enumerate(RADIUS_COLUMNS):
+        radii[time_col] = float(passage[k]) if reached[k] else math.nan
     return {
         "success": success,
         "collision": bool(info["collision"]),
@@ -106,6 +134,7 @@ def episode_metrics(
         "out_of_domain": bool(info.get("out_of_domain", False)),
         "success_near": bool(len(near)),
         "time_to_near": float(times[near[0]]) if len(near) else math.nan,
+        **radii,
         "travel_time": travel,
         "path_length": path,
         "straight_line": straight_line,

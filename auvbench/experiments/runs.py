@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from auvbench.experiments.evaluate import METRICS
+from auvbench.experiments.evaluate import METRICS, RADIUS_COLUMNS
 from auvbench.records import (
     EVALUATION,
     TRAINING,
@@ -47,7 +47,9 @@ EPISODES_FILE = "episodes.csv"
 PATHS_FILE = "paths.npz"
 RECORDS_FILE = "records.json"
 
-BOOL_COLUMNS = {"success", "collision", "timeout", "out_of_domain", "success_near"}
+BOOL_COLUMNS = {"success", "collision", "timeout", "out_of_domain", "success_near"} | {
+    success for _, success, _ in RADIUS_COLUMNS
+}
 INT_COLUMNS = {"seed", "steps", "vs_infeasible_steps"}
 
 

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from auvbench.experiments.evaluate import RADIUS_COLUMNS
 from auvbench.experiments.runs import RunDataError, is_complete, read_episodes
 from auvbench.experiments.stats import (
     NO_INTERVAL,
@@ -57,6 +58,14 @@ CONTINUOUS = (
     ("min_clearance", "all", "min clear (m)", 2),
     ("turn_sign_changes_per_m", "all", "turn flips / m", 2),
     ("compute_us_per_step", "all", "us / step", 1),
+)
+
+
+#: The goal radii whose success rates the tables add beside ``success`` (the headline: the task's
+#: tolerance, the paper's 0.02 m), m, and their episode columns and labels.
+TABLE_RADII = (0.1, 0.25, 0.5)
+RADIUS_RATES: tuple[tuple[str, str], ...] = tuple(
+    (column, f"≤ {r:g} m") for r, column, _ in RADIUS_COLUMNS if r in TABLE_RADII
 )
 
 
@@ -232,6 +241,9 @@ def summarise(cell: Cell, seed: int = 0) -> dict[str, Any]:
     }
     for column, which, _, _ in CONTINUOUS:
         row[column] = _continuous(_values(cell, column, which), kind, rng)
+    # drawn after the others, so adding them left every earlier interval as it was
+    for column, _ in RADIUS_RATES:
+        row[column] = _rate(cell, column, kind, rng)
     return row
 
 
@@ -267,7 +279,10 @@ def _legend(stats: dict[tuple[str, str], dict[str, Any]]) -> str:
         + ". A run is one training seed of an agent; a scripted planner is one run (its random"
         " parts are drawn from each episode's seed). Success (at the task tolerance) is the mean"
         " of the runs' success rates; other figures are IQMs of the cell's episodes (successful"
-        " ones for times and ratios)."
+        " ones for times and ratios). ≤ r: the share of episodes whose swept path came within r"
+        " of the goal before any collision (the env's first-passage record, the success test at"
+        " radius r); within 0.5 m: the closest approach came within 0.5 m (after the fact, also"
+        " past a collision on the step)."
     )
     if OVER_RUNS in kinds:
         text += (
@@ -344,14 +359,16 @@ def build_tables(
         if not present:
             continue
         md += ["", f"### {t}", ""]
-        header = ["method", "n_runs", "n_episodes", "interval", "success", "within 0.5 m"]
-        header += ["collision"] + [label for _, _, label, _ in CONTINUOUS]
+        header = ["method", "n_runs", "n_episodes", "interval", "success"]
+        header += [label for _, label in RADIUS_RATES] + ["within 0.5 m", "collision"]
+        header += [label for _, _, label, _ in CONTINUOUS]
         md.append("| " + " | ".join(header) + " |")
         md.append("|" + "---|" * len(header))
         for m in present:
             s = stats[(t, m)]
             cols = [m, str(s["n_seeds"]), str(s["n_episodes"]), KIND_LABELS[s["interval"]]]
-            cols += [format_estimate(s[k], 0, True) for k in ("success", "success_near")]
+            rates = ("success", *(c for c, _ in RADIUS_RATES), "success_near")
+            cols += [format_estimate(s[k], 0, True) for k in rates]
             cols.append(f"{100 * s['collision']:.0f}%")
             cols += [format_estimate(s[c], d) for c, _, _, d in CONTINUOUS]
             md.append("| " + " | ".join(cols) + " |")
@@ -386,4 +403,7 @@ def _csv_row(s: dict[str, Any]) -> dict[str, Any]:
         row[f"{column}_iqm"], row[f"{column}_low"], row[f"{column}_high"] = map(
             num, (est.value, est.low, est.high)
         )
+    for key, _ in RADIUS_RATES:  # after the columns of earlier tables, which keep their order
+        est = s[key]
+        row[key], row[f"{key}_low"], row[f"{key}_high"] = map(num, (est.value, est.low, est.high))
     return row

@@ -25,6 +25,17 @@ def test_golden_markdown_and_csv() -> None:
     assert "| apf | 25% [5, 70]† |" in md and "| ppo | 75% [50, 100] |" in md
     assert "apf: 1.00 [1.00, 1.00]; mpf-vs: 0.25 [0.00, 0.50]" in md
     assert "GNRON,ppo,2,4,runs,0.75,0.5,1.0," in csv_text
+    # Success at 0.1, 0.25, 0.5 m (golden episodes: apf reaches them in 1, 2, 3 of its 4
+    # episodes): Wilson 2/4 -> [15.0%, 85.0%], 3/4 -> [30.1%, 95.4%]; ppo's runs at 0.1 m are
+    # 50% and 100%, as its success. Appended to the CSV, after the columns it had before.
+    apf = "| apf | 1 | 4 | episodes† | 25% [5, 70] | 25% [5, 70] | 50% [15, 85] | 75% [30, 95] |"
+    assert apf in md
+    assert "| ppo | 2 | 4 | runs | 75% [50, 100] | 75% [50, 100] | 100% [100, 100] |" in md
+    assert csv_text.splitlines()[0].endswith(
+        "compute_us_per_step_high,success_10cm,success_10cm_low,success_10cm_high,success_25cm,"
+        "success_25cm_low,success_25cm_high,success_50cm,success_50cm_low,success_50cm_high"
+    )
+    assert ",0.25,0.045587,0.699358,0.5,0.150039,0.849961,0.75,0.300642,0.954413\n" in csv_text
 
 
 def test_corrupt_csv_names_the_file(tmp_path: Path) -> None:
@@ -120,7 +131,8 @@ def test_deterministic_cells_have_no_interval(tmp_path: Path) -> None:
     md, csv_text = build_tables(load_cells(runs), ["GNRON"], ["mpf-vs"], "det")
     assert "| mpf-vs | 100% det. |" in md
     row = next(line for line in md.splitlines() if line.startswith("| mpf-vs | 1 | 1 |"))
-    assert "| det. | 100% | 100% | 0% | 20.00 |" in row and "[" not in row
+    # success, within 0.1 / 0.25 / 0.5 m (swept), within 0.5 m (closest approach), collision
+    assert "| det. | 100% | 100% | 100% | 100% | 100% | 0% | 20.00 |" in row and "[" not in row
     assert "det.: a deterministic cell" in md and "†" not in md
     assert "GNRON,mpf-vs,1,1,none,1.0,,," in csv_text
 
