@@ -36,6 +36,32 @@ For a suite table (methods x tasks), with ``cells`` from ``tables.load_cells``::
     aggregate_estimates(scores["ppo"], rng)              # {"iqm", "mean", "optimality_gap"}
     probability_of_improvement_runs(scores["ppo"], scores["mpf-vs"], rng)
     profile_figure.plot_performance_profiles(scores, out="profile.png", rng=rng)
+
+**Scene-level intervals** (the suite tables; the second half of this module). A learned agent
+varies across training seeds *and* across scenes, and every seed of a cell plays the same scenes,
+so a cell is a ``(n_runs, n_scenes)`` matrix (:func:`scene_matrix`: one entry per run and scene,
+repeats of one scene averaged into it, so the scene is the resampling unit and its repeats are
+never resampled on their own). Each function says which level it resamples:
+
+- :func:`two_level_bootstrap`: seeds with replacement and, independently, scenes with
+  replacement (one scene draw for every seed); the statistic is over the drawn cells
+  (``over="seeds*scenes"``); with one run (a scripted planner) it is :func:`scene_bootstrap`
+  (``over="scenes"``);
+- :func:`paired_difference`: two methods on one cell, both resampled with the *same* scene draw
+  (paired by scene), each method's seeds on their own; :func:`difference_bootstrap` also pairs
+  seeds (the same runs on other scenes: a train/test gap) or unpairs scenes;
+- :func:`cells_bootstrap`, :func:`iqm_over_cells`, :func:`compare_over_cells`: across cells,
+  resampling the cells (``over="cells"``) with each cell's point estimate as its value (the
+  within-cell uncertainty is in the cell values' spread, so it is not drawn again).
+
+All draw from a generator passed down (or a seed; never the global one): fixed seeds give the
+same intervals. The percentile interval is NumPy's linear-interpolated quantile of the
+replicates (the percentile method of ``scipy.stats.bootstrap``)::
+
+    m, scenes = scene_matrix(cell.runs, "success")        # (n_runs, n_scenes) of 0/1
+    two_level_bootstrap(m, rng)                            # Estimate(..., over="seeds*scenes")
+    paired_difference(m_ppo, m_mpf, rng)                   # mean success difference, per cell
+    compare_over_cells([...one paired_difference per cell...], rng)  # wins, ties, losses, mean
 """
 
 from __future__ import annotations
@@ -43,6 +69,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import stats
@@ -58,6 +85,14 @@ OVER_RUNS = "runs"
 OVER_EPISODES = "episodes"
 #: No interval: one run of one episode (a deterministic cell), or nothing to resample.
 NO_INTERVAL = "none"
+#: Interval over training seeds and scenes: the two-level bootstrap of several runs.
+OVER_SEEDS_SCENES = "seeds*scenes"
+#: Interval over scenes: the bootstrap of one run's scenes (a scripted planner).
+OVER_SCENES = "scenes"
+#: Interval over training seeds only: several runs of one scene.
+OVER_SEEDS = "seeds"
+#: Interval over cells: a bootstrap of per-cell point estimates.
+OVER_CELLS = "cells"
 
 RandomLike = np.random.Generator | int | None
 #: Scores of one method: a ``(n_runs, n_tasks)`` matrix, or one 1-D array of run scores per task
@@ -69,7 +104,8 @@ Scores = np.ndarray | Sequence[np.ndarray]
 class Estimate:
     """A point estimate and its 95% interval.
 
-    ``over`` says what the interval resamples: :data:`OVER_RUNS`, :data:`OVER_EPISODES`, or
+    ``over`` says what the interval resamples: :data:`OVER_RUNS`, :data:`OVER_EPISODES`,
+    :data:`OVER_SEEDS_SCENES`, :data:`OVER_SCENES`, :data:`OVER_SEEDS`, :data:`OVER_CELLS`, or
     :data:`NO_INTERVAL` (then ``low`` and ``high`` are NaN).
     """
 
@@ -327,10 +363,12 @@ def performance_profiles(
 # --- Episode-level intervals of one run ----------------------------------------------------------
 
 
-def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+def wilson_interval(
+    successes: float, n: int, confidence: float = CONFIDENCE
+) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion (episodes of one run: scene sampling).
 
-    :param successes: number of successes.
+    :param successes: number of successes (a sum of per-scene rates may be fractional).
     :param n: number of trials (> 0).
     :return: ``(low, high)``; NaN for ``n = 0``.
     """
@@ -410,3 +448,328 @@ def episode_bootstrap(
         return Estimate(float(statistic(values, axis=-1)))
     est, lo, hi = out
     return Estimate(float(est), float(lo), float(hi), OVER_EPISODES)
+
+
+# --- Scene-level intervals: seeds x scenes, paired by scene, across cells ------------------------
+
+#: A statistic of a ``(n_runs, n_scenes)`` matrix under bootstrap weights: ``f(matrix,
+#: seed_counts (B, n_runs), scene_counts (B, n_scenes)) -> (B,)``, an entry counting
+#: ``seed_counts[b, r] * scene_counts[b, s]`` times in resample ``b``.
+WeightedStatistic = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+def scene_matrix(
+    runs: Mapping[int, Sequence[Mapping[str, Any]]],
+    value: str | Callable[[Mapping[str, Any]], float] = "success",
+    scene_key: str = "seed",
+) -> tuple[np.ndarray, list[int]]:
+    """One cell's ``(n_runs, n_scenes)`` matrix from its episode rows (``tables.Cell.runs``: run
+    seed -> rows), and its scene seeds.
+
+    Rows are the runs in seed order, columns the scenes (``scene_key``) in seed order. Entry
+    ``[r, s]`` is the mean of ``value`` over run ``r``'s episodes of scene ``s`` (NaN values left
+    out; NaN where none is finite): the repeats of one scene form one entry, so a bootstrap over
+    the columns resamples the scene, never its repeats on their own.
+
+    :param value: a column name, or ``f(row) -> float`` (e.g. a time where the episode succeeded
+        and NaN elsewhere).
+    :raises ValueError: no runs or scenes, or runs that did not play the same scenes (named).
+    """
+    get = (lambda e: float(e[value])) if isinstance(value, str) else value
+    per_run: dict[int, dict[int, list[float]]] = {}
+    for seed in sorted(runs):
+        by_scene = per_run.setdefault(seed, {})
+        for e in runs[seed]:
+            by_scene.setdefault(int(e[scene_key]), []).append(get(e))
+    scenes = sorted(next(iter(per_run.values()), {}))
+    if not scenes:
+        raise ValueError("scene_matrix: no runs or no scenes")
+    for seed, by_scene in per_run.items():
+        if sorted(by_scene) != scenes:
+            raise ValueError(
+                f"scene_matrix: run {seed} played scenes {sorted(by_scene)}, run "
+                f"{min(per_run)} played {scenes}"
+            )
+    m = np.full((len(per_run), len(scenes)), np.nan)
+    for i, by_scene in enumerate(per_run.values()):
+        for j, scene in enumerate(scenes):
+            v = [x for x in by_scene[scene] if math.isfinite(x)]
+            if v:
+                m[i, j] = math.fsum(v) / len(v)
+    return m, scenes
+
+
+def resample_counts(n: int, rng: RandomLike = None, n_resamples: int = N_RESAMPLES) -> np.ndarray:
+    """How often each of ``n`` units (seeds, scenes or cells) is drawn in each bootstrap resample
+    of ``n`` draws with replacement: a ``(n_resamples, n)`` integer array whose rows sum to ``n``.
+    A single unit is drawn every time (the generator is then not used)."""
+    if n < 1:
+        raise ValueError(f"resample_counts: n = {n}, expected at least one unit")
+    if n == 1:
+        return np.ones((n_resamples, 1), dtype=np.int64)
+    idx = _generator(rng).integers(0, n, size=(n_resamples, n))
+    flat = (idx + n * np.arange(n_resamples)[:, None]).reshape(-1)
+    return np.bincount(flat, minlength=n_resamples * n).reshape(n_resamples, n)
+
+
+def resampled_mean(
+    matrix: np.ndarray, seed_counts: np.ndarray, scene_counts: np.ndarray
+) -> np.ndarray:
+    """The mean over the drawn cells of ``matrix``, one per resample: run ``r`` drawn ``a`` times
+    and scene ``s`` drawn ``b`` times count entry ``[r, s]`` ``a b`` times. NaN entries are left
+    out (NaN where no finite entry is drawn)."""
+    m = np.asarray(matrix, dtype=float)
+    finite = np.isfinite(m)
+    seeds, scenes = np.asarray(seed_counts, float), np.asarray(scene_counts, float)
+    total = ((seeds @ np.where(finite, m, 0.0)) * scenes).sum(-1)
+    count = ((seeds @ finite.astype(float)) * scenes).sum(-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / np.where(count > 0, count, 1.0), np.nan)
+
+
+def resampled_iqm(
+    matrix: np.ndarray, seed_counts: np.ndarray, scene_counts: np.ndarray
+) -> np.ndarray:
+    """The IQM of the drawn cells of ``matrix``, one per resample: ``trim_mean(.., 0.25)`` of the
+    multiset in which entry ``[r, s]`` counts ``seed_counts[b, r] * scene_counts[b, s]`` times
+    (NaN entries left out; NaN where none is drawn), from the weights without expanding them."""
+    m = np.asarray(matrix, dtype=float)
+    rows, cols = np.nonzero(np.isfinite(m))
+    order = np.argsort(m[rows, cols], kind="stable")
+    rows, cols = rows[order], cols[order]
+    values = m[rows, cols]
+    # float32 holds the counts exactly (products of two counts, far below 2**24) at half the cost
+    w = np.asarray(seed_counts, np.float32)[:, rows] * np.asarray(scene_counts, np.float32)[:, cols]
+    n = w.sum(-1, dtype=np.float64)
+    cut = np.floor(0.25 * n)  # scipy's int(0.25 * n) from each end
+    upper = np.cumsum(w, axis=-1)
+    lower = upper - w  # each entry's copies span the sorted positions [lower, upper)
+    np.maximum(lower, cut[:, None].astype(np.float32), out=lower)
+    np.minimum(upper, (n - cut)[:, None].astype(np.float32), out=upper)
+    upper -= lower
+    np.maximum(upper, 0.0, out=upper)  # the copies inside [cut, n - cut)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return (upper @ values) / (n - 2 * cut)
+
+
+def percentile_interval(
+    replicates: np.ndarray, confidence: float = CONFIDENCE
+) -> tuple[float, float]:
+    """The percentile interval of bootstrap replicates (linear-interpolated quantiles). NaN
+    replicates (resamples where the statistic has no value, e.g. no successful episode drawn) are
+    left out; NaN bounds when none is left."""
+    r = np.asarray(replicates, dtype=float)
+    r = r[np.isfinite(r)]
+    if not len(r):
+        return (math.nan, math.nan)
+    low, high = np.quantile(r, [(1 - confidence) / 2, (1 + confidence) / 2])
+    return (float(low), float(high))
+
+
+def interval_over(n_runs: int, n_scenes: int) -> str:
+    """What a bootstrap of a ``(n_runs, n_scenes)`` matrix resamples: :data:`OVER_SEEDS_SCENES`,
+    :data:`OVER_SCENES` (one run), :data:`OVER_SEEDS` (one scene) or :data:`NO_INTERVAL`."""
+    if n_runs >= 2:
+        return OVER_SEEDS_SCENES if n_scenes >= 2 else OVER_SEEDS
+    return OVER_SCENES if n_scenes >= 2 else NO_INTERVAL
+
+
+def _matrix(matrix: np.ndarray, name: str = "matrix") -> np.ndarray:
+    m = np.asarray(matrix, dtype=float)
+    if m.ndim != 2 or m.size == 0:
+        raise ValueError(f"{name}: expected a non-empty (n_runs, n_scenes) matrix, got {m.shape}")
+    return m
+
+
+def point_value(matrix: np.ndarray, statistic: WeightedStatistic = resampled_mean) -> float:
+    """``statistic`` of the matrix itself (every run and scene once): the point estimate."""
+    m = _matrix(matrix)
+    return float(statistic(m, np.ones((1, m.shape[0])), np.ones((1, m.shape[1])))[0])
+
+
+def estimate_from_replicates(
+    point: float, replicates: np.ndarray, over: str, confidence: float = CONFIDENCE
+) -> Estimate:
+    """An :class:`Estimate` from a point value and its bootstrap replicates (percentile
+    interval), labelled with what the replicates resampled; no interval for ``over="none"``."""
+    if over == NO_INTERVAL or math.isnan(point):
+        return Estimate(point)
+    low, high = percentile_interval(replicates, confidence)
+    return Estimate(point, low, high, over) if not math.isnan(low) else Estimate(point)
+
+
+def bootstrap_matrix(
+    matrix: np.ndarray,
+    seed_counts: np.ndarray,
+    scene_counts: np.ndarray,
+    statistic: WeightedStatistic = resampled_mean,
+    confidence: float = CONFIDENCE,
+) -> tuple[Estimate, np.ndarray]:
+    """The two-level bootstrap of :func:`two_level_bootstrap` on given draws (resamples **seeds**
+    as ``seed_counts`` and **scenes** as ``scene_counts`` say; a table shares one scene draw among
+    the methods of a cell so that their replicates pair by scene).
+
+    :return: the estimate (no interval with fewer than two finite entries) and the replicates.
+    """
+    m = _matrix(matrix)
+    reps = statistic(m, seed_counts, scene_counts)
+    over = interval_over(*m.shape) if np.isfinite(m).sum() >= 2 else NO_INTERVAL
+    return estimate_from_replicates(point_value(m, statistic), reps, over, confidence), reps
+
+
+def two_level_bootstrap(
+    matrix: np.ndarray,
+    rng: RandomLike = None,
+    statistic: WeightedStatistic = resampled_mean,
+    n_resamples: int = N_RESAMPLES,
+    confidence: float = CONFIDENCE,
+) -> Estimate:
+    """A method's score on one cell with the two-level bootstrap: resamples **training seeds and
+    scenes**.
+
+    Each resample draws ``n_runs`` seeds with replacement and, independently, ``n_scenes`` scenes
+    with replacement, the same scene draw for every drawn seed (every seed plays the same
+    scenes), and takes ``statistic`` over the drawn cells (seed, scene); the interval is the
+    percentile one. So seed-to-seed and scene-to-scene spread both show: seeds that agree on
+    scenes that disagree still give a wide interval. A constant matrix gives a zero-width one
+    (nothing to resample differs).
+
+    :param matrix: ``(n_runs, n_scenes)`` from :func:`scene_matrix`; one run (a scripted planner)
+        resamples scenes only (:func:`scene_bootstrap`), one scene seeds only.
+    :param rng: generator (or seed) of the draws: scenes first, then seeds.
+    :param statistic: :func:`resampled_mean` (a rate) or :func:`resampled_iqm`.
+    :return: labelled ``over="seeds*scenes"`` (``"scenes"``, ``"seeds"`` or ``"none"`` where a
+        level has one unit).
+    """
+    m = _matrix(matrix)
+    rng = _generator(rng)
+    scenes = resample_counts(m.shape[1], rng, n_resamples)
+    seeds = resample_counts(m.shape[0], rng, n_resamples)
+    return bootstrap_matrix(m, seeds, scenes, statistic, confidence)[0]
+
+
+def scene_bootstrap(
+    values: np.ndarray,
+    rng: RandomLike = None,
+    statistic: WeightedStatistic = resampled_mean,
+    n_resamples: int = N_RESAMPLES,
+    confidence: float = CONFIDENCE,
+) -> Estimate:
+    """One run's per-scene values (a scripted planner: one run) with a bootstrap that resamples
+    **scenes** with replacement (``over="scenes"``): :func:`two_level_bootstrap` of the
+    ``1 x n_scenes`` matrix, whose seed level has nothing to draw."""
+    row = np.asarray(values, dtype=float).reshape(1, -1)
+    return two_level_bootstrap(row, rng, statistic, n_resamples, confidence)
+
+
+def difference_bootstrap(
+    a: np.ndarray,
+    b: np.ndarray,
+    rng: RandomLike = None,
+    statistic: WeightedStatistic = resampled_mean,
+    same_scenes: bool = True,
+    same_seeds: bool = False,
+    n_resamples: int = N_RESAMPLES,
+    confidence: float = CONFIDENCE,
+) -> Estimate:
+    """``statistic(a) - statistic(b)`` with a two-level bootstrap of both: resamples **scenes and
+    seeds**, pairing each level where told.
+
+    :param a: ``(n_runs, n_scenes)`` of method A; ``b`` of method B.
+    :param same_scenes: one scene draw for both (paired by scene: the columns of ``a`` and ``b``
+        are the same scenes in the same order), else a draw each.
+    :param same_seeds: one seed draw for both (the rows are the same runs in the same order, e.g.
+        one agent's seeds on its train and its test scenes), else each method's own runs drawn
+        on their own (two methods' training seeds are independent).
+    :return: labelled by the levels drawn (``"seeds*scenes"``, ``"scenes"``, ...).
+    """
+    a, b = _matrix(a, "a"), _matrix(b, "b")
+    if same_scenes and a.shape[1] != b.shape[1]:
+        raise ValueError(f"difference_bootstrap: {a.shape[1]} vs {b.shape[1]} paired scenes")
+    if same_seeds and a.shape[0] != b.shape[0]:
+        raise ValueError(f"difference_bootstrap: {a.shape[0]} vs {b.shape[0]} paired seeds")
+    rng = _generator(rng)
+    scenes_a = resample_counts(a.shape[1], rng, n_resamples)
+    scenes_b = scenes_a if same_scenes else resample_counts(b.shape[1], rng, n_resamples)
+    seeds_a = resample_counts(a.shape[0], rng, n_resamples)
+    seeds_b = seeds_a if same_seeds else resample_counts(b.shape[0], rng, n_resamples)
+    reps = statistic(a, seeds_a, scenes_a) - statistic(b, seeds_b, scenes_b)
+    point = point_value(a, statistic) - point_value(b, statistic)
+    over = interval_over(max(a.shape[0], b.shape[0]), max(a.shape[1], b.shape[1]))
+    return estimate_from_replicates(point, reps, over, confidence)
+
+
+def paired_difference(
+    a: np.ndarray,
+    b: np.ndarray,
+    rng: RandomLike = None,
+    n_resamples: int = N_RESAMPLES,
+    confidence: float = CONFIDENCE,
+) -> Estimate:
+    """Mean score of method A minus method B on one cell, **paired by scene**: both resampled
+    with the same scene draw, and each method's training seeds on their own (for agents; a
+    scripted planner's one run stays). :func:`difference_bootstrap` with ``same_scenes=True``."""
+    return difference_bootstrap(a, b, rng, resampled_mean, True, False, n_resamples, confidence)
+
+
+def cells_bootstrap(
+    values: Sequence[float] | np.ndarray,
+    statistic: Callable[..., np.ndarray] = iqm,
+    rng: RandomLike = None,
+    n_resamples: int = N_RESAMPLES,
+    confidence: float = CONFIDENCE,
+) -> Estimate:
+    """``statistic`` of per-cell values with a percentile bootstrap that resamples **cells** with
+    replacement (``over="cells"``). Each cell enters with its point estimate: the within-cell
+    uncertainty (seeds, scenes) already spreads the cell values, so it is not drawn again.
+
+    :param statistic: ``f(x, axis=-1)``, e.g. :func:`iqm` or ``np.mean``.
+    :return: no interval with fewer than two cells.
+    """
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if not len(v) or not np.isfinite(v).all():
+        raise ValueError("cells_bootstrap: expected one finite value per cell")
+    point = float(statistic(v, axis=-1))
+    if len(v) < 2:
+        return Estimate(point)
+    idx = _generator(rng).integers(0, len(v), size=(n_resamples, len(v)))
+    return estimate_from_replicates(point, statistic(v[idx], axis=-1), OVER_CELLS, confidence)
+
+
+def iqm_over_cells(
+    values: Sequence[float] | np.ndarray, rng: RandomLike = None, n_resamples: int = N_RESAMPLES
+) -> Estimate:
+    """The IQM over cells of per-cell scores (their point estimates), with a bootstrap that
+    resamples **cells** (:func:`cells_bootstrap`)."""
+    return cells_bootstrap(values, iqm, rng, n_resamples)
+
+
+def win_tie_loss(differences: Sequence[Estimate]) -> tuple[int, int, int]:
+    """Cells won, tied and lost by X against Y, from the per-cell paired differences X - Y (e.g.
+    :func:`paired_difference`); resamples nothing itself. A **win** when the difference's
+    interval lies above 0 (``low > 0``), a **loss** when it lies below (``high < 0``), a **tie**
+    otherwise: the interval holds 0, or the cell has no interval (no evidence either way)."""
+    wins = sum(d.has_interval and d.low > 0 for d in differences)
+    losses = sum(d.has_interval and d.high < 0 for d in differences)
+    return wins, len(differences) - wins - losses, losses
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Method X against method Y over cells: :func:`win_tie_loss` counts and the mean per-cell
+    difference X - Y with its interval over cells."""
+
+    wins: int
+    ties: int
+    losses: int
+    mean: Estimate
+
+
+def compare_over_cells(
+    differences: Sequence[Estimate], rng: RandomLike = None, n_resamples: int = N_RESAMPLES
+) -> Comparison:
+    """Wins, ties and losses of the per-cell paired differences (each one's interval resamples
+    its cell's scenes and seeds), and their mean over cells with a bootstrap that resamples
+    **cells** (each cell's point difference, :func:`cells_bootstrap`)."""
+    mean = cells_bootstrap([d.value for d in differences], np.mean, rng, n_resamples)
+    return Comparison(*win_tie_loss(differences), mean)
