@@ -24,6 +24,27 @@ from auvbench.experiments.stats import (  # noqa: E402
 )
 from auvbench.records import atomic_file  # noqa: E402
 
+#: Markers of :func:`method_styles`, one per method in turn (with a colour of its own).
+MARKERS = ("o", "s", "^", "v", "D", "P", "X", "<", ">", "*", "h", "p", "d", "8", "H", "1", "2",
+           "3", "4", "+")  # fmt: skip
+
+
+def method_styles(names: list[str] | tuple[str, ...]) -> dict[str, dict[str, str]]:
+    """A distinct colour and a distinct marker for each method, in the order given: matplotlib's
+    ``tab20`` colours (20 distinct, the default cycle's ten first, then their light shades) and
+    :data:`MARKERS`. Beyond 20 methods the pairs stay distinct (the markers shift by one per
+    round of colours), the colours alone do not.
+
+    :return: ``name -> {"color": hex, "marker": str}``, for ``plot(..., **style)``.
+    """
+    cmap = plt.get_cmap("tab20")
+    order = [*range(0, 20, 2), *range(1, 20, 2)]  # the strong shades first
+    styles = {}
+    for i, name in enumerate(names):
+        colour = matplotlib.colors.to_hex(cmap(order[i % 20]))
+        styles[name] = {"color": colour, "marker": MARKERS[(i + i // 20) % len(MARKERS)]}
+    return styles
+
 
 def plot_performance_profiles(
     score_dict: Mapping[str, Scores],
@@ -51,9 +72,12 @@ def plot_performance_profiles(
         lo, hi = (0.0, 1.0) if allv.size == 0 else (min(0.0, allv.min()), max(1.0, allv.max()))
         taus = np.linspace(lo, hi, 101)
     profiles = performance_profiles(score_dict, taus, rng, n_resamples)
+    styles = method_styles(list(profiles))
     fig, ax = plt.subplots(figsize=(4.8, 3.4))
     for name, p in profiles.items():
-        (line,) = ax.plot(p.taus, p.fraction, lw=1.6, label=name)
+        every = max(1, len(p.taus) // 8)
+        (line,) = ax.plot(p.taus, p.fraction, lw=1.6, label=name, ms=4, markevery=every,
+                          **styles[name])  # fmt: skip
         if np.isfinite(p.low).all():
             ax.fill_between(p.taus, p.low, p.high, color=line.get_color(), alpha=0.18, lw=0)
     ax.set_xlabel(xlabel)

@@ -5,7 +5,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from auvbench.experiments.profile_figure import plot_performance_profiles
+from auvbench.experiments.profile_figure import method_styles, plot_performance_profiles
 from auvbench.experiments.stats import performance_profiles
 
 
@@ -44,3 +44,20 @@ def test_profile_figure_takes_run_scores_per_task() -> None:
         assert lines["a"].get_ydata()[0] == 1.0  # all four run scores exceed tau = 0
     finally:
         plt.close(fig)
+
+
+def test_every_method_gets_its_own_colour_and_marker() -> None:
+    names = [f"m{k}" for k in range(20)]
+    styles = method_styles(names)
+    assert len({s["color"] for s in styles.values()}) == 20
+    assert len({s["marker"] for s in styles.values()}) == 20
+    # beyond 20 the (colour, marker) pairs stay distinct
+    many = method_styles([f"m{k}" for k in range(60)])
+    assert len({(s["color"], s["marker"]) for s in many.values()}) == 60
+    # a figure's lines carry them (the profile's first two methods: apf and sac-200k once
+    # shared a colour)
+    fig = plot_performance_profiles({"apf": np.ones((2, 3)), "sac-200k": np.zeros((2, 3))}, rng=0)
+    lines = fig.axes[0].get_lines()
+    assert lines[0].get_color() != lines[1].get_color()
+    assert lines[0].get_marker() != lines[1].get_marker()
+    plt.close(fig)

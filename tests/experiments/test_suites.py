@@ -14,6 +14,7 @@ import pytest
 from auvbench.envs.splits import scene_hash, split_scenes
 from auvbench.experiments import suites
 from auvbench.experiments.evaluate import evaluate
+from auvbench.experiments.registry import make_planner
 from auvbench.experiments.suites import (
     CERT_COLUMNS,
     CERTIFIED_DIR,
@@ -188,16 +189,24 @@ def test_tiny_suite_through_the_job_runner(tmp_path: Path, monkeypatch) -> None:
     res = build_suite_results(suite, runs, specs, tmp_path / "out", root)
     assert (tmp_path / "out" / "suites.md").read_text() == res.markdown
     assert (tmp_path / "out" / "figures" / "suites_profile.png").is_file()
-    assert "2 uncertified" in res.markdown and "4 are certified" in res.markdown
-    # the table's success is what evaluate gives on the same certified scenes (an oracle run)
+    assert (tmp_path / "out" / "figures" / "suites_radius.png").is_file()
+    assert "2 uncertified" in res.markdown and "4 cell-scenes are certified" in res.markdown
+    distinct = {cell_scenes(suite, c, root).scene_hash[k] for c in suite.cells
+                for k in cell_scenes(suite, c, root).seeds}  # fmt: skip
+    assert f"({len(distinct)} distinct scenes by their hash" in res.markdown
+    # the table's success is what evaluate gives on the same certified scenes (an oracle run):
+    # the headline within 0.25 m, and the paper's 0.02 m (the task's tolerance) beside it
     for cell in suite.cells:
         seeds = cell_scenes(suite, cell, root).seeds
         all_scenes = split_scenes(*cell.scene_set, "test")
         chosen = [all_scenes[s - 1_000_000] for s in seeds]
         for m in TINY_METHODS:
             rows = evaluate(m.planner, cell.task(), seeds, scenes=chosen)
-            expected = np.mean([r["success"] for r in rows])
-            assert res.stats[(cell.name, m.label)]["success"].value == expected
+            row = res.stats[(cell.name, m.label)]
+            assert row["success"].value == np.mean([r["success_25cm"] for r in rows])
+            assert row["radii"][0.02].value == np.mean([r["success"] for r in rows])
+            for radius, column in ((0.1, "success_10cm"), (0.5, "success_50cm")):
+                assert row["radii"][radius].value == np.mean([r[column] for r in rows])
             ratios = [r["travel_time"] / (0.9 * r["straight_line"] / 1.5) for r in rows
                       if r["success"]]  # fmt: skip
             got = res.stats[(cell.name, m.label)]["time_ratio"].value
@@ -332,21 +341,22 @@ def test_suite_agents_train_on_mixed_tasks_export_and_get_their_rows(
     run_graph(suite_jobs(specs, runs), "local", 1, None, False)
     res = build_suite_results(suite, runs, specs, tmp_path / "out", root)
     assert "ppo-generalist-blanked" in res.markdown
-    # two training seeds: an interval over runs; a deterministic planner's is over its scenes
-    from auvbench.experiments.stats import OVER_EPISODES, OVER_RUNS
+    # two training seeds: the two-level bootstrap (seeds x scenes); a scripted planner's one run
+    # resamples its scenes
+    from auvbench.experiments.stats import OVER_SCENES, OVER_SEEDS_SCENES
 
-    assert res.stats[(cell, "ppo")]["interval"] == OVER_RUNS
+    assert res.stats[(cell, "ppo")]["interval"] == OVER_SEEDS_SCENES
     assert res.stats[(cell, "ppo")]["n_seeds"] == 2
-    assert res.stats[(cell, "mpf-vs")]["interval"] == OVER_EPISODES
+    assert res.stats[(cell, "mpf-vs")]["interval"] == OVER_SCENES
     assert (f"{cell}-train", "ppo") in res.stats
-    # probability of improvement at run level: P(ppo run > mpf-vs run) over the pairs of each
-    # cell (ties half), averaged over the two cells both ran
-    expected = []
-    for c in (cell, off_axis):
-        x, y = res.stats[(c, "ppo")]["run_scores"], res.stats[(c, "mpf-vs")]["run_scores"]
-        expected.append(np.mean([(a > b) + 0.5 * (a == b) for a in x for b in y]))
+    # wins, ties and losses over the two cells both ran, and the mean paired difference of
+    # success (ppo - mpf-vs) over them, in points
+    diffs = [res.stats[(c, "ppo")]["success"].value - res.stats[(c, "mpf-vs")]["success"].value
+             for c in (cell, off_axis)]  # fmt: skip
     line = next(ln for ln in res.markdown.splitlines() if ln.startswith("| ppo | mpf-vs | 2 |"))
-    assert line.split("|")[4].split()[0] == f"{np.mean(expected):.2f}"
+    cols = [c.strip() for c in line.split("|")[1:-1]]
+    assert sum(int(c) for c in cols[3:6]) == 2
+    assert cols[6].split()[0] == f"{100 * np.mean(diffs):+.0f}" and cols[7] == "cells"
 
 
 def test_suite_algorithm_agents_export_and_get_test_rows_only(tmp_path: Path, monkeypatch) -> None:
@@ -489,3 +499,43 @@ def test_a_scene_that_hashes_otherwise_stops_the_suite_naming_it(tmp_path: Path,
             "episodes": [1000000]}  # fmt: skip
     with pytest.raises(suites.SuiteError, match="pins f{64}"):
         suites.play_cell(spec, None, None, {})
+
+
+def test_map_and_blind_rows_replay_their_centre_cell_in_a_sensing_cell(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """A map-mode planner and the blind probe have the same input under any sonar regime, so
+    their episodes in a sensing cell are their centre cell's (an oracle run on the same scenes),
+    and the tables show them as ``= centre`` and count them once; the sonar row is its own."""
+    suite = default_suite()
+    senses = {m.label for m in suite.methods if m.senses}
+    assert senses == {"mpf-vs-sonar"}
+    centre = SuiteCell("GNRON", "medium", "paper-jet")
+    noisy = SuiteCell("GNRON", "medium", "paper-jet", sensing="noisy")
+    chosen = split_scenes(*centre.scene_set, "test")[:2]
+    seeds = [1_000_000, 1_000_001]
+    for m in suite.methods:
+        a = evaluate(make_planner(m.planner, **dict(m.params)), centre.task(), seeds,
+                     scenes=chosen)  # fmt: skip
+        b = evaluate(make_planner(m.planner, **dict(m.params)), noisy.task(), seeds,
+                     scenes=chosen)  # fmt: skip
+        same = [{k: v for k, v in r.items() if "compute" not in k} for r in a] == [
+            {k: v for k, v in r.items() if "compute" not in k} for r in b
+        ]
+        assert same == (m.label not in senses), m.label
+    # the tables: a two-cell suite, centre and noisy
+    tiny = Suite("sensing", (centre, noisy), TINY_METHODS, test_scenes=3)
+    root = tmp_path / "certified"
+    _fake_rows(monkeypatch, unsolved=set())
+    certify(*centre.scene_set, tiny.certified_splits("GNRON", "medium"), str(root))
+    specs = suite_specs(tiny, root, models=tmp_path / "no-models")
+    runs = tmp_path / "runs"
+    run_graph(suite_jobs(specs, runs), "local", 1, None, False)
+    res = build_suite_results(tiny, runs, specs, tmp_path / "out", root)
+    assert res.stats[(noisy.name, "mpf-vs")]["as_centre"]
+    assert not res.stats[(centre.name, "mpf-vs")]["as_centre"]
+    row = next(ln for ln in res.markdown.splitlines() if ln.startswith(f"| {noisy.name} | mpf-vs"))
+    assert "= centre" in row
+    after = res.markdown.split("### Aggregates over all cells")[1].splitlines()
+    agg = next(ln for ln in after if ln.startswith("| mpf-vs | "))
+    assert agg.split("|")[2].strip() == "1"  # one cell counted, not two

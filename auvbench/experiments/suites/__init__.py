@@ -39,11 +39,14 @@ as dropped), one job per method x cell through :mod:`auvbench.runner` (``--jobs`
 each writing a run folder with ``episodes.csv`` like every other job; the episode seed is the
 scene seed.
 
-**Tables** (:func:`build_suite_results`): from those run folders only, with the statistics of
-:mod:`auvbench.experiments.stats` (a scripted planner is one run: its interval is over its
-scenes, marked ``†``; agents' intervals are over training seeds), aggregate IQM and optimality
-gap over cells, a performance profile, the calibration of the levels, the probes and the
-strong-current check.
+**Tables** (:func:`build_suite_results`): from those run folders only. The headline is success
+within 0.25 m of the goal (:data:`~.scoring.HEADLINE_RADIUS`; the paper's 0.02 m and the other
+recorded radii beside it), with the scene-level statistics of :mod:`auvbench.experiments.stats`:
+an agent's interval is the two-level bootstrap over training seeds and scenes, a scripted
+planner's over its scenes, method differences pair by scene, and aggregates (IQM, mean,
+optimality gap), wins / ties / losses and their mean difference resample the cells. Also: a
+performance profile, success against radius, the calibration of the levels, the blind rows'
+verdicts, the strong-current check (ref / ref(still) paired by scene) and generated findings.
 
 The package, one module per concern (each imports only the ones above it):
 
@@ -54,6 +57,7 @@ The package, one module per concern (each imports only the ones above it):
 | :mod:`.agents` | the suite agents' folders and their export from training runs |
 | :mod:`.jobs` | a suite's evaluation jobs (run folders of :mod:`auvbench.experiments.jobs`) |
 | :mod:`.sample_efficiency` | the learning side of the suite algorithm comparison |
+| :mod:`.scoring` | one cell's statistics at every radius, and paired differences of rows |
 | :mod:`.results` | the tables, figures and README block from the run folders |
 """
 

@@ -1,4 +1,9 @@
-"""A suite's results from its run folders: tables, figures and the README block."""
+"""A suite's results from its run folders: tables, figures and the README block.
+
+Each table says what its intervals resample (its ``interval over`` column): a cell's row is
+:func:`~.scoring.summarise_cell` (seeds x scenes for an agent, scenes for a scripted planner),
+an aggregate or a comparison over cells resamples the cells.
+"""
 
 from __future__ import annotations
 
@@ -14,10 +19,31 @@ import numpy as np
 
 from auvbench.envs.families import LEVELS, OOD_LEVEL
 from auvbench.experiments.jobs import job_dir
-from auvbench.experiments.profile_figure import plot_performance_profiles
-from auvbench.experiments.stats import aggregate_estimates, probability_of_improvement_runs
+from auvbench.experiments.profile_figure import method_styles, plot_performance_profiles
+from auvbench.experiments.stats import (
+    NO_INTERVAL,
+    OVER_CELLS,
+    OVER_SCENES,
+    OVER_SEEDS,
+    OVER_SEEDS_SCENES,
+    Estimate,
+    cells_bootstrap,
+    compare_over_cells,
+    iqm_over_cells,
+)
 from auvbench.experiments.suites.certification import cell_scenes, certified_cells
 from auvbench.experiments.suites.sample_efficiency import suite_learning_figure
+from auvbench.experiments.suites.scoring import (
+    HEADLINE,
+    HEADLINE_RADIUS,
+    PAPER_RADIUS,
+    RADIUS_SUCCESS,
+    SUITE_RESAMPLES,
+    TRAIN_SUFFIX,
+    newcombe_floor,
+    success_difference,
+    summarise_cell,
+)
 from auvbench.experiments.suites.spec import (
     AGENT_LABELS,
     BLANKED_SUFFIX,
@@ -28,15 +54,8 @@ from auvbench.experiments.suites.spec import (
     Suite,
     SuiteCell,
 )
-from auvbench.experiments.tables import (
-    KIND_LABELS,
-    format_estimate,
-    format_percent,
-    load_cells,
-    run_scores,
-    summarise,
-)
-from auvbench.records import write_atomic, write_block
+from auvbench.experiments.tables import cell_generator, format_estimate, load_cells, run_scores
+from auvbench.records import atomic_file, write_atomic, write_block
 
 SUITE_README_START = "<!-- suites:start -->"
 SUITE_README_END = "<!-- suites:end -->"
@@ -45,6 +64,11 @@ PROBE_LIMIT = 0.5
 #: The strong-current check: the reference differs from the still-water straight-line time by at
 #: least this fraction.
 STRONG_CURRENT_DIFFERENCE = 0.20
+#: The paper's method, compared with every other ranked method (as the agents are).
+PAPER_METHOD = "mpf-vs"
+#: How the tables name what an interval resamples (``Estimate.over``).
+OVER_LABELS = {OVER_SEEDS_SCENES: "seeds x scenes", OVER_SCENES: "scenes", OVER_SEEDS: "seeds",
+               OVER_CELLS: "cells", NO_INTERVAL: "none"}  # fmt: skip
 
 
 @dataclass
@@ -86,16 +110,22 @@ def build_suite_results(
         for e in cell.episodes:
             if e["success"] and e["seed"] in ref:
                 e["time_ratio"] = e["travel_time"] / ref[e["seed"]]
-    stats = {key: summarise(cell, seed) for key, cell in cells.items()}
-    for key, cell in cells.items():
-        stats[key]["run_scores"] = run_scores(cell)
+    stats = {key: summarise_cell(cell, seed) for key, cell in cells.items()}
+    by_name = {c.name: c for c in suite.cells}
+    blind_to_sensing = {m.label for m in suite.methods if not m.senses}
+    for (task, m), row in stats.items():
+        cell = by_name.get(task)
+        row["as_centre"] = (cell is not None and cell.sensing != "exact"
+                            and m in blind_to_sensing)  # fmt: skip
     labels = [m.label for m in suite.methods]
     labels += [a + s for a in AGENT_LABELS for s in ("", BLANKED_SUFFIX)]
     known = set(labels)
     labels += sorted({k[1] for k in stats if k[1] not in known})  # the algorithm rows
     labels = [m for m in labels if any(k[1] == m for k in stats)]
-    figure = _profile(suite, cells, labels, out, seed)
-    md = _report(suite, stats, scenes, labels, figure)
+    figure = _profile(suite, {k: c for k, c in cells.items() if k in _counted(stats)}, labels,
+                      out, seed)  # fmt: skip
+    radius_figure = _radius_figure(suite, stats, labels, out)
+    md = _report(suite, stats, scenes, labels, (figure, radius_figure))
     missing = [c.name for c in suite.cells if c.name not in scenes]
     if missing:
         md += (
@@ -117,6 +147,22 @@ def build_suite_results(
     return SuiteResults(md, csv_text, block, figure, stats)
 
 
+def _percent(est: Estimate) -> str:
+    return format_estimate(est, 0, percent=True)
+
+
+def _points(est: Estimate) -> str:
+    """A difference of rates in signed percentage points: ``+3 [-10, +16]``."""
+    text = f"{100 * est.value:+.0f}"
+    return text + (f" [{100 * est.low:+.0f}, {100 * est.high:+.0f}]" if est.has_interval else "")
+
+
+def _over(*rows: dict[str, Any] | None) -> str:
+    """The ``interval over`` entry of some table rows: what their intervals resample."""
+    kinds = sorted({OVER_LABELS[r["interval"]] for r in rows if r is not None})
+    return " / ".join(kinds) if kinds else "-"
+
+
 def _ranked(suite: Suite, labels: Sequence[str]) -> list[str]:
     probes = {m.label for m in suite.methods if m.probe}
     return [m for m in labels if m not in probes and not m.endswith(BLANKED_SUFFIX)]
@@ -127,7 +173,7 @@ def _profile(suite: Suite, cells: dict, labels: Sequence[str], out: Path, seed: 
     names = [c.name for c in suite.cells]
     scores = {}
     for m in _ranked(suite, labels):
-        cols = [run_scores(cells[(t, m)]) for t in names if (t, m) in cells]
+        cols = [run_scores(cells[(t, m)], HEADLINE) for t in names if (t, m) in cells]
         if cols:
             scores[m] = cols
     if not scores:
@@ -136,7 +182,7 @@ def _profile(suite: Suite, cells: dict, labels: Sequence[str], out: Path, seed: 
     path.parent.mkdir(parents=True, exist_ok=True)
     fig = plot_performance_profiles(
         scores, out=path, rng=np.random.default_rng(seed),
-        title=f"Suite '{suite.name}': success over {len(names)} cells",
+        title=f"Suite '{suite.name}': success within {HEADLINE_RADIUS:g} m, {len(names)} cells",
     )  # fmt: skip
     import matplotlib.pyplot as plt
 
@@ -144,19 +190,75 @@ def _profile(suite: Suite, cells: dict, labels: Sequence[str], out: Path, seed: 
     return path
 
 
+RADIUS_FIGURE = "suites_radius.png"
+
+
+def _radius_figure(suite: Suite, stats: dict, labels: Sequence[str], out: Path) -> Path | None:
+    """Success against goal radius, one panel per family: for each ranked method, the mean over
+    the family's test cells of its success at each recorded radius (point estimates; each cell's
+    interval is in the long table). Each method has its own colour and marker."""
+    import matplotlib.pyplot as plt
+
+    families = sorted({c.family for c in suite.cells})
+    ranked = _ranked(suite, labels)
+    if not ranked or not families:
+        return None
+    styles = method_styles(ranked)
+    radii = sorted(RADIUS_SUCCESS)
+    fig, axes = plt.subplots(1, len(families), figsize=(3.6 * len(families), 3.4), sharey=True)
+    axes = np.atleast_1d(axes)
+    drawn = False
+    for ax, family in zip(axes, families, strict=True):
+        names = [c.name for c in suite.cells if c.family == family]
+        for m in ranked:
+            rows = [stats[(n, m)] for n in names if (n, m) in stats]
+            if not rows:
+                continue
+            y = [100 * np.mean([r["radii"][rad].value for r in rows]) for rad in radii]
+            ax.plot(radii, y, lw=1.4, ms=4, label=f"{m} ({len(rows)})", **styles[m])
+            drawn = True
+        ax.axvline(HEADLINE_RADIUS, color="0.5", lw=0.8, ls="--")
+        ax.set_xscale("log")
+        ax.set_xticks(radii, [f"{r:g}" for r in radii])
+        ax.set_xlabel("goal radius (m)")
+        ax.set_title(f"{family} ({len(names)} cells)", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, loc="lower right")
+    axes[0].set_ylabel("success, mean over cells (%)")
+    axes[0].set_ylim(-2, 102)
+    fig.tight_layout()
+    path = Path(out) / "figures" / RADIUS_FIGURE
+    if drawn:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_file(path) as tmp:
+            fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return path if drawn else None
+
+
+def _counted(stats: dict) -> dict:
+    """The rows that count in figures over cells: all but those that replay their centre cell
+    (a map-mode or blind row in a sensing cell: the same input, so the same episodes)."""
+    return {k: v for k, v in stats.items() if not v.get("as_centre")}
+
+
+def _cell_text(s: dict | None) -> str:
+    if s is None:
+        return "-"
+    return "= centre" if s.get("as_centre") else _percent(s["success"])
+
+
 def _pivot(
     stats: dict, labels: Sequence[str], columns: Sequence[tuple[str, SuiteCell]]
 ) -> list[str]:
-    head = "| method | " + " | ".join(h for h, _ in columns) + " |"
-    lines = [head, "|---|" + "---|" * len(columns)]
+    head = "| method | interval over | " + " | ".join(h for h, _ in columns) + " |"
+    lines = [head, "|---|---|" + "---|" * len(columns)]
     for m in labels:
-        if not any((c.name, m) in stats for _, c in columns):
+        rows = [stats.get((c.name, m)) for _, c in columns]
+        if not any(rows):
             continue  # e.g. a blanked probe outside the level cells
-        cols = []
-        for _, c in columns:
-            s = stats.get((c.name, m))
-            cols.append("-" if s is None else format_percent(s["success"], s["interval"]))
-        lines.append(f"| {m} | " + " | ".join(cols) + " |")
+        cols = [_cell_text(s) for s in rows]
+        lines.append(f"| {m} | {_over(*rows)} | " + " | ".join(cols) + " |")
     return lines
 
 
@@ -184,46 +286,49 @@ def _axis_tables(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:
 
 
 def _aggregates(suite: Suite, stats: dict, labels: Sequence[str], seed: int = 0) -> list[str]:
-    """IQM, mean and optimality gap of success over cells x runs for each ranked method."""
+    """IQM, mean and optimality gap over cells of each ranked method's per-cell success (the
+    point estimates), with a bootstrap over cells (:func:`~auvbench.experiments.stats.
+    cells_bootstrap`)."""
     names = [c.name for c in suite.cells]
     lines = [
-        "| method | cells | IQM | mean | optimality gap |",
-        "|---|---|---|---|---|",
+        f"| method | cells | interval over | IQM | mean | optimality gap | IQM at "
+        f"{PAPER_RADIUS:g} m |",
+        "|---|---|---|---|---|---|---|",
     ]
     for m in _ranked(suite, labels):
-        cols = [stats[(t, m)]["run_scores"] for t in names if (t, m) in stats]
-        if not cols:
+        values = [stats[(t, m)]["success"].value for t in names if (t, m) in stats]
+        if not values:
             continue
-        agg = aggregate_estimates(cols, np.random.default_rng(seed), n_resamples=2000)
-        lines.append(
-            f"| {m} | {len(cols)} | {format_estimate(agg['iqm'], 2)} | "
-            f"{format_estimate(agg['mean'], 2)} | "
-            f"{format_estimate(agg['optimality_gap'], 2)} |"
-        )
+        paper = [stats[(t, m)]["radii"][PAPER_RADIUS].value for t in names if (t, m) in stats]
+        rng = cell_generator(seed, "cells", m)
+        agg = [iqm_over_cells(values, rng, SUITE_RESAMPLES),
+               cells_bootstrap(values, np.mean, rng, SUITE_RESAMPLES),
+               cells_bootstrap(values, lambda x, axis: 1.0 - np.mean(np.minimum(x, 1.0), axis),
+                               rng, SUITE_RESAMPLES),
+               iqm_over_cells(paper, rng, SUITE_RESAMPLES)]  # fmt: skip
+        lines.append(f"| {m} | {len(values)} | {OVER_LABELS[agg[0].over]} | "
+                     + " | ".join(format_estimate(a, 2) for a in agg) + " |")  # fmt: skip
     return lines
 
 
-def _improvement(suite: Suite, stats: dict, labels: Sequence[str], seed: int = 0) -> list[str]:
-    """Probability of improvement of each agent row over each other ranked method (success,
-    run level, over the cells both ran; rliable's stratified independent bootstrap)."""
+def _comparisons(suite: Suite, stats: dict, labels: Sequence[str], seed: int = 0) -> list[str]:
+    """Each agent row and the paper's MPF-VS against each other ranked method over the cells both
+    ran: wins, ties and
+    losses of the per-cell paired success differences (:func:`success_difference`) and their
+    mean over cells with a bootstrap over cells."""
     names = [c.name for c in suite.cells]
     ranked = _ranked(suite, labels)
-    agents = [m for m in ranked if m in AGENT_LABELS]
-    lines = ["| method X | method Y | cells | P(X > Y) |", "|---|---|---|---|"]
-    for x in agents:
+    lines = ["| method X | method Y | cells | wins | ties | losses | mean difference X - Y "
+             "(points) | interval over |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for x in [m for m in ranked if m in (*AGENT_LABELS, PAPER_METHOD)]:
         for y in ranked:
-            if y == x:
-                continue
             both = [t for t in names if (t, x) in stats and (t, y) in stats]
-            if not both:
+            if y == x or not both:
                 continue
-            est = probability_of_improvement_runs(
-                [stats[(t, x)]["run_scores"] for t in both],
-                [stats[(t, y)]["run_scores"] for t in both],
-                np.random.default_rng(seed),
-                n_resamples=2000,
-            )
-            lines.append(f"| {x} | {y} | {len(both)} | {format_estimate(est, 2)} |")
+            diffs = [success_difference(stats[(t, x)], stats[(t, y)]) for t in both]
+            res = compare_over_cells(diffs, cell_generator(seed, "compare", x, y), SUITE_RESAMPLES)
+            lines.append(f"| {x} | {y} | {len(both)} | {res.wins} | {res.ties} | {res.losses} | "
+                         f"{_points(res.mean)} | {OVER_LABELS[res.mean.over]} |")  # fmt: skip
     return lines if len(lines) > 2 else []
 
 
@@ -244,33 +349,54 @@ def _calibration(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:
             cols.append(f"{100 * np.mean(vals):.0f}%" if vals else "-")
         lines.append(f"| {m} | " + " | ".join(cols) + " |")
     probes = [m.label for m in suite.methods if m.probe]
+    blind = [*probes, *(m for m in labels if m.endswith(BLANKED_SUFFIX))]
     verdicts = []
-    for p in probes:
-        for (f, lv), n in centre.items():
-            if lv == "easy" or (n, p) not in stats:
-                continue
-            v = stats[(n, p)]["success"].value
-            verdict = "tests perception" if v <= PROBE_LIMIT else "does NOT test perception"
-            verdicts.append(f"{f} {lv}: {100 * v:.0f}% ({verdict})")
+    for (f, lv), n in centre.items():
+        scores = {b: stats[(n, b)]["success"].value for b in blind if (n, b) in stats}
+        if lv == "easy" or not scores:
+            continue
+        best = max(scores, key=scores.__getitem__)
+        v = scores[best]
+        verdict = "tests perception" if v <= PROBE_LIMIT else "does NOT test perception"
+        verdicts.append(f"{f} {lv}: {100 * v:.0f}% by {best} ({verdict})")
     text = ["", *lines]
     if verdicts:
         text += [
             "",
-            f"Blind probe ({', '.join(probes)}) from medium up, at {CENTRE_REGIME} (a level tests "
-            f"perception when the probe solves at most {100 * PROBE_LIMIT:.0f}% of its scenes): "
-            + "; ".join(verdicts)
-            + ".",
+            f"Blind rows ({', '.join(probes)} and the agents with the sonar blanked) from medium "
+            f"up, at {CENTRE_REGIME}, the best of them per cell (a level tests perception when "
+            f"no blind row solves more than {100 * PROBE_LIMIT:.0f}% of its scenes within "
+            f"{HEADLINE_RADIUS:g} m): " + "; ".join(verdicts) + ".",
         ]
     return text
 
 
+def _still_ratio(suite: Suite, cell: SuiteCell, scenes: dict) -> tuple[str, str]:
+    """The reference's time in ``cell`` over its time in still water on the same scenes (a
+    seed's geometry is the same in every regime; paired by seed, on the scenes certified in
+    both): the median ratio and the share of scenes where the current helps (ratio < 1)."""
+    still = next((o for o in suite.cells if o.family == cell.family and o.level == cell.level
+                  and o.regime == "still" and o.sensing == cell.sensing
+                  and o.vehicle == cell.vehicle), None)  # fmt: skip
+    if still is None or still.name not in scenes or cell.name not in scenes:
+        return "-", "-"
+    a, b = scenes[cell.name], scenes[still.name]
+    both = [k for k in a.seeds if k in b.reference_time]
+    if not both:
+        return "-", "-"
+    r = np.array([a.reference_time[k] / b.reference_time[k] for k in both])
+    return f"{np.median(r):.3f}", f"{int((r < 1.0).sum())}/{len(r)}"
+
+
 def _strong_current(suite: Suite, stats: dict, scenes: dict) -> list[str]:
     """Per current regime (level medium, exact sensing, paper vehicle): how far the reference is
-    from the still-water straight-line time, and MPF-VS against MPF without velocity synthesis."""
+    from the still-water straight-line time and from its own still-water time on the same
+    scenes, and MPF-VS against MPF without velocity synthesis (paired by scene)."""
     lines = [
-        "| cell | scenes | median abs(ref / straight - 1) | scenes >= 20% | mpf-vs success | "
-        "mpf-no-vs success | mpf-vs time / ref | mpf-no-vs time / ref |",
-        "|---|---|---|---|---|---|---|---|",
+        "| cell | scenes | median abs(ref / straight - 1) | scenes >= 20% | median ref / "
+        "ref(still) | scenes ref < ref(still) | interval over | mpf-vs success | mpf-no-vs "
+        "success | mpf-vs - mpf-no-vs (points) | mpf-vs time / ref | mpf-no-vs time / ref |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in suite.cells:
         if c.level != CENTRE_LEVEL or c.sensing != "exact" or c.vehicle != "paper":
@@ -282,36 +408,42 @@ def _strong_current(suite: Suite, stats: dict, scenes: dict) -> list[str]:
         if not len(d):
             continue
         row = [c.name, str(len(d)), f"{100 * np.median(d):.0f}%",
-               f"{100 * np.mean(d >= STRONG_CURRENT_DIFFERENCE):.0f}%"]  # fmt: skip
-        for m in ("mpf-vs", "mpf-no-vs"):
-            s = stats.get((c.name, m))
-            row.append("-" if s is None else format_percent(s["success"], s["interval"]))
-        for m in ("mpf-vs", "mpf-no-vs"):
-            s = stats.get((c.name, m))
-            row.append("-" if s is None else format_estimate(s["time_ratio"], 3))
+               f"{100 * np.mean(d >= STRONG_CURRENT_DIFFERENCE):.0f}%",
+               *_still_ratio(suite, c, scenes)]  # fmt: skip
+        vs, no_vs = (stats.get((c.name, m)) for m in ("mpf-vs", "mpf-no-vs"))
+        row.append(_over(vs, no_vs))
+        row += ["-" if s is None else _percent(s["success"]) for s in (vs, no_vs)]
+        both = vs is not None and no_vs is not None
+        row.append(_points(success_difference(vs, no_vs)) if both else "-")
+        row += ["-" if s is None else format_estimate(s["time_ratio"], 3) for s in (vs, no_vs)]
         lines.append("| " + " | ".join(row) + " |")
     return lines
 
 
 def _gap(suite: Suite, stats: dict) -> list[str]:
-    """Train-vs-test success of the agent rows (train success minus test success)."""
-    lines = ["| method | cell | train success | test success | gap |", "|---|---|---|---|---|"]
+    """Train-vs-test success of the agent rows: train success minus test success, its interval
+    a two-level bootstrap of the difference, paired by training seed (the same runs play both)
+    and unpaired at the scene level (train and test scenes differ, each drawn on its own)."""
+    lines = ["| method | cell | train success | test success | gap (points) | interval over |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
     for c in suite.cells:
         for m in AGENT_LABELS:
-            tr, te = stats.get((f"{c.name}-train", m)), stats.get((c.name, m))
+            tr, te = stats.get((f"{c.name}{TRAIN_SUFFIX}", m)), stats.get((c.name, m))
             if tr is None or te is None:
                 continue
-            gap = tr["success"].value - te["success"].value
+            gap = newcombe_floor(success_difference(tr, te), tr, te)
             lines.append(
-                f"| {m} | {c.name} | {format_percent(tr['success'], tr['interval'])} | "
-                f"{format_percent(te['success'], te['interval'])} | {100 * gap:+.0f} points |"
+                f"| {m} | {c.name} | {_percent(tr['success'])} | {_percent(te['success'])} | "
+                f"{_points(gap)} | {OVER_LABELS[gap.over]} |"
             )
     return lines if len(lines) > 2 else []
 
 
 def _long_table(suite: Suite, stats: dict, scenes: dict, labels: Sequence[str]) -> list[str]:
-    head = ["cell", "method", "n_runs", "scenes (dropped)", "interval", "success", "collision",
-            "time / ref", "min clear (m)"]  # fmt: skip
+    others = [r for r in RADIUS_SUCCESS if r != HEADLINE_RADIUS]
+    head = ["cell", "method", "n_runs", "scenes (dropped)", "interval over",
+            f"success (<= {HEADLINE_RADIUS:g} m)", *(f"<= {r:g} m" for r in others),
+            "collision", "time / ref", "min clear (m)"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in suite.cells:
         for m in labels:
@@ -321,8 +453,9 @@ def _long_table(suite: Suite, stats: dict, scenes: dict, labels: Sequence[str]) 
             sc = scenes[c.name]
             lines.append(
                 f"| {c.name} | {m} | {s['n_seeds']} | {len(sc.seeds)} ({len(sc.dropped)}) | "
-                f"{KIND_LABELS[s['interval']]} | {format_percent(s['success'], s['interval'])} | "
-                f"{100 * s['collision']:.0f}% | {format_estimate(s['time_ratio'], 3)} | "
+                f"{_over(s)} | {_cell_text(s)} | "
+                + "".join(f"{_percent(s['radii'][r])} | " for r in others)
+                + f"{100 * s['collision']:.0f}% | {format_estimate(s['time_ratio'], 3)} | "
                 f"{format_estimate(s['min_clearance'], 2)} |"
             )
     return lines
@@ -331,52 +464,186 @@ def _long_table(suite: Suite, stats: dict, scenes: dict, labels: Sequence[str]) 
 def _legend(suite: Suite, scenes: dict) -> str:
     kept = sum(len(s.seeds) for s in scenes.values())
     dropped = sum(len(s.dropped) for s in scenes.values())
+    distinct = len({s.scene_hash[k] for s in scenes.values() for k in s.seeds})
     return (
         f"Suite `{suite.name}`: {len(suite.cells)} cells (family x level x current regime x "
         f"sensing x vehicle), the first {suite.test_scenes} test scenes of each, of which "
-        f"{kept} are certified by the time-optimal reference and played; {dropped} uncertified "
-        "(the reference found no path) are dropped. Success is the mean of the runs' success "
-        "rates; a scripted planner is one run, so its interval (†) is a Wilson interval over its "
-        "scenes (scene sampling only); agents' [a, b] are 95% bootstrap intervals over training "
-        "seeds. time / ref: IQM over successful episodes of travel time / the reference time of "
-        "the same scene; min clear: IQM of the smallest clearance over all episodes."
+        f"{kept} cell-scenes are certified by the time-optimal reference and played "
+        f"({distinct} distinct scenes by their hash: a sensing or vehicle cell replays its "
+        f"centre cell's scenes); {dropped} uncertified (the reference found no path) are "
+        f"dropped. **Success is judged within {HEADLINE_RADIUS:g} m of the goal** (the swept "
+        "path's first passage within that radius before any collision, within the time limit; "
+        f"the suites' headline radius); the paper's {PAPER_RADIUS:g} m and the other radii stand "
+        "beside it in the long table, the CSV and the success-against-radius figure. Success is "
+        "the mean over a cell's runs x "
+        "scenes: an agent has one run per training seed, every seed playing the same scenes; a "
+        "scripted planner is one run. [a, b] is a 95% percentile bootstrap, and each table's "
+        "`interval over` column says what it resamples: **seeds x scenes** for an agent (each "
+        "resample draws training seeds and, independently, scenes with replacement, one scene "
+        "draw for every seed), **scenes** for a scripted planner, **cells** for a figure over "
+        "cells (each cell's point estimate, the cells drawn with replacement). A success "
+        "interval that reaches 0% or 100% is widened to hold the Wilson interval of the cell's "
+        "scenes (successes: the sum over scenes of the runs' mean success on each): there a "
+        "bootstrap over 10 scenes sees only the rates its resamples show, and 10 scenes all "
+        "solved bound the rate only to >= 72%, not to [100, 100]. "
+        "time / ref: IQM over the episodes successful at the task's tolerance "
+        f"({PAPER_RADIUS:g} m, the reference's own stop test) of travel time / the reference "
+        "time of the same scene; min clear: IQM of the smallest clearance over all episodes; "
+        "both with the same two-level bootstrap (resamples that draw no successful episode are "
+        "left out of the time's interval)."
     )
 
 
 def _report(
-    suite: Suite, stats: dict, scenes: dict, labels: Sequence[str], figure: Path | None
+    suite: Suite,
+    stats: dict,
+    scenes: dict,
+    labels: Sequence[str],
+    figures: tuple[Path | None, Path | None],
 ) -> str:
-    md = ["# Benchmark suites", "", _legend(suite, scenes)]
+    """``suites.md``; ``figures``: the profile and the success-against-radius figure (or None)."""
+    figure, radius_figure = figures
+    counted = _counted(stats)
+    md = ["# Benchmark suites", "", _legend(suite, scenes), "", *_findings(suite, stats, labels)]
     md += _axis_tables(suite, stats, labels)
-    md += ["", "### Aggregates over all cells (success)", "", *_aggregates(suite, stats, labels)]
-    improvement = _improvement(suite, stats, labels)
-    if improvement:
-        md += ["", "### Probability of improvement (success, run level)", "",
-               "P(X > Y): the probability that a run of X scores higher than a run of Y on a "
-               "cell (ties count half), averaged over the cells both ran; [a, b] a 95% "
-               "bootstrap over the runs of each, within each cell.", "", *improvement]  # fmt: skip
+    md += ["", "### Aggregates over all cells (success)", "",
+           "IQM, mean and optimality gap (1 - mean) over the cells of each cell's success point "
+           "estimate; [a, b] a 95% bootstrap over cells. A map-mode or blind row in a sensing "
+           "cell (`= centre`: the same input as in its centre cell, so the same episodes) is "
+           "counted once, in its centre cell.", "",
+           *_aggregates(suite, counted, labels)]  # fmt: skip
+    comparisons = _comparisons(suite, counted, labels)
+    if comparisons:
+        md += ["", "### Wins, ties and losses (success, paired by scene)", "",
+               "Per cell, the difference X - Y of success with a 95% bootstrap paired by scene "
+               "(one scene draw for both methods, each method's training seeds drawn on their "
+               "own): a win when the interval lies above 0, a loss when it lies below, a tie "
+               "when it holds 0. The mean difference is over the cells both ran, its interval a "
+               "95% bootstrap over cells (their point differences).", "",
+               *comparisons]  # fmt: skip
     md += ["", f"### Calibration of the levels (success at {CENTRE_REGIME}, mean of the families)"]
     md += _calibration(suite, stats, labels)
     md += ["", "### Strong currents: reference vs still-water straight line, MPF-VS vs MPF-no-VS"]
     md += ["", *_strong_current(suite, stats, scenes)]
     gap = _gap(suite, stats)
     if gap:
-        md += ["", "### Generalisation gap of the agents (train scenes vs test scenes)", "", *gap]
+        md += ["", "### Generalisation gap of the agents (train scenes vs test scenes)", "",
+               "Gap: train success minus test success; its 95% bootstrap pairs the training "
+               "seeds (the same runs play both) and draws the train and the test scenes each on "
+               "their own (they differ); where either rate's interval reaches 0% or 100%, it is "
+               "widened to hold Newcombe's interval of the two scene-level Wilson intervals (so "
+               "two rates at 100% do not read as a certain zero gap).", "", *gap]  # fmt: skip
     else:
         md += ["", f"No suite agents under `{SUITE_MODELS}/` yet: no PPO, blanked-sonar or "
                "generalisation-gap rows."]  # fmt: skip
     if figure is not None:
         md += ["", f"![suites_profile](figures/{figure.name})"]
+    if radius_figure is not None:
+        md += ["", "### Success against goal radius", "",
+               f"![suites_radius](figures/{radius_figure.name})"]  # fmt: skip
     md += ["", "### Every cell", "", *_long_table(suite, stats, scenes, labels)]
     return "\n".join(md) + "\n"
 
 
+def _centre_cell(suite: Suite, family: str, level: str) -> SuiteCell | None:
+    return next((c for c in suite.cells if c.family == family and c.level == level
+                 and c.regime == CENTRE_REGIME and c.sensing == "exact"
+                 and c.vehicle == "paper"), None)  # fmt: skip
+
+
+def _leaders(suite: Suite, stats: dict, labels: Sequence[str], seed: int) -> list[str]:
+    """Per family, the method with the highest mean success over the family's test cells (among
+    those that ran all of them), against the runner-up, paired by scene."""
+    out = []
+    ranked = _ranked(suite, labels)
+    for family in sorted({c.family for c in suite.cells}):
+        names = [c.name for c in suite.cells if c.family == family and c.sensing == "exact"]
+        scores = {m: [stats[(n, m)]["success"].value for n in names] for m in ranked
+                  if all((n, m) in stats for n in names)}  # fmt: skip
+        if not scores:
+            continue
+        order = sorted(scores, key=lambda m: -float(np.mean(scores[m])))
+        rng = cell_generator(seed, "leader", family)
+        means = {m: cells_bootstrap(scores[m], np.mean, rng, SUITE_RESAMPLES) for m in order[:2]}
+        text = (f"**{family}** ({len(names)} cells of exact sensing): {order[0]} leads with a "
+                f"mean of {_percent(means[order[0]])}")  # fmt: skip
+        if len(order) > 1:
+            a, b = order[:2]
+            diffs = [success_difference(stats[(n, a)], stats[(n, b)]) for n in names]
+            res = compare_over_cells(diffs, rng, SUITE_RESAMPLES)
+            text += (
+                f"; next {b} at {_percent(means[b])}; {a} - {b}: {res.wins} wins, "
+                f"{res.ties} ties, {res.losses} losses, mean {_points(res.mean)} points"
+            )
+        out.append(text + ".")
+    return out
+
+
+def _synthesis_in_current(suite: Suite, stats: dict, seed: int) -> str:
+    """MPF-VS against MPF without velocity synthesis over the cells with a current (exact
+    sensing, paper vehicle), paired by scene, at the headline radius and at the paper's."""
+    names = [c.name for c in suite.cells if c.regime != "still" and c.sensing == "exact"
+             and c.vehicle == "paper" and (c.name, "mpf-vs") in stats
+             and (c.name, "mpf-no-vs") in stats]  # fmt: skip
+    if not names:
+        return ""
+    parts = []
+    for radius in (HEADLINE_RADIUS, PAPER_RADIUS):
+        diffs = [success_difference(stats[(n, "mpf-vs")], stats[(n, "mpf-no-vs")], radius)
+                 for n in names]  # fmt: skip
+        res = compare_over_cells(diffs, cell_generator(seed, "vs", str(radius)), SUITE_RESAMPLES)
+        parts.append(f"within {radius:g} m {res.wins} wins, {res.ties} ties, {res.losses} losses, "
+                     f"mean {_points(res.mean)} points")  # fmt: skip
+    return (
+        f"**Velocity synthesis in current** ({len(names)} cells with a current): mpf-vs - "
+        f"mpf-no-vs " + "; ".join(parts) + "."
+    )
+
+
+def _perception_at_hard(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:
+    """Per family's hard centre cell: the best blind row (probes, sonar-blanked agents) against
+    the best sighted method."""
+    probes = {m.label for m in suite.methods if m.probe}
+    blind = [m for m in labels if m in probes or m.endswith(BLANKED_SUFFIX)]
+    out = []
+    for family in sorted({c.family for c in suite.cells}):
+        cell = _centre_cell(suite, family, "hard")
+        if cell is None:
+            continue
+        seen = {m: stats[(cell.name, m)]["success"] for m in _ranked(suite, labels)
+                if (cell.name, m) in stats}  # fmt: skip
+        dark = {m: stats[(cell.name, m)]["success"] for m in blind if (cell.name, m) in stats}
+        if not seen or not dark:
+            continue
+        b = max(dark, key=lambda m: dark[m].value)
+        a = max(seen, key=lambda m: seen[m].value)
+        needs = "needs perception" if dark[b].value <= PROBE_LIMIT else "can be passed blind"
+        out.append(f"**{family} hard** {needs}: the best blind row, {b}, solves "
+                   f"{_percent(dark[b])}; the best method, {a}, {_percent(seen[a])}.")  # fmt: skip
+    return out
+
+
+def _findings(suite: Suite, stats: dict, labels: Sequence[str], seed: int = 0) -> list[str]:
+    """The suite's answers, generated from its tables: which method leads each family, whether
+    velocity synthesis helps in current, and whether each family's hard level needs perception
+    (all at the headline radius; intervals as their tables say)."""
+    lines = [
+        f"What the tables show, within {HEADLINE_RADIUS:g} m (generated from them; [a, b] "
+        "over cells for means over cells, over seeds x scenes or scenes for one cell):",
+        "",
+    ]
+    items = [*_leaders(suite, stats, labels, seed), _synthesis_in_current(suite, stats, seed),
+             *_perception_at_hard(suite, stats, labels)]  # fmt: skip
+    return lines + [f"- {t}" for t in items if t]
+
+
 def _readme_block(suite: Suite, stats: dict, labels: Sequence[str]) -> str:
-    md = [f"#### Suite `{suite.name}`: success by level ({CENTRE_REGIME}), aggregates"]
+    md = [f"#### Suite `{suite.name}`: findings, success by level ({CENTRE_REGIME}), aggregates"]
+    md += ["", *_findings(suite, stats, labels)]
     centre = [c for c in suite.cells if c.sensing == "exact" and c.vehicle == "paper"]
     levels = [(f"{c.family} {c.level}", c) for c in centre if c.regime == CENTRE_REGIME]
     md += ["", *_pivot(stats, labels, levels)]
-    md += ["", *_aggregates(suite, stats, labels)]
+    md += ["", *_aggregates(suite, _counted(stats), labels)]
     md += _calibration(suite, stats, labels)[-1:]
     return "\n".join(md).strip() + "\n"
 
@@ -392,10 +659,13 @@ def _csv(suite: Suite, stats: dict, scenes: dict, labels: Sequence[str]) -> str:
                 row = {"suite": suite.name, "cell": c.name, **c.to_dict()}
                 row["split"] = "train" if task.endswith("-train") else "test"
                 row["dropped"] = len(scenes[c.name].dropped)
-                row.update(method=m, n_runs=s["n_seeds"], n_episodes=s["n_episodes"],
-                           interval=s["interval"], collision=round(s["collision"], 6))  # fmt: skip
-                for key in ("success", "time_ratio", "min_clearance"):
-                    est = s[key]
+                row.update(method=m, n_runs=s["n_seeds"], n_scenes=s["n_scenes"],
+                           n_episodes=s["n_episodes"], interval_over=s["interval"],
+                           collision=round(s["collision"], 6))  # fmt: skip
+                row["headline_radius"] = HEADLINE_RADIUS
+                ests = {key: s[key] for key in ("success", "time_ratio", "min_clearance")}
+                ests.update({RADIUS_SUCCESS[r]: est for r, est in s["radii"].items()})
+                for key, est in ests.items():
                     for part in ("value", "low", "high"):
                         v = getattr(est, part)
                         row[f"{key}_{part}"] = "" if math.isnan(v) else round(v, 6)

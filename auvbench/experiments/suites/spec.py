@@ -104,6 +104,13 @@ class SuiteMethod:
     probe: bool = False
     """A probe row (the goal-seeker), not a method to rank."""
 
+    @property
+    def senses(self) -> bool:
+        """Whether the row reads the sonar (``obstacles="sonar"``): a map-mode planner or a blind
+        probe has the same input in every sensing regime, so its episodes there are its centre
+        cell's (the tables show ``= centre`` and count them once)."""
+        return dict(self.params).get("obstacles") == "sonar"
+
 
 #: The scripted rows of the default suite.
 SCRIPTED_METHODS = (
