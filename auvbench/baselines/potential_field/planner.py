@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -39,6 +40,9 @@ class PotentialFieldPlanner(Planner):
     :param paper_b: MPF with rotation only: the paper's memoryless ``B(X) = exp(-H(X)^m)`` as
         printed (eq. 13, H the force magnitude at X alone; no look-ahead, no hold), instead of
         the discrete-time B (judged on the predicted path and held; package docstring).
+    :param approach_guard: with a turn-rate limit, hold the heading while the goal lies inside
+        the turning circle (:func:`~.path.approach_guard`, not in the paper); False: steer at
+        the goal regardless (the ``-no-guard`` ablation, which may orbit the goal).
     :param params: :class:`FieldParams` fields overriding the task's own values
         (``task.planner_params``, the paper's table for the paper tasks:
         :data:`~.params.PAPER_PARAMS`); an unknown name raises ``TypeError``.
@@ -66,6 +70,7 @@ class PotentialFieldPlanner(Planner):
         distance_factor: bool = True,
         velocity_synthesis: bool = True,
         paper_b: bool = False,
+        approach_guard: bool = True,
         **params: Any,
     ) -> None:
         if model not in MODELS:
@@ -79,6 +84,7 @@ class PotentialFieldPlanner(Planner):
         self.distance_factor = bool(distance_factor)
         self.velocity_synthesis = bool(velocity_synthesis)
         self.paper_b = bool(paper_b) and self.rotation
+        self.approach_guard = bool(approach_guard)
         self.overrides = dict(params)
         self.params: FieldParams | None = None
         #: What :meth:`reset` derived from the task (:class:`~.params.TaskSettings`).
@@ -100,6 +106,8 @@ class PotentialFieldPlanner(Planner):
             if self.paper_b:
                 flags.append("paper_b=True")
         flags += [f"velocity_synthesis={self.velocity_synthesis}", f"obstacles={self.obstacles!r}"]
+        if not self.approach_guard:
+            flags.append("approach_guard=False")
         extra = "".join(f", {k}={v!r}" for k, v in self.overrides.items())
         return f"{type(self).__name__}({self.model!r}, {', '.join(flags)}{extra})"
 
@@ -141,6 +149,8 @@ class PotentialFieldPlanner(Planner):
         settings = TaskSettings.derive(self.model, task, self.overrides, self.paper_b)
         switches = (self.model, self.distance_factor, self.rotation, self.velocity_synthesis)
         row = slot_row(switches, settings)
+        if not self.approach_guard:
+            row["radius"] = math.nan  # the slot's "no guard" (slot_direction)
         self._settings_cache["task"] = (task, settings, row)
         return settings, row
 
@@ -356,12 +366,22 @@ class APF(PotentialFieldPlanner):
     name = "apf"
 
     def __init__(
-        self, *, velocity_synthesis: bool = False, obstacles: str = "map", **params: Any
+        self,
+        *,
+        velocity_synthesis: bool = False,
+        obstacles: str = "map",
+        approach_guard: bool = True,
+        **params: Any,
     ) -> None:
         super().__init__(
-            "apf", obstacles=obstacles, velocity_synthesis=velocity_synthesis, **params
+            "apf",
+            obstacles=obstacles,
+            velocity_synthesis=velocity_synthesis,
+            approach_guard=approach_guard,
+            **params,
         )
-        self.name = "apf-vs" if velocity_synthesis else "apf"
+        self.name = ("apf-vs" if velocity_synthesis else "apf") + ("" if approach_guard
+                                                                   else "-no-guard")  # fmt: skip
 
 
 class MPF(PotentialFieldPlanner):
@@ -373,6 +393,7 @@ class MPF(PotentialFieldPlanner):
     :param velocity_synthesis: eq. (6)-(7) (False: ``mpf-no-vs``).
     :param paper_b: the paper's memoryless B(X) as printed (``mpf-paper-b``; see
         :class:`PotentialFieldPlanner`).
+    :param approach_guard: the turn-rate approach guard (False: ``...-no-guard``).
     :param obstacles: ``"map"`` or ``"sonar"``.
     :param params: :class:`FieldParams` overrides.
     """
@@ -387,6 +408,7 @@ class MPF(PotentialFieldPlanner):
         velocity_synthesis: bool = True,
         paper_b: bool = False,
         obstacles: str = "map",
+        approach_guard: bool = True,
         **params: Any,
     ) -> None:
         super().__init__(
@@ -396,6 +418,7 @@ class MPF(PotentialFieldPlanner):
             distance_factor=distance_factor,
             velocity_synthesis=velocity_synthesis,
             paper_b=paper_b,
+            approach_guard=approach_guard,
             **params,
         )
         off = [n for n, on in (("m", distance_factor), ("rotation", rotation)) if not on]
@@ -404,3 +427,5 @@ class MPF(PotentialFieldPlanner):
         self.name = "mpf-vs" if not off else "mpf-no-" + "-no-".join(off)
         if self.paper_b:
             self.name = "mpf-paper-b" if not off else self.name + "-paper-b"
+        if not approach_guard:
+            self.name += "-no-guard"

@@ -525,6 +525,14 @@ def _report(
     md += _calibration(suite, stats, labels)
     md += ["", "### Strong currents: reference vs still-water straight line, MPF-VS vs MPF-no-VS"]
     md += ["", *_strong_current(suite, stats, scenes)]
+    ablation = _ablation_table(suite, stats)
+    if ablation:
+        md += ["", "### Velocity synthesis and the approach guard in current (ablation)", "",
+               "Over the cells with a current (exact sensing, paper vehicle): per cell the "
+               "success difference X - Y with a bootstrap paired by scene (win: its interval "
+               "above 0), and the mean over cells with a bootstrap over cells. The approach "
+               "guard (not in the paper) holds the heading while the goal lies inside the turning "
+               "circle; without it a vehicle can orbit the goal.", "", *ablation]  # fmt: skip
     gap = _gap(suite, stats)
     if gap:
         md += ["", "### Generalisation gap of the agents (train scenes vs test scenes)", "",
@@ -579,25 +587,55 @@ def _leaders(suite: Suite, stats: dict, labels: Sequence[str], seed: int) -> lis
     return out
 
 
+#: The pairs of the current ablation (X, Y, what X - Y measures): velocity synthesis with and
+#: without the approach guard, and the guard itself.
+CURRENT_ABLATION = (
+    ("mpf-vs", "mpf-no-vs", "velocity synthesis"),
+    ("mpf-vs-no-guard", "mpf-no-vs-no-guard", "velocity synthesis without the approach guard"),
+    ("mpf-vs", "mpf-vs-no-guard", "the approach guard (with synthesis)"),
+    ("mpf-no-vs", "mpf-no-vs-no-guard", "the approach guard (without synthesis)"),
+)
+
+
+def _current_ablation(suite: Suite, stats: dict, seed: int) -> list[tuple[str, str, str, str]]:
+    """Each pair of :data:`CURRENT_ABLATION` over the cells with a current (exact sensing, paper
+    vehicle), paired by scene, within the headline radius and the paper's: ``(X - Y, what, cells,
+    text)`` rows, the text "w wins, t ties, l losses, mean d [a, b] points"."""
+    out = []
+    for x, y, what in CURRENT_ABLATION:
+        names = [c.name for c in suite.cells if c.regime != "still" and c.sensing == "exact"
+                 and c.vehicle == "paper" and (c.name, x) in stats
+                 and (c.name, y) in stats]  # fmt: skip
+        if not names:
+            continue
+        parts = []
+        for radius in (HEADLINE_RADIUS, PAPER_RADIUS):
+            diffs = [success_difference(stats[(n, x)], stats[(n, y)], radius) for n in names]
+            rng = cell_generator(seed, "current", x, y, str(radius))
+            res = compare_over_cells(diffs, rng, SUITE_RESAMPLES)
+            parts.append(f"within {radius:g} m {res.wins} wins, {res.ties} ties, {res.losses} "
+                         f"losses, mean {_points(res.mean)} points")  # fmt: skip
+        out.append((f"{x} - {y}", what, str(len(names)), "; ".join(parts)))
+    return out
+
+
+def _ablation_table(suite: Suite, stats: dict, seed: int = 0) -> list[str]:
+    rows = _current_ablation(suite, stats, seed)
+    lines = ["| X - Y | measures | cells | paired by scene, over cells |", "|---|---|---|---|"]
+    return lines + [f"| {' | '.join(r)} |" for r in rows] if rows else []
+
+
 def _synthesis_in_current(suite: Suite, stats: dict, seed: int) -> str:
-    """MPF-VS against MPF without velocity synthesis over the cells with a current (exact
-    sensing, paper vehicle), paired by scene, at the headline radius and at the paper's."""
-    names = [c.name for c in suite.cells if c.regime != "still" and c.sensing == "exact"
-             and c.vehicle == "paper" and (c.name, "mpf-vs") in stats
-             and (c.name, "mpf-no-vs") in stats]  # fmt: skip
-    if not names:
+    """The current ablation's first two pairs (synthesis with and without the guard), as one
+    finding."""
+    rows = {r[0]: r for r in _current_ablation(suite, stats, seed)}
+    parts = [f"{k}, {rows[k][3]}" for k in ("mpf-vs - mpf-no-vs",
+             "mpf-vs-no-guard - mpf-no-vs-no-guard") if k in rows]  # fmt: skip
+    if not parts:
         return ""
-    parts = []
-    for radius in (HEADLINE_RADIUS, PAPER_RADIUS):
-        diffs = [success_difference(stats[(n, "mpf-vs")], stats[(n, "mpf-no-vs")], radius)
-                 for n in names]  # fmt: skip
-        res = compare_over_cells(diffs, cell_generator(seed, "vs", str(radius)), SUITE_RESAMPLES)
-        parts.append(f"within {radius:g} m {res.wins} wins, {res.ties} ties, {res.losses} losses, "
-                     f"mean {_points(res.mean)} points")  # fmt: skip
-    return (
-        f"**Velocity synthesis in current** ({len(names)} cells with a current): mpf-vs - "
-        f"mpf-no-vs " + "; ".join(parts) + "."
-    )
+    cells = rows.get("mpf-vs - mpf-no-vs", next(iter(rows.values())))[2]
+    return (f"**Velocity synthesis in current** ({cells} cells with a current): "
+            + " | ".join(parts) + ".")  # fmt: skip
 
 
 def _perception_at_hard(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:

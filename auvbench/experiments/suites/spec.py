@@ -120,6 +120,10 @@ SCRIPTED_METHODS = (
     SuiteMethod("mpf-vs-sonar", "mpf-vs", (("obstacles", "sonar"),)),
     SuiteMethod("mpf-no-vs", "mpf-no-vs"),
     SuiteMethod("mpf-paper-b", "mpf-paper-b"),
+    # the approach guard's ablation (not in the paper; docs/paper-notes.md), with and without
+    # velocity synthesis: why MPF-no-VS matches MPF-VS in current
+    SuiteMethod("mpf-vs-no-guard", "mpf-vs", (("approach_guard", False),)),
+    SuiteMethod("mpf-no-vs-no-guard", "mpf-no-vs", (("approach_guard", False),)),
     SuiteMethod("goal-seeker", "goal-seeker", probe=True),
 )
 #: Labels of the agent rows: a family's agents, the generalist, and each with its sonar blanked.
