@@ -34,15 +34,22 @@ class GoalSeeker(Planner):
         super().reset(task, seed, scene)
         self._goal = np.asarray(task.goal if scene is None else scene.goal, dtype=float)
         self._infeasible = 0
+        # fixed for the episode: read once, not rebuilt (a validated Vehicle) at every step
+        self._max_change = task.vehicle.max_change(task.dt)
+
+    def target(self, position: np.ndarray) -> np.ndarray:
+        """The point steered at from ``position`` (3,): the goal. A subclass may steer at
+        another point (:class:`~auvbench.baselines.blind_detour.BlindDetour`'s waypoint)."""
+        return self._goal
 
     def record(self) -> dict[str, int]:
         """``{"vs_infeasible_steps": ...}`` of the episode."""
         return {"vs_infeasible_steps": self._infeasible}
 
     def act(self, observation: dict[str, np.ndarray], truth: VehicleTruth) -> np.ndarray:
-        """Turn towards the goal as fast as the rate limits allow."""
+        """Turn towards the goal (:meth:`target`) as fast as the rate limits allow."""
         x = truth.state
-        d = self._goal - x[:3]
+        d = self.target(x[:3]) - x[:3]
         norm = float(np.linalg.norm(d))
         if norm == 0.0:  # on the goal: hold the heading
             ct = np.cos(x[3])
@@ -55,6 +62,5 @@ class GoalSeeker(Planner):
             )
             self._infeasible += not feasible
             d = np.array([dx, dy, dz])
-        task = self.task
-        action = steering_action(x, d, task.vehicle.max_change(task.dt), task.max_pitch)
+        action = steering_action(x, d, self._max_change, self.task.max_pitch)
         return action[0].astype(np.float32)

@@ -10,6 +10,7 @@ name                   planner
 ``mpf-no-rotation``    MPF-VS without the rotation F(X) (U-trap)
 ``mpf-no-vs``          MPF without velocity synthesis (drift)
 ``goal-seeker``        straight for the goal with velocity synthesis, obstacle-blind (a probe)
+``blind-detour``       the goal-seeker round one fixed waypoint (``offset=``, ``angle=``; a probe)
 ``reference``          the time-optimal reference (``auvbench.baselines.reference``)
 ``ppo``                a trained PPO agent (``auvbench.agents``; needs ``model=``)
 =====================  ===========================================================
@@ -27,6 +28,7 @@ from collections.abc import Callable
 from typing import Any
 
 from auvbench.baselines.base import Planner
+from auvbench.baselines.blind_detour import BlindDetour
 from auvbench.baselines.goal_seeker import GoalSeeker
 from auvbench.baselines.potential_field import APF, MPF
 
@@ -70,6 +72,7 @@ PLANNERS: dict[str, Callable[..., Any]] = {
     "mpf-no-vs": _fixed(MPF, velocity_synthesis=False),
     "mpf-paper-b": _fixed(MPF, paper_b=True),
     "goal-seeker": GoalSeeker,
+    "blind-detour": BlindDetour,
     "reference": _reference,
     "ppo": _ppo,
 }

@@ -32,7 +32,7 @@ def run(planner: Planner, env_id: str, seed: int, **env_kw) -> tuple[dict, np.nd
 
 
 def test_registry_names_and_flags() -> None:
-    assert set(SCRIPTED) | {"goal-seeker", "reference", "ppo"} == set(PLANNERS)
+    assert set(SCRIPTED) | {"goal-seeker", "blind-detour", "reference", "ppo"} == set(PLANNERS)
     flags = {
         "apf": ("apf", False, False, True),
         "apf-vs": ("apf", False, False, True),

@@ -21,7 +21,10 @@ would mix a second difficulty into every level.
 
 that is 13 cells per family, 39 in all. Methods: APF, APF-VS, MPF-VS (map and sonar perception),
 MPF without velocity synthesis, MPF-VS with the paper's memoryless B(X) (``mpf-paper-b``), the
-obstacle-blind goal-seeker (a probe: a level it solves does not test perception), and, where
+obstacle-blind goal-seeker and the blind detour (probes: a level they solve does not test
+perception; the detour flies one fixed waypoint route per cell, chosen on its train scenes,
+:mod:`.blind`), the approach guard's ablation (``mpf-vs-no-guard``,
+``mpf-no-vs-no-guard``), and, where
 agents exist under ``models/suites/<family>/seed<k>/`` (one per family, trained on its train
 split) or ``models/suites/all/seed<k>/`` (the generalist), the PPO agents with the sonar blanked
 as a second probe, and on train scenes for the generalisation gap.
@@ -55,6 +58,7 @@ The package, one module per concern (each imports only the ones above it):
 | :mod:`.spec` | the suite as data: :class:`SuiteCell`, :class:`SuiteMethod`, :class:`Suite` |
 | :mod:`.certification` | the reference certification files and the certified scenes of a cell |
 | :mod:`.agents` | the suite agents' folders and their export from training runs |
+| :mod:`.blind` | the blind-detour probe's route per cell, chosen on train scenes |
 | :mod:`.jobs` | a suite's evaluation jobs (run folders of :mod:`auvbench.experiments.jobs`) |
 | :mod:`.sample_efficiency` | the learning side of the suite algorithm comparison |
 | :mod:`.scoring` | one cell's statistics at every radius, and paired differences of rows |

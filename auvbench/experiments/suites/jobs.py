@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -14,6 +15,7 @@ from auvbench.envs.splits import (
 from auvbench.experiments.evaluate import evaluate
 from auvbench.experiments.jobs import eval_jobs, job_spec
 from auvbench.experiments.suites.agents import suite_agents, suite_algorithm_agents
+from auvbench.experiments.suites.blind import BLIND_DETOURS, detour_for, read_detours
 from auvbench.experiments.suites.certification import (
     SCENES_KEY,
     CellScenes,
@@ -30,6 +32,7 @@ from auvbench.experiments.suites.spec import (
     Suite,
     SuiteCell,
     SuiteError,
+    SuiteMethod,
 )
 from auvbench.runner import Job
 
@@ -61,7 +64,10 @@ def play_cell(
 
 
 def suite_specs(
-    suite: Suite, root: Path = CERTIFIED_DIR, models: Path = SUITE_MODELS
+    suite: Suite,
+    root: Path = CERTIFIED_DIR,
+    models: Path = SUITE_MODELS,
+    detours: Path = BLIND_DETOURS,
 ) -> list[dict[str, Any]]:
     """The job specs of a suite: every method on every cell's certified test scenes; each suite
     agent likewise, and on the level cells (:func:`is_level_cell`: every family and level, the
@@ -72,8 +78,15 @@ def suite_specs(
 
     Cells whose certification is incomplete are left out (one line on stderr names them; the
     tables list them), so a partial certification still gives tables of the certified cells.
+    The blind-detour row of a cell plays the route chosen on its train scenes (``detours``,
+    :mod:`.blind`; a sensing cell its centre cell's); where the file has none for a cell, that
+    row is left out likewise (one line on stderr names the cells).
+
+    :raises SuiteError: a malformed ``detours`` file (names it).
     """
     specs = []
+    routes = read_detours(detours) if _has_detour_rows(suite) else {}
+    unchosen: list[str] = []
     for cell in certified_cells(suite, root, warn=True):
         played = cell_scenes(suite, cell, root)
         seeds = played.seeds
@@ -81,7 +94,11 @@ def suite_specs(
             continue
         env = {**cell.to_dict(), "split": "test", SCENES_KEY: played.digest()}
         for m in suite.methods:
-            specs.append(job_spec(cell.name, m.planner, seeds, params=dict(m.params), env=env,
+            params = _method_params(m, cell, routes)
+            if params is None:
+                unchosen.append(cell.name)
+                continue
+            specs.append(job_spec(cell.name, m.planner, seeds, params=params, env=env,
                                   label=m.label))  # fmt: skip
         probe = is_level_cell(cell)
         agents = suite_agents(models, cell.family)
@@ -110,7 +127,43 @@ def suite_specs(
                 params = {"model": str(path), "manifest_sha256": sha256_file(path / MANIFEST_FILE)}
                 specs.append(job_spec(cell.name, "ppo", seeds, seed=seed, params=params, env=env,
                                       label=label))  # fmt: skip
+    _warn_unchosen(detours, unchosen)
     return specs
+
+
+def _warn_unchosen(detours: Path, cells: Sequence[str]) -> None:
+    """One line on stderr naming the ``cells`` whose blind-detour row is left out (no route in
+    ``detours``), as :func:`~.certification.certified_cells` names the uncertified ones."""
+    if cells:
+        names = ", ".join(dict.fromkeys(cells))
+        print(
+            f"auvbench: {len(set(cells))} suite cells have no blind-detour route in {detours}, "
+            f"their blind-detour row left out ({names}); run `auvbench suites blind-detours`",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _has_detour_rows(suite: Suite) -> bool:
+    """Whether a method of ``suite`` is a blind-detour row whose route the file gives."""
+    return any(
+        m.planner == "blind-detour" and "offset" not in dict(m.params) for m in suite.methods
+    )
+
+
+def _method_params(
+    method: SuiteMethod, cell: SuiteCell, routes: dict[str, tuple[float, float]]
+) -> dict[str, Any] | None:
+    """The planner parameters of ``method`` on ``cell``: its own, and for a blind-detour row
+    without a fixed route the cell's chosen ``offset`` and ``angle`` (:func:`detour_for`);
+    ``None`` where that cell has no chosen route."""
+    params = dict(method.params)
+    if method.planner != "blind-detour" or "offset" in params:
+        return params
+    route = detour_for(cell, routes)
+    if route is None:
+        return None
+    return {**params, "offset": float(route[0]), "angle": float(route[1])}
 
 
 def is_level_cell(cell: SuiteCell) -> bool:

@@ -102,7 +102,7 @@ class SuiteMethod:
     params: tuple[tuple[str, Any], ...] = ()
     """Planner parameters, as ``(name, value)`` pairs of plain data."""
     probe: bool = False
-    """A probe row (the goal-seeker), not a method to rank."""
+    """A probe row (the goal-seeker, the blind detour), not a method to rank."""
 
     @property
     def senses(self) -> bool:
@@ -125,6 +125,9 @@ SCRIPTED_METHODS = (
     SuiteMethod("mpf-vs-no-guard", "mpf-vs", (("approach_guard", False),)),
     SuiteMethod("mpf-no-vs-no-guard", "mpf-no-vs", (("approach_guard", False),)),
     SuiteMethod("goal-seeker", "goal-seeker", probe=True),
+    # the best fixed obstacle-blind route, chosen per cell on its train scenes (its offset and
+    # angle come from suites/blind_detours.csv: auvbench.experiments.suites.blind)
+    SuiteMethod("blind-detour", "blind-detour", probe=True),
 )
 #: Labels of the agent rows: a family's agents, the generalist, and each with its sonar blanked.
 AGENT_LABELS = ("ppo", "ppo-generalist")
