@@ -232,17 +232,23 @@ def _cut_mid_row(text: str) -> str:
     return text[: len(text) - 40]
 
 
+def _float_column(header: str) -> int:
+    """The index of a float column (``travel_time``), by name: the columns move as metrics are
+    added."""
+    return header.rstrip("\n").split(",").index("travel_time")
+
+
 def _garbage(text: str) -> str:
     lines = text.splitlines(keepends=True)
     cells = lines[2].split(",")
-    cells[8] = "garbage"
+    cells[_float_column(lines[0])] = "garbage"
     return "".join([*lines[:2], ",".join(cells), *lines[3:]])
 
 
 def _infinite(text: str) -> str:
     lines = text.splitlines(keepends=True)
     cells = lines[1].split(",")
-    cells[8] = "inf"
+    cells[_float_column(lines[0])] = "inf"
     return "".join([lines[0], ",".join(cells), *lines[2:]])
 
 
