@@ -196,7 +196,7 @@ class AgentPlanner:
             # a recurrent state is per row too (axis 1 of each (layers, N, hidden) array)
             sub = None if state is None else tuple(_pad_rows(x[:, rows], 1) for x in state)
             begin = None if starts is None else _pad_rows(starts[rows])
-            action, out = self.policy.predict(block, sub, begin, deterministic=det)
+            action, out = _mean_actions(self.policy, block, sub, begin)
             k = min(BLOCK_ROWS, n - lo)
             blocks.append(np.asarray(action)[:k])
             if out is not None:
@@ -249,6 +249,48 @@ def zip_algo(path: str | Path) -> str:
             f"{path}: a policy of {module}; supported: {sorted(_ZIP_POLICY_MODULES.values())}"
         )
     return _ZIP_POLICY_MODULES[module]
+
+
+def _mean_actions(
+    policy: Any,
+    obs: dict[str, np.ndarray],
+    state: tuple[np.ndarray, ...] | None = None,
+    starts: np.ndarray | None = None,
+) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+    """``(actions, state)`` of SB3's deterministic ``predict``: the same tensors through the
+    policy's ``_predict`` (RecurrentPPO: with the LSTM state, zero where none is given, reset
+    where an episode starts), unscaled or clipped as ``predict`` does, without its per-call
+    overhead (``set_training_mode``, a deep copy and checks of the observation), which is most
+    of a call's time for the small networks here (``tests/agents/test_planner_fast.py``)."""
+    import torch
+    from gymnasium import spaces
+
+    if policy.training:
+        policy.set_training_mode(False)
+    tensors = {k: torch.as_tensor(v, device=policy.device) for k, v in obs.items()}
+    new_state = None
+    with torch.no_grad():
+        if hasattr(policy, "lstm_actor"):  # sb3-contrib's RecurrentActorCriticPolicy
+            n = len(next(iter(obs.values())))
+            if state is None:
+                zeros = np.concatenate([np.zeros(policy.lstm_hidden_state_shape)] * n, axis=1)
+                state = (zeros, zeros)
+            begin = np.zeros(n, dtype=bool) if starts is None else starts
+            lstm = tuple(torch.tensor(x, dtype=torch.float32, device=policy.device) for x in state)
+            flags = torch.tensor(begin, dtype=torch.float32, device=policy.device)
+            actions, out = policy._predict(
+                tensors, lstm_states=lstm, episode_starts=flags, deterministic=True
+            )
+            new_state = (out[0].cpu().numpy(), out[1].cpu().numpy())
+        else:
+            actions = policy._predict(tensors, deterministic=True)
+    actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
+    if isinstance(policy.action_space, spaces.Box):
+        if policy.squash_output:
+            actions = policy.unscale_action(actions)
+        else:
+            actions = np.clip(actions, policy.action_space.low, policy.action_space.high)
+    return actions, new_state
 
 
 def _pad_rows(rows: np.ndarray, axis: int = 0) -> np.ndarray:

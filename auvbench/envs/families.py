@@ -72,6 +72,7 @@ per 1000 m^3 and 3 m gaps, every scripted planner solved every hard scene, and w
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -599,9 +600,35 @@ def generate_scene(
     :return: a validated scene.
     """
     params = family_params(family, level)
-    rng = np.random.default_rng(int(scene_seed)) if rng is None else rng
+    if rng is None:
+        box = (tuple(map(float, domain[0])), tuple(map(float, domain[1])))
+        start, goal, obstacles, theta0, psi0, state = _seed_geometry(
+            family, params, int(scene_seed), box
+        )
+        rng = np.random.Generator(np.random.PCG64())
+        rng.bit_generator.state = state  # where the seed's draws stood after the geometry
+    else:
+        start, goal, obstacles, theta0, psi0 = _geometry(family, params, rng, domain)
+    field = current.scene_field(rng)
+    return Scene(start, goal, theta0, psi0, obstacles, field)
+
+
+def _geometry(family: str, params: FamilyParams, rng: np.random.Generator, domain: tuple) -> tuple:
+    """Start, goal, obstacles and initial attitude of a scene, drawn from ``rng`` (the draws
+    before the current's)."""
     room = (np.asarray(domain[0], dtype=float), np.asarray(domain[1], dtype=float))
     start, goal, obstacles = _GENERATORS[family](params, rng, room)
     theta0, psi0 = draw_attitude(rng, start, goal)
-    field = current.scene_field(rng)
-    return Scene(tuple(start), tuple(goal), theta0, psi0, obstacles, field)
+    return tuple(start), tuple(goal), obstacles, theta0, psi0
+
+
+@functools.lru_cache(maxsize=4096)
+def _seed_geometry(family: str, params: FamilyParams, scene_seed: int, domain: tuple) -> tuple:
+    """:func:`_geometry` of a scene seed and the generator's state after it, cached per
+    process: the geometry is the same in every current regime (only the current's draws follow
+    it), so a suite that plays a scene set in several regimes draws each geometry once (a
+    Clutter hard scene takes 0.3-1 s; ``params`` is part of the key, so changed parameters draw
+    anew)."""
+    rng = np.random.default_rng(scene_seed)
+    geometry = _geometry(family, params, rng, domain)
+    return (*geometry, rng.bit_generator.state)

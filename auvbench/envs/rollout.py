@@ -175,26 +175,20 @@ class _VectorDriver(_Driver):
     def start(
         self, slots: NDArray[np.int64], seeds: Sequence[int], scenes: Sequence[Scene] | None
     ) -> None:
-        # one reset per distinct scene given (the env's "scene" option starts every reset slot
-        # on one scene); none given: one reset, each slot drawing its own
-        groups: dict[int, list[int]] = {}
+        # one reset: each slot its seed, and its scene if given (the env's "scenes" option)
+        per_slot: list[int | None] = [None] * self.n
+        mask = np.zeros(self.n, dtype=bool)
+        slot_scenes: list[Scene | None] = [None] * self.n
         for j in range(len(slots)):
-            key = -1 if scenes is None else id(scenes[j])
-            groups.setdefault(key, []).append(j)
-        if not self.started and len(groups) > 1:
-            self.venv.reset()  # the first reset must reset every slot; each is reseeded below
-            self.started = True
-        for js in groups.values():
-            per_slot: list[int | None] = [None] * self.n
-            mask = np.zeros(self.n, dtype=bool)
-            for j in js:
-                per_slot[int(slots[j])] = int(seeds[j])
-                mask[slots[j]] = True
-            options: dict[str, Any] = {} if scenes is None else {"scene": scenes[js[0]]}
-            if self.started or not mask.all():
-                options["reset_mask"] = mask
-            self.obs, self.infos = self.venv.reset(seed=per_slot, options=options)
-            self.started = True
+            per_slot[int(slots[j])] = int(seeds[j])
+            mask[slots[j]] = True
+            if scenes is not None:
+                slot_scenes[int(slots[j])] = scenes[j]
+        options: dict[str, Any] = {} if scenes is None else {"scenes": slot_scenes}
+        if self.started or not mask.all():
+            options["reset_mask"] = mask
+        self.obs, self.infos = self.venv.reset(seed=per_slot, options=options)
+        self.started = True
         self.truth = self.venv.truth()
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -32,7 +32,7 @@ from auvbench.envs.tasks import Scene, Task, resolve_task
 from auvbench.envs.truth import Truth
 
 #: The keys of ``reset(options=...)``.
-RESET_OPTIONS = ("reset_mask", "scene")
+RESET_OPTIONS = ("reset_mask", "scene", "scenes")
 
 
 @dataclass(frozen=True)
@@ -197,10 +197,14 @@ class AUVVectorEnv(VectorEnv):
 
         :param seed: ``None``, an int (slot i gets ``seed + i``) or one seed (or None) per slot.
         :param options: ``{"reset_mask": (N,) bool}`` resets only those slots (the others keep
-            running); ``{"scene": Scene}`` starts every reset slot on that scene.
+            running); ``{"scene": Scene}`` starts every reset slot on that scene;
+            ``{"scenes": [Scene | None] * N}`` starts each reset slot on its own scene (None:
+            drawn from the slot's generator; slots not reset ignore theirs).
         :return: the batched observation and info.
-        :raises ValueError: an unknown option, a bad mask, a scene outside the domain box.
-        :raises FieldTypeError: ``options["scene"]`` is not a :class:`Scene`.
+        :raises ValueError: an unknown option, a bad mask, a scene outside the domain box, both
+            ``scene`` and ``scenes``, or ``scenes`` of another length than N.
+        :raises FieldTypeError: ``options["scene"]`` (or an entry of ``scenes``) is not a
+            :class:`Scene`.
         """
         n = self.num_envs
         if seed is None:
@@ -212,9 +216,7 @@ class AUVVectorEnv(VectorEnv):
             if len(seeds) != n:
                 raise ValueError(f"seed must be an int or {n} seeds, got {len(seeds)}")
         options = check_options(options, RESET_OPTIONS)
-        scene = options.get("scene")
-        if scene is not None:
-            scene = self.task.check_scene(scene, "options['scene']")
+        per_slot = self._slot_scenes(options)
         mask = options.get("reset_mask")
         if mask is None:
             slots = np.arange(n)
@@ -228,7 +230,7 @@ class AUVVectorEnv(VectorEnv):
         for i in slots:
             if seeds[i] is not None:
                 self._rngs[i], self._slot_seeds[i] = seeding.np_random(seeds[i])
-        self._reset_slots(slots, scene)
+        self._reset_slots(slots, per_slot)
         if self.episode_seeds is None:
             for i in slots:
                 self.batch.episode_seed[i] = -1 if seeds[i] is None else int(seeds[i])
@@ -291,7 +293,7 @@ class AUVVectorEnv(VectorEnv):
         reward = result.reward
         terminated, truncated = result.terminated, result.truncated
         if len(pending):
-            self._reset_slots(pending, None)
+            self._reset_slots(pending, [None] * self.num_envs)
             reward[pending] = 0.0
             terminated[pending] = False
             truncated[pending] = False
@@ -305,7 +307,7 @@ class AUVVectorEnv(VectorEnv):
                 info=self._info_values(ended),
                 sonar_shape=self.task.sonar.shape,
             )
-            self._reset_slots(ended, None)
+            self._reset_slots(ended, [None] * self.num_envs)
         self._autoreset = done
         if mode == AutoresetMode.DISABLED:
             self._ended = done.copy()
@@ -352,8 +354,26 @@ class AUVVectorEnv(VectorEnv):
         """The seed of each slot's generator (None where it was never seeded)."""
         return tuple(self._slot_seeds)
 
-    def _reset_slots(self, slots: NDArray[np.int64], scene: Scene | None) -> None:
-        """Start new episodes in ``slots``: one scene drawn from each slot's generator."""
+    def _slot_scenes(self, options: dict[str, Any]) -> list[Scene | None]:
+        """The scene of each slot that ``options`` gives (``scene`` or ``scenes``; None: the
+        slot draws its own), each checked against the task."""
+        n, scene, scenes = self.num_envs, options.get("scene"), options.get("scenes")
+        if scene is not None and scenes is not None:
+            raise ValueError("options: give 'scene' (every slot) or 'scenes' (per slot), not both")
+        if scene is not None:
+            return [self.task.check_scene(scene, "options['scene']")] * n
+        if scenes is None:
+            return [None] * n
+        if isinstance(scenes, str | bytes) or len(scenes) != n:
+            raise ValueError(f"options['scenes'] must hold {n} entries (a Scene or None per slot)")
+        return [
+            None if sc is None else self.task.check_scene(sc, f"options['scenes'][{i}]")
+            for i, sc in enumerate(scenes)
+        ]
+
+    def _reset_slots(self, slots: NDArray[np.int64], per_slot: Sequence[Scene | None]) -> None:
+        """Start new episodes in ``slots``: each on its scene of ``per_slot``, or one drawn
+        from the slot's generator where that is None."""
         if len(slots) == 0:
             return
         scenes, rngs = [], []
@@ -367,7 +387,8 @@ class AUVVectorEnv(VectorEnv):
             if self._rngs[i] is None:
                 self._rngs[i], self._slot_seeds[i] = seeding.np_random()
             rng = self._rngs[i]
-            scenes.append(scene if scene is not None else self.task.sample(rng))
+            given = per_slot[i]
+            scenes.append(given if given is not None else self.task.sample(rng))
             rngs.append(rng)
         self.batch.reset_slots(np.asarray(slots, dtype=np.int64), scenes, rngs)
 

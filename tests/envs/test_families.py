@@ -26,6 +26,7 @@ from auvbench.envs.families import (
     bounding_gap,
     draw_route,
     family_params,
+    generate_scene,
 )
 from auvbench.envs.obstacles import Cuboid, Sphere, UShape, pack, segment_hits, signed_distance
 from auvbench.envs.splits import DOMAIN_HIGH, DOMAIN_LOW, make_scene, scene_hash
@@ -224,6 +225,11 @@ def test_same_seed_same_scene_and_geometry_shared_by_regimes(family: str, level:
         assert (b.theta0, b.psi0) == (a.theta0, a.psi0)
         assert b.current.same_but_phase(REGIMES[regime].field) if regime != "still" else True
         assert scene_hash(b) != scene_hash(a) or regime == "jet-0.7"
+        # the per-process geometry cache gives what the seed's own generator draws, the
+        # current's phase included
+        box = (DOMAIN_LOW, DOMAIN_HIGH)
+        fresh = generate_scene(family, level, REGIMES[regime], 7, box, np.random.default_rng(7))
+        assert fresh == b and scene_hash(fresh) == scene_hash(b)
 
 
 @pytest.mark.parametrize("regime", sorted(REGIMES))

@@ -371,7 +371,5 @@ def test_one_switch_for_the_whole_package() -> None:
             out.stderr,
         )
     # numba compiles nothing while NUMBA_DISABLE_JIT is set: the numba backend says so
-    out = _run(
-        "from auvbench import jit; jit.set_backend('numba')", NUMBA_DISABLE_JIT="1"
-    )
+    out = _run("from auvbench import jit; jit.set_backend('numba')", NUMBA_DISABLE_JIT="1")
     assert out.returncode != 0 and "NUMBA_DISABLE_JIT" in out.stderr

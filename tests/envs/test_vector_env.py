@@ -240,3 +240,43 @@ def test_gymnasium_sync_vector_env_merges_single_env_infos() -> None:
     for _ in range(5):
         _, _, _, _, infos = env.step(env.action_space.sample())
     assert infos["sonar_ranges"].shape == (3, 10, 24) and infos["position"].shape == (3, 3)
+
+
+def test_per_slot_scenes_equal_single_envs_on_those_scenes() -> None:
+    """``options["scenes"]``: each reset slot starts on its own scene (None: it draws one), as
+    the single env reset with ``options["scene"]`` on the same seed; the rest keep running."""
+    n, seed = 4, 21
+    other = gym.make("auvbench/UTrap-v0").unwrapped
+    given = [other.task.sample(np.random.default_rng(s)) for s in (101, 102, 103)]
+    per_slot = [given[0], None, given[1], given[2]]
+    vec = AUVVectorEnv("UTrap", n)
+    vobs, vinfo = vec.reset(seed=seed, options={"scenes": per_slot})
+    acts = random_actions(1, 30, n)
+    singles = []
+    for i in range(n):
+        env = gym.make("auvbench/UTrap-v0")
+        opts = None if per_slot[i] is None else {"scene": per_slot[i]}
+        obs, info = env.reset(seed=seed + i, options=opts)
+        assert same({k: v[i] for k, v in vobs.items()}, obs), i
+        assert_info_matches(_slot_info(vinfo, i), info)
+        singles.append(env)
+    assert vec.truth().scenes[0] is given[0] and vec.truth().scenes[3] is given[2]
+    for t in range(30):
+        if t == 12:  # slot 1 restarts on a scene of its own; the others' entries are ignored
+            mask = np.arange(n) == 1
+            scenes = [given[2], given[0], None, given[1]]
+            vobs, _ = vec.reset(seed=[None, 7, None, None],
+                                options={"reset_mask": mask, "scenes": scenes})  # fmt: skip
+            obs, _ = singles[1].reset(seed=7, options={"scene": given[0]})
+            assert same({k: v[1] for k, v in vobs.items()}, obs)
+            assert vec.truth().scenes[3] is given[2]  # untouched
+        vobs, vrew, *_ = vec.step(acts[t])
+        for i, env in enumerate(singles):
+            obs, rew, *_ = env.step(acts[t, i])
+            assert same({k: v[i] for k, v in vobs.items()}, obs) and vrew[i] == rew, (t, i)
+    with pytest.raises(ValueError, match="not both"):
+        vec.reset(options={"scene": given[0], "scenes": per_slot})
+    with pytest.raises(ValueError, match=r"options\['scenes'\] must hold 4"):
+        vec.reset(options={"scenes": per_slot[:3]})
+    with pytest.raises(TypeError, match=r"options\['scenes'\]\[1\]"):
+        vec.reset(options={"scenes": [given[0], "scene", None, None]})

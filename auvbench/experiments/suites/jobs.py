@@ -60,7 +60,16 @@ def play_cell(
             "(another generator, or a host that draws other scenes); certify again: auvbench "
             "suites certify --recertify"
         )
-    return evaluate(planner, cell.task(split), seeds, paths=paths, records=records, scenes=scenes)
+    return evaluate(
+        planner, cell.task(split), seeds, paths=paths, records=records, scenes=scenes,
+        num_envs=min(len(seeds), SUITE_NUM_ENVS),
+    )  # fmt: skip
+
+
+#: Vehicles a suite job runs at once: all the scenes of its cell (up to this many), so a job of
+#: 50 scenes costs about as many policy calls as one episode (the rows do not depend on it,
+#: ``tests/envs/test_rollout.py``; suites report no compute time).
+SUITE_NUM_ENVS = 100
 
 
 def suite_specs(
