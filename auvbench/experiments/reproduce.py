@@ -498,12 +498,11 @@ def reproduce(cfg: ReproduceConfig) -> dict[str, Any]:
         update_readme(cfg.readme, cfg.out)
     if cfg.suites:
         suite = suites.default_suite(cfg.quick)
-        learning_md, learning_figures = suites.build_suite_learning(cfg.models / "suites", cfg.out)
-        summary["figures"] += [str(f) for f in learning_figures]
         built = suites.build_suite_results(
             suite, cfg.runs / "suites", suite_specs(cfg), cfg.out, readme=cfg.readme,
-            learning_md=learning_md,
+            models=cfg.models / "suites",
         )  # fmt: skip
+        summary["figures"] += [str(f) for f in built.learning_figures]
         folders = [str(job_dir(cfg.runs / "suites", s)) for s in suite_specs(cfg)]
         summary["conditions"]["suites"] = folders
         summary["suite_tables"] = len(built.stats)

@@ -279,7 +279,7 @@ def test_the_cli_rebuilds_the_file(tmp_path: Path, monkeypatch, capsys) -> None:
     monkeypatch.setattr(blind, "choose_detours", fake)
     out = tmp_path / "d.csv"
     assert main(["suites", "blind-detours", "--train-scenes", "7", "--detours", str(out)]) == 0
-    assert seen == {"cells": 39, "path": out, "n": 7}
+    assert seen == {"cells": len(suites.default_suite().cells), "path": out, "n": 7}
     assert main(["suites", "blind-detours", "--detours", str(out)]) == 0
     assert seen["n"] == DETOUR_TRAIN_SCENES
     capsys.readouterr()

@@ -44,7 +44,7 @@ TINY_CELLS = (SuiteCell("GNRON", "easy", "still"), SuiteCell("UTrap", "medium", 
 def test_default_suite_is_valid_and_covers_the_axes() -> None:
     suite = default_suite()
     names = [c.name for c in suite.cells]
-    assert len(names) == len(set(names)) == 39
+    assert len(names) == len(set(names)) == 42
     for fam in ("GNRON", "UTrap", "Clutter"):
         mine = [c for c in suite.cells if c.family == fam]
         assert {c.level for c in mine} == {"easy", "medium", "hard", "ood"}
@@ -55,6 +55,14 @@ def test_default_suite_is_valid_and_covers_the_axes() -> None:
     task = SuiteCell("Clutter", "medium", "jet-0.7", sensing="noisy", vehicle="rate-0.5").task()
     assert task.max_rate == 0.5 and task.sonar.noise_std > 0 and task.split == "test"
     assert len(suite.scene_sets()) == 27  # sensing and vehicle cells share their scene set
+    # one crossed cell per family, off the axes: level hard under the noisy sonar, which plays
+    # the hard level's certified scenes (its scene set)
+    crossed = [c for c in suite.cells if c.level != "medium" and c.sensing != "exact"]
+    assert [(c.family, c.level, c.regime, c.sensing, c.vehicle) for c in crossed] == [
+        (fam, "hard", "paper-jet", "noisy", "paper") for fam in ("GNRON", "UTrap", "Clutter")
+    ]
+    for c in crossed:
+        assert c.scene_set == SuiteCell(c.family, "hard", "paper-jet").scene_set
     assert default_suite(quick=True).test_scenes == 3
 
 
@@ -412,7 +420,16 @@ def test_suite_algorithm_agents_export_and_get_test_rows_only(tmp_path: Path, mo
         assert cols[2] == str(len(seeds)) and cols[5] == f"{reached}/{len(seeds)}"
     rows = list(csv.DictReader((tmp_path / "out" / suites.SUITE_LEARNING_CSV).open()))
     assert sorted((r["algo"], r["n_seeds"]) for r in rows) == [("ppo", "2"), ("sac", "1")]
-    res = build_suite_results(suite, runs, specs, tmp_path / "out", root, learning_md=md)
+    res = build_suite_results(suite, runs, specs, tmp_path / "out", root, models=models)
+    assert res.learning_figures == figures and md in res.markdown
+    # `auvbench suites build` writes the same tables as `reproduce`: the section included
+    from auvbench.experiments.cli import main
+
+    monkeypatch.setattr(suites, "default_suite", lambda quick=False: suite)
+    cli_out = tmp_path / "cli-out"
+    assert main(["suites", "build", "--certified", str(root), "--models", str(models),
+                 "--runs", str(runs), "--out", str(cli_out), "--jobs", "1"]) == 0  # fmt: skip
+    assert (cli_out / "suites.md").read_text() == res.markdown
     assert "| GNRON | sac | 1 |" in res.readme_block and "![" not in res.readme_block
     assert "![sample_efficiency_GNRON-suite]" in res.markdown
     stale = tmp_path / "out" / "figures" / "sample_efficiency_UTrap-suite.png"
@@ -539,3 +556,34 @@ def test_map_and_blind_rows_replay_their_centre_cell_in_a_sensing_cell(
     after = res.markdown.split("### Aggregates over all cells")[1].splitlines()
     agg = next(ln for ln in after if ln.startswith("| mpf-vs | "))
     assert agg.split("|")[2].strip() == "1"  # one cell counted, not two
+
+
+def test_the_crossed_cell_finding_reads_its_own_rows_against_the_exact_cell() -> None:
+    """The crossed-cell finding names, per hard x sensing cell, the best row that reads the
+    sonar there (rows that replay the exact cell, ``= centre``, and probes never count) and the
+    same row's score with the exact sonar."""
+    from auvbench.experiments.stats import Estimate
+    from auvbench.experiments.suites.results import _sensing_at_hard
+
+    hard = SuiteCell("UTrap", "hard", "paper-jet")
+    crossed = SuiteCell("UTrap", "hard", "paper-jet", sensing="noisy")
+    medium_noisy = SuiteCell("UTrap", "medium", "paper-jet", sensing="noisy")
+    suite = Suite("x", (hard, crossed, medium_noisy), TINY_METHODS)
+
+    def row(p: float, as_centre: bool = False) -> dict:
+        est = Estimate(p, max(p - 0.1, 0.0), min(p + 0.1, 1.0))
+        return {"success": est, "as_centre": as_centre}
+
+    stats = {
+        (crossed.name, "mpf-vs"): row(0.9, as_centre=True),  # replays the hard cell
+        (crossed.name, "goal-seeker"): row(1.0),  # a probe
+        (crossed.name, "ppo"): row(0.6),
+        (crossed.name, "mpf-vs-sonar"): row(0.4),
+        (hard.name, "ppo"): row(0.7),
+        (medium_noisy.name, "ppo"): row(1.0),  # not a crossed cell
+    }
+    labels = ["mpf-vs", "mpf-vs-sonar", "goal-seeker", "ppo"]
+    (line,) = _sensing_at_hard(suite, stats, labels)
+    assert line.startswith("**UTrap hard with the noisy sonar**: the best row that reads the "
+                           "sonar, ppo, solves 60%")  # fmt: skip
+    assert line.endswith(" solves 60% (with the exact sonar 70%).")

@@ -85,5 +85,8 @@ def run(args: argparse.Namespace) -> None:
     run_graph(suites.suite_jobs(specs, runs), args.backend, jobs, args.ray_address, True, "suite")
     out = check_output_dir(args.out, "--out")
     readme = Path(args.readme) if args.readme else None
-    built = suites.build_suite_results(suite, runs, specs, out, root, readme=readme)
+    # the tables `auvbench reproduce` builds, the agents' sample-efficiency section included
+    built = suites.build_suite_results(
+        suite, runs, specs, out, root, readme=readme, models=Path(args.models)
+    )
     print(f"suites build: {len(specs)} runs, {len(built.stats)} table cells -> {out}/suites.md")

@@ -11,7 +11,7 @@ import csv
 import io
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,9 +30,13 @@ from auvbench.experiments.stats import (
     cells_bootstrap,
     compare_over_cells,
     iqm_over_cells,
+    wilson_interval,
 )
 from auvbench.experiments.suites.certification import cell_scenes, certified_cells
-from auvbench.experiments.suites.sample_efficiency import suite_learning_figure
+from auvbench.experiments.suites.sample_efficiency import (
+    build_suite_learning,
+    suite_learning_figure,
+)
 from auvbench.experiments.suites.scoring import (
     HEADLINE,
     HEADLINE_RADIUS,
@@ -80,6 +84,8 @@ class SuiteResults:
     readme_block: str
     figure: Path | None
     stats: dict[tuple[str, str], dict[str, Any]]
+    learning_figures: list[Path] = field(default_factory=list)
+    """The sample-efficiency figures (with ``models``)."""
 
 
 def build_suite_results(
@@ -90,7 +96,7 @@ def build_suite_results(
     root: Path = CERTIFIED_DIR,
     readme: Path | None = None,
     seed: int = 0,
-    learning_md: str = "",
+    models: Path | None = None,
 ) -> SuiteResults:
     """Build ``suites.md``, ``suites.csv`` and ``figures/suites_profile.png`` in ``out`` from the
     run folders of ``specs`` (only those) and the certification files.
@@ -98,9 +104,10 @@ def build_suite_results(
     :param readme: a README whose suites block (between :data:`SUITE_README_START` and
         :data:`SUITE_README_END`) is regenerated.
     :param seed: table seed of every bootstrap (same seed, same tables).
-    :param learning_md: the sample-efficiency section of :func:`build_suite_learning`, added to
-        ``suites.md`` and (without its figure links, with the figures' paths) to the README
-        block.
+    :param models: the suite agents' folder: the sample-efficiency section of its algorithm
+        agents (:func:`build_suite_learning`, written in ``out`` too) is added to ``suites.md``
+        and (without its figure links, with the figures' paths) to the README block; what
+        ``auvbench reproduce`` and ``auvbench suites build`` both pass.
     """
     cells = load_cells(Path(runs_dir), [job_dir(Path(runs_dir), s) for s in specs])
     present = certified_cells(suite, root)
@@ -134,6 +141,9 @@ def build_suite_results(
             + ".\n"
         )
     block = _readme_block(suite, stats, labels)
+    learning_md, learning_figures = (
+        ("", []) if models is None else build_suite_learning(Path(models), Path(out), seed)
+    )
     if learning_md:
         md += "\n" + learning_md
         kept = [ln for ln in learning_md.strip().splitlines() if not ln.startswith("![")]
@@ -144,7 +154,7 @@ def build_suite_results(
     write_atomic(Path(out) / "suites.csv", csv_text)
     if readme is not None and Path(readme).is_file():
         update_readme(Path(readme), block)
-    return SuiteResults(md, csv_text, block, figure, stats)
+    return SuiteResults(md, csv_text, block, figure, stats, learning_figures)
 
 
 def _percent(est: Estimate) -> str:
@@ -270,15 +280,20 @@ def _axis_tables(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:
     levels = [(f"{c.family} {c.level}", c) for c in centre if c.regime == CENTRE_REGIME]
     regimes = [(f"{c.family} {c.regime}", c) for c in centre if c.level == CENTRE_LEVEL]
     other = [
-        (f"{c.family} {c.sensing if c.sensing != 'exact' else c.vehicle}", c)
+        (f"{c.family}{'' if c.level == CENTRE_LEVEL else ' ' + c.level} "
+         f"{c.sensing if c.sensing != 'exact' else c.vehicle}", c)
         for c in suite.cells
         if (c.sensing != "exact" or c.vehicle != "paper")
-    ]
+    ]  # fmt: skip
     md: list[str] = []
     for title, cols in (
         (f"Success by level (current regime {CENTRE_REGIME})", levels),
         (f"Success by current regime (level {CENTRE_LEVEL})", regimes),
-        (f"Success by sensing and vehicle regime (level {CENTRE_LEVEL}, {CENTRE_REGIME})", other),
+        (
+            f"Success by sensing and vehicle regime ({CENTRE_REGIME}; level {CENTRE_LEVEL} unless "
+            "named: the crossed cells)",
+            other,
+        ),
     ):
         if cols and all(c.name in by for _, c in cols):
             md += ["", f"### {title}", "", *_pivot(stats, labels, cols)]
@@ -465,6 +480,7 @@ def _legend(suite: Suite, scenes: dict) -> str:
     kept = sum(len(s.seeds) for s in scenes.values())
     dropped = sum(len(s.dropped) for s in scenes.values())
     distinct = len({s.scene_hash[k] for s in scenes.values() for k in s.seeds})
+    n = suite.test_scenes
     return (
         f"Suite `{suite.name}`: {len(suite.cells)} cells (family x level x current regime x "
         f"sensing x vehicle), the first {suite.test_scenes} test scenes of each, of which "
@@ -484,8 +500,8 @@ def _legend(suite: Suite, scenes: dict) -> str:
         "cells (each cell's point estimate, the cells drawn with replacement). A success "
         "interval that reaches 0% or 100% is widened to hold the Wilson interval of the cell's "
         "scenes (successes: the sum over scenes of the runs' mean success on each): there a "
-        "bootstrap over 10 scenes sees only the rates its resamples show, and 10 scenes all "
-        "solved bound the rate only to >= 72%, not to [100, 100]. "
+        f"bootstrap over {n} scenes sees only the rates its resamples show, and {n} scenes all "
+        f"solved bound the rate only to >= {wilson_interval(n, n)[0]:.0%}, not to [100, 100]. "
         "time / ref: IQM over the episodes successful at the task's tolerance "
         f"({PAPER_RADIUS:g} m, the reference's own stop test) of travel time / the reference "
         "time of the same scene; min clear: IQM of the smallest clearance over all episodes; "
@@ -509,8 +525,8 @@ def _report(
     md += ["", "### Aggregates over all cells (success)", "",
            "IQM, mean and optimality gap (1 - mean) over the cells of each cell's success point "
            "estimate; [a, b] a 95% bootstrap over cells. A map-mode or blind row in a sensing "
-           "cell (`= centre`: the same input as in its centre cell, so the same episodes) is "
-           "counted once, in its centre cell.", "",
+           "cell (`= centre`: the same input as in its exact-sonar cell of the same level, so the "
+           "same episodes) is counted once, in that cell.", "",
            *_aggregates(suite, counted, labels)]  # fmt: skip
     comparisons = _comparisons(suite, counted, labels)
     if comparisons:
@@ -661,17 +677,39 @@ def _perception_at_hard(suite: Suite, stats: dict, labels: Sequence[str]) -> lis
     return out
 
 
+def _sensing_at_hard(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:
+    """Per crossed cell (a level other than the centre's under a sensing regime): the best
+    row whose input the sonar regime changes, against the same row with the exact sonar."""
+    out = []
+    for cell in suite.cells:
+        base = _centre_cell(suite, cell.family, cell.level)
+        if cell.sensing == "exact" or cell.level == CENTRE_LEVEL or base is None:
+            continue
+        own = [m for m in _ranked(suite, labels) if (cell.name, m) in stats]
+        rows = {m: stats[(cell.name, m)] for m in own if not stats[(cell.name, m)].get("as_centre")}
+        if not rows:
+            continue
+        m = max(rows, key=lambda k: rows[k]["success"].value)
+        exact = stats.get((base.name, m))
+        out.append(f"**{cell.family} {cell.level} with the {cell.sensing} sonar**: the best row "
+                   f"that reads the sonar, {m}, solves {_percent(rows[m]['success'])} (with "
+                   f"the exact sonar {_percent(exact['success']) if exact else '-'}).")  # fmt: skip
+    return out
+
+
 def _findings(suite: Suite, stats: dict, labels: Sequence[str], seed: int = 0) -> list[str]:
     """The suite's answers, generated from its tables: which method leads each family, whether
-    velocity synthesis helps in current, and whether each family's hard level needs perception
-    (all at the headline radius; intervals as their tables say)."""
+    velocity synthesis helps in current, whether each family's hard level needs perception, and
+    what its crossed cell's sensing costs (all at the headline radius; intervals as their tables
+    say)."""
     lines = [
         f"What the tables show, within {HEADLINE_RADIUS:g} m (generated from them; [a, b] "
         "over cells for means over cells, over seeds x scenes or scenes for one cell):",
         "",
     ]
     items = [*_leaders(suite, stats, labels, seed), _synthesis_in_current(suite, stats, seed),
-             *_perception_at_hard(suite, stats, labels)]  # fmt: skip
+             *_perception_at_hard(suite, stats, labels),
+             *_sensing_at_hard(suite, stats, labels)]  # fmt: skip
     return lines + [f"- {t}" for t in items if t]
 
 

@@ -27,7 +27,7 @@ from auvbench.experiments.stats import (
 from auvbench.experiments.tables import Cell, cell_generator, run_scores
 
 #: Bootstrap resamples of every suite interval (as the earlier suite tables; vectorised, so the
-#: 39-cell suite takes seconds).
+#: 42-cell suite takes seconds).
 SUITE_RESAMPLES = 2000
 #: The suffix of a cell's train-scene task (the generalisation gap).
 TRAIN_SUFFIX = "-train"

@@ -201,20 +201,25 @@ def axis_cells(
     regimes: Sequence[str] = ("still", "jet-0.3", "jet-0.7", "jet-1.1", "gyre"),
     sensing: Sequence[str] = ("noisy", "degraded"),
     vehicles: Sequence[str] = ("rate-0.5", "rate-2"),
+    crossed: Sequence[tuple[str, str]] = (("hard", "noisy"),),
 ) -> tuple[SuiteCell, ...]:
-    """The cells of the four axes through each family's centre cell (module docstring)."""
+    """The cells of the four axes through each family's centre cell (module docstring), then
+    the ``crossed`` cells: ``(level, sensing)`` off the axes, in :data:`CENTRE_REGIME` (the
+    hard level under the noisy sonar: does a method's hard-level score survive its sensing?)."""
     cells: list[SuiteCell] = []
     for fam in families:
         cells += [SuiteCell(fam, lv, CENTRE_REGIME) for lv in levels]
         cells += [SuiteCell(fam, CENTRE_LEVEL, r) for r in regimes if r != CENTRE_REGIME]
         cells += [SuiteCell(fam, CENTRE_LEVEL, CENTRE_REGIME, sensing=s) for s in sensing]
         cells += [SuiteCell(fam, CENTRE_LEVEL, CENTRE_REGIME, vehicle=v) for v in vehicles]
+        cells += [SuiteCell(fam, lv, CENTRE_REGIME, sensing=s) for lv, s in crossed]
     return tuple(cells)
 
 
 def default_suite(quick: bool = False) -> Suite:
-    """The suite of ``auvbench reproduce``: the four axes of every family (39 cells), 10 test
-    scenes per cell; ``quick``: the same cells on their first 3 test scenes."""
+    """The suite of ``auvbench reproduce``: the four axes and the crossed cell of every family
+    (42 cells), 10 test scenes per cell; ``quick``: the same cells on their first 3 test
+    scenes."""
     if quick:
         return Suite("quick", axis_cells(), test_scenes=3, validation_scenes=0, train_scenes=3)
     return Suite("full", axis_cells())
