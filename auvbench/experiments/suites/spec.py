@@ -144,8 +144,9 @@ class Suite:
     """The cells, in table order."""
     methods: tuple[SuiteMethod, ...] = SCRIPTED_METHODS
     """The scripted rows (agent rows are added where agents exist)."""
-    test_scenes: int = 10
-    """Test scenes per cell (the first of the split; uncertified ones are dropped)."""
+    test_scenes: int = 50
+    """Test scenes per cell (the first of the split, the whole of it by default; uncertified
+    ones are dropped)."""
     validation_scenes: int = 50
     """Validation scenes certified per scene set the suite agents validate on (levels easy,
     medium and hard in :data:`~auvbench.envs.splits.MIXED_REGIME`: their checkpoint choice
@@ -218,7 +219,7 @@ def axis_cells(
 
 def default_suite(quick: bool = False) -> Suite:
     """The suite of ``auvbench reproduce``: the four axes and the crossed cell of every family
-    (42 cells), 10 test scenes per cell; ``quick``: the same cells on their first 3 test
+    (42 cells), all 50 test scenes of each; ``quick``: the same cells on their first 3 test
     scenes."""
     if quick:
         return Suite("quick", axis_cells(), test_scenes=3, validation_scenes=0, train_scenes=3)
