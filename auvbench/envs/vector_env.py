@@ -293,7 +293,7 @@ class AUVVectorEnv(VectorEnv):
         reward = result.reward
         terminated, truncated = result.terminated, result.truncated
         if len(pending):
-            self._reset_slots(pending, [None] * self.num_envs)
+            self._reset_slots(pending)
             reward[pending] = 0.0
             terminated[pending] = False
             truncated[pending] = False
@@ -307,7 +307,7 @@ class AUVVectorEnv(VectorEnv):
                 info=self._info_values(ended),
                 sonar_shape=self.task.sonar.shape,
             )
-            self._reset_slots(ended, [None] * self.num_envs)
+            self._reset_slots(ended)
         self._autoreset = done
         if mode == AutoresetMode.DISABLED:
             self._ended = done.copy()
@@ -371,9 +371,11 @@ class AUVVectorEnv(VectorEnv):
             for i, sc in enumerate(scenes)
         ]
 
-    def _reset_slots(self, slots: NDArray[np.int64], per_slot: Sequence[Scene | None]) -> None:
+    def _reset_slots(
+        self, slots: NDArray[np.int64], per_slot: Sequence[Scene | None] | None = None
+    ) -> None:
         """Start new episodes in ``slots``: each on its scene of ``per_slot``, or one drawn
-        from the slot's generator where that is None."""
+        from the slot's generator where that is None (or ``per_slot`` is)."""
         if len(slots) == 0:
             return
         scenes, rngs = [], []
@@ -387,7 +389,7 @@ class AUVVectorEnv(VectorEnv):
             if self._rngs[i] is None:
                 self._rngs[i], self._slot_seeds[i] = seeding.np_random()
             rng = self._rngs[i]
-            given = per_slot[i]
+            given = None if per_slot is None else per_slot[i]
             scenes.append(given if given is not None else self.task.sample(rng))
             rngs.append(rng)
         self.batch.reset_slots(np.asarray(slots, dtype=np.int64), scenes, rngs)
