@@ -1,5 +1,5 @@
 """Ocean current fields: the paper's time-varying meandering jet, the time-dependent double gyre,
-still water and a uniform flow.
+a straight steady jet, still water and a uniform flow.
 
 Every field is a frozen dataclass with one batched method,
 ``velocity(positions: (N, 3), t: float | (N,)) -> (N, 3)`` in m/s, earth frame (x north, y east,
@@ -273,7 +273,7 @@ class MeanderingJet:
 
 def _phased_velocity(
     kernel: Callable[..., FloatArray],
-    field: MeanderingJet | DoubleGyre,
+    field: MeanderingJet | DoubleGyre | StraightJet,
     positions: FloatArray,
     t: ArrayLike,
     phase: ArrayLike | None,
@@ -420,3 +420,90 @@ class DoubleGyre:
         """The scalar arguments of :func:`gyre_velocity` after ``phase``, as floats."""
         names = ("eps", "omega", "x0", "y0", "length_scale", "peak_speed")
         return tuple(float(getattr(self, n)) for n in names)
+
+
+@dual
+def straight_jet_velocity(
+    positions: FloatArray,
+    t: FloatArray,
+    phase: FloatArray,
+    x0: float,
+    y0: float,
+    length_scale: float,
+    peak_speed: float,
+) -> FloatArray:
+    """Current velocity of a straight, steady jet: ``U sech^2(d / L)`` along its axis.
+
+    The axis runs through ``(x0, y0)`` in the horizontal direction ``phase`` (rad from +x);
+    ``d = -(x - x0) sin(phase) + (y - y0) cos(phase)`` is the signed distance from it, so the
+    velocity is ``U sech^2(d / L) (cos phase, sin phase, 0)``: divergence-free (it varies across
+    the flow only), the profile of the meandering jet without its meander.
+
+    The one implementation of the formula, for both backends (numba compiles this source).
+
+    :param positions: (N, 3) points, m.
+    :param t: (N,) times, s (the field is steady; kept for the phased fields' signature).
+    :param phase: (N,) directions of the flow, rad.
+    :param x0: x of a point on the axis, m.  :param y0: y of that point, m.
+    :param length_scale: L, m (the half width at sech^2 = 0.42).
+    :param peak_speed: U, m/s, on the axis.
+    :return: (N, 3) velocity, m/s (vertical component 0).
+    """
+    c = np.cos(phase)
+    s = np.sin(phase)
+    d = (positions[:, 1] - y0) * c - (positions[:, 0] - x0) * s
+    th = np.tanh(d / length_scale)
+    speed = peak_speed * (1.0 - th * th)
+    out = np.zeros((positions.shape[0], 3))
+    out[:, 0] = speed * c
+    out[:, 1] = speed * s
+    return out
+
+
+@dataclass(frozen=True)
+class StraightJet:
+    """A straight, steady jet ``U sech^2(d / L)`` along an axis through ``(x0, y0)`` in the
+    horizontal direction ``phase`` (:func:`straight_jet_velocity`).
+
+    Its ``phase`` is the direction of the flow, so scenes (a vector env's slots) may differ in
+    it as in the other phased fields' phase: the ``tail-jet`` current regime
+    (:mod:`auvbench.envs.current_regimes`) sets it to each scene's route heading, a current
+    that helps a route riding it downstream.
+    """
+
+    phase: float = 0.0
+    """Direction of the flow in the horizontal plane, rad from +x."""
+    x0: float = 0.0
+    """x of a point on the axis, m."""
+    y0: float = 0.0
+    """y of that point, m."""
+    length_scale: float = 5.0
+    """L, m: the speed is ``U sech^2(d / L)`` at distance ``d`` from the axis."""
+    peak_speed: float = 1.0
+    """U, m/s, on the axis."""
+
+    def __post_init__(self) -> None:
+        check_fields(self)  # every field a finite real number
+        check_positive("StraightJet.length_scale", self.length_scale)
+        CURRENT_SPEED_BOUNDS.check("StraightJet.peak_speed", self.peak_speed)
+
+    def velocity(
+        self, positions: FloatArray, t: ArrayLike, phase: ArrayLike | None = None
+    ) -> FloatArray:
+        """Current velocity (:func:`straight_jet_velocity`), vectorised.
+
+        :param positions: (N, 3) points, m.
+        :param t: time, s (scalar or (N,); the field is steady).
+        :param phase: optional per-point direction (N,) overriding ``self.phase`` (vector envs).
+        :return: (N, 3) velocity, m/s (vertical component 0).
+        """
+        return _phased_velocity(straight_jet_velocity, self, positions, t, phase)
+
+    def same_but_phase(self, other: object) -> bool:
+        """Whether ``other`` is this field up to its ``phase`` (its direction)."""
+        return isinstance(other, StraightJet) and other._params == self._params
+
+    @cached_property
+    def _params(self) -> tuple[float, ...]:
+        """The scalar arguments of :func:`straight_jet_velocity` after ``phase``, as floats."""
+        return tuple(float(getattr(self, n)) for n in ("x0", "y0", "length_scale", "peak_speed"))

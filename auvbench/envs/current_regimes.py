@@ -14,6 +14,7 @@ only, :class:`~auvbench.envs.current.PhasedField`).
 | ``jet-0.7`` | the jet with L = 5 m, U = 0.7 V | 0.7 | 0.15-0.65 |
 | ``jet-1.1`` | the jet with L = 7.5 m, U = 1.1 V (infeasible core) | 1.1 | 0.45-1.10 |
 | ``gyre`` | double gyre over the area: L = 15 m, U = 0.5 V, eps = 0.25, 20 s | 0.75 | 0.10-0.60 |
+| ``tail-jet`` | straight jet along the route through the centre: L = 5 m, U = 0.5 V | 0.5 | 0-0.5 |
 
 V is the vehicle's speed through the water, :data:`VEHICLE_SPEED` = 1.5 m/s (the task
 default). "route mean" is the mean current speed along the straight start-goal line at t = 0
@@ -21,6 +22,14 @@ default). "route mean" is the mean current speed along the straight start-goal l
 over 480 scenes of every family and level: paper-jet 0.045-0.12, jet-0.3 0.10-0.23, jet-0.7
 0.24-0.54, jet-1.1 0.52-1.02, gyre 0.22-0.44); it is wide because the routes differ in length
 and in how squarely they cross the band.
+
+The jets and the gyre mostly hinder: the routes cross the jets' axis, and the reference beats its
+still-water time in few scenes. ``tail-jet`` is the regime where the current helps: its jet
+(:class:`~auvbench.envs.current.StraightJet`) flows along each scene's route heading
+(``along_route``: the field's phase is the heading, not a draw), its axis through the centre of the
+area, so a route gains by riding it downstream, the more the closer it runs to the axis (its
+calibration on train scenes, the reference's time against its still-water time on the same
+scenes, is in docs/paper-notes.md).
 """
 
 from __future__ import annotations
@@ -37,6 +46,7 @@ from auvbench.envs.current import (
     MeanderingJet,
     NoCurrent,
     PhasedField,
+    StraightJet,
 )
 
 #: Vehicle speed the regimes are scaled to, m/s (``Task.speed``'s default).
@@ -51,6 +61,8 @@ JET_LENGTH_SCALE = 5.0
 #: the straight line on every family (at L = 5 m the U-trap routes, which the cups already bend,
 #: gained only 14% in median over the still-water straight line; docs/paper-notes.md).
 STRONG_JET_LENGTH_SCALE = 7.5
+#: Peak speed of the ``tail-jet`` regime's jet over :data:`VEHICLE_SPEED`.
+TAIL_JET_RATIO = 0.5
 
 
 @dataclass(frozen=True)
@@ -66,15 +78,34 @@ class CurrentRegime:
     :data:`VEHICLE_SPEED`, met by every scene the families generate."""
     description: str
     """One line for tables and docs."""
+    along_route: bool = False
+    """The field's phase is the scene's route heading (``atan2`` of the start-goal line in the
+    horizontal plane), not a draw: a :class:`~auvbench.envs.current.StraightJet` that flows
+    with every route, the regimes where the current helps."""
 
-    def scene_field(self, rng: np.random.Generator) -> CurrentField:
+    def scene_field(
+        self,
+        rng: np.random.Generator,
+        start: tuple[float, ...] | None = None,
+        goal: tuple[float, ...] | None = None,
+    ) -> CurrentField:
         """The field of one scene: ``field`` with a phase drawn uniformly in [0, 2 pi) (a field
         without a phase is returned as is; the draw is made anyway, so that everything a scene
-        draws after it is the same in every regime).
+        draws after it is the same in every regime), or with the route's heading as its phase
+        (``along_route``).
 
         :param rng: the scene's generator.
+        :param start: the scene's start (needed by an ``along_route`` regime), m.
+        :param goal: the scene's goal (likewise), m.
+        :raises ValueError: an ``along_route`` regime without ``start`` and ``goal``.
         """
         phase = float(rng.uniform(0.0, 2.0 * math.pi))
+        if self.along_route:
+            if start is None or goal is None:
+                raise ValueError(
+                    f"scene_field: regime {self.name!r} needs the route's start and goal"
+                )
+            phase = math.atan2(goal[1] - start[1], goal[0] - start[0])
         if isinstance(self.field, PhasedField):
             return dataclasses.replace(self.field, phase=phase)
         return self.field
@@ -111,6 +142,18 @@ REGIMES: dict[str, CurrentRegime] = {
             ),
             (0.10, 0.60),
             "double gyre over the area, U = 0.5 V",
+        ),
+        CurrentRegime(
+            "tail-jet",
+            StraightJet(
+                x0=0.5 * (AREA_LOW[0] + AREA_HIGH[0]),
+                y0=0.5 * (AREA_LOW[1] + AREA_HIGH[1]),
+                length_scale=JET_LENGTH_SCALE,
+                peak_speed=TAIL_JET_RATIO * VEHICLE_SPEED,
+            ),
+            (0.0, TAIL_JET_RATIO),
+            "straight jet along the route, L = 5 m, peak 0.5 V (helps)",
+            along_route=True,
         ),
     )
 }

@@ -609,7 +609,7 @@ def generate_scene(
         rng.bit_generator.state = state  # where the seed's draws stood after the geometry
     else:
         start, goal, obstacles, theta0, psi0 = _geometry(family, params, rng, domain)
-    field = current.scene_field(rng)
+    field = current.scene_field(rng, start, goal)
     return Scene(start, goal, theta0, psi0, obstacles, field)
 
 

@@ -14,7 +14,7 @@ from auvbench.baselines.reference.optimise import _Objective, path_march
 from auvbench.baselines.reference.refine import aim_rows
 from auvbench.baselines.velocity_synthesis import velocity_synthesis
 from auvbench.envs import MeanderingJet, NoCurrent, Task, UniformCurrent, use_backend
-from auvbench.envs.current import CurrentField, DoubleGyre
+from auvbench.envs.current import CurrentField, DoubleGyre, StraightJet
 
 SPEED = 1.5
 FIELDS = {
@@ -23,6 +23,7 @@ FIELDS = {
     "uniform": UniformCurrent((0.5, 0.3, 0.1)),
     "still": NoCurrent(),
     "gyre": DoubleGyre(phase=0.7, x0=-3.0, y0=-3.0, length_scale=3.0, peak_speed=2.0),
+    "straight jet": StraightJet(phase=2.2, x0=0.5, y0=-0.3, length_scale=1.5, peak_speed=2.0),
 }
 
 

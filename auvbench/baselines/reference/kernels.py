@@ -9,8 +9,8 @@ polylines is one call. The kernels follow the physics core's one-source pattern
 numba backend and what runs as plain numpy otherwise, and the current is the world model's own
 :func:`~auvbench.envs.current.jet_velocity` (compiled in place). They know the project's fields
 (:class:`~auvbench.envs.current.NoCurrent`, :class:`~auvbench.envs.current.UniformCurrent`,
-:class:`~auvbench.envs.current.MeanderingJet`, :class:`~auvbench.envs.current.DoubleGyre`, whose
-kernel :func:`~auvbench.envs.current.gyre_velocity` is compiled in place too) through
+:class:`~auvbench.envs.current.MeanderingJet`, :class:`~auvbench.envs.current.DoubleGyre` and
+:class:`~auvbench.envs.current.StraightJet`, whose kernels are compiled in place too) through
 :func:`field_code`; any other
 :class:`~auvbench.envs.current.CurrentField` takes the generic numpy path of
 :func:`auvbench.baselines.reference.common.segment_march`, which the tests check these kernels
@@ -30,9 +30,11 @@ from auvbench.envs.current import (
     DoubleGyre,
     MeanderingJet,
     NoCurrent,
+    StraightJet,
     UniformCurrent,
     gyre_velocity,
     jet_velocity,
+    straight_jet_velocity,
 )
 from auvbench.jit import dual
 
@@ -45,6 +47,8 @@ UNIFORM = 0
 JET = 1
 #: ``FieldCode.kind`` of the double gyre.
 GYRE = 2
+#: ``FieldCode.kind`` of the straight jet.
+STRAIGHT = 3
 
 
 @dataclass(frozen=True)
@@ -52,14 +56,15 @@ class FieldCode:
     """A current field as plain numbers, the form the compiled kernels take."""
 
     kind: int
-    """:data:`UNIFORM`, :data:`JET` or :data:`GYRE`."""
+    """:data:`UNIFORM`, :data:`JET`, :data:`GYRE` or :data:`STRAIGHT`."""
     uniform: FloatArray
     """(3,) velocity of a uniform current, m/s (zeros for the jet)."""
     jet: FloatArray
     """(11,) jet parameters ``c, k, gamma, b0, delta, omega, phase, x0, y0, L, U`` (see
     :class:`~auvbench.envs.current.MeanderingJet`), or the gyre's ``eps, omega, phase, x0, y0,
-    L, U`` then zeros (:class:`~auvbench.envs.current.DoubleGyre`); zeros for a uniform
-    current."""
+    L, U`` then zeros (:class:`~auvbench.envs.current.DoubleGyre`), or the straight jet's
+    ``phase, x0, y0, L, U`` then zeros (:class:`~auvbench.envs.current.StraightJet`); zeros for a
+    uniform current."""
 
     def velocity(self, points: FloatArray, times: FloatArray) -> FloatArray:
         """Current at ``points`` (N, 3) and ``times`` (N,), m/s (as the field's ``velocity``)."""
@@ -86,6 +91,11 @@ def field_code(field: CurrentField) -> FieldCode | None:
         gyre = np.zeros(11)
         gyre[: len(names)] = [float(getattr(field, n)) for n in names]
         return FieldCode(GYRE, np.zeros(3), gyre)
+    if type(field) is StraightJet:
+        names = ("phase", "x0", "y0", "length_scale", "peak_speed")
+        straight = np.zeros(11)
+        straight[: len(names)] = [float(getattr(field, n)) for n in names]
+        return FieldCode(STRAIGHT, np.zeros(3), straight)
     return None
 
 
@@ -107,6 +117,9 @@ def current(
     if kind == GYRE:
         phase = np.full(n, jet[2])
         return gyre_velocity(points, times, phase, jet[0], jet[1], jet[3], jet[4], jet[5], jet[6])
+    if kind == STRAIGHT:
+        phase = np.full(n, jet[0])
+        return straight_jet_velocity(points, times, phase, jet[1], jet[2], jet[3], jet[4])
     return np.zeros((n, 3)) + uniform
 
 
