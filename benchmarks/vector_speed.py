@@ -126,7 +126,8 @@ def flop_rate(size: int = 384, repeats: int = 20) -> float:
 
 
 def kernel_floor(task_name: str, n: int = 256, repeats: int = 50) -> float:
-    """CPU seconds per vehicle of the sonar kernel alone, every sphere tested (no culling)."""
+    """CPU seconds per vehicle of the sonar kernel alone, every primitive tested (no range or
+    cone culling: ``limit = inf``, ``cull=False``)."""
     from auvbench.envs.geometry import beam_hits
     from auvbench.envs.kinematics import body_to_earth
     from auvbench.envs.obstacles import stack_packed
@@ -138,10 +139,10 @@ def kernel_floor(task_name: str, n: int = 256, repeats: int = 50) -> float:
     pos = np.array([s.start for s in scenes])
     rot = body_to_earth(np.array([s.theta0 for s in scenes]), np.array([s.psi0 for s in scenes]))
     body = task.sonar._body_t
-    beam_hits(spheres, boxes, pos, rot, body, np.inf)
+    beam_hits(spheres, boxes, pos, rot, body, np.inf, False)
     cpu0 = time.process_time()
     for _ in range(repeats):
-        beam_hits(spheres, boxes, pos, rot, body, np.inf)
+        beam_hits(spheres, boxes, pos, rot, body, np.inf, False)
     return (time.process_time() - cpu0) / (repeats * n)
 
 

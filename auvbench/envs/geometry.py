@@ -24,6 +24,12 @@ What the loops do for speed, not changing any result:
 - a primitive whose bounding sphere lies entirely beyond the range limit is skipped for that
   vehicle (its hits would be clipped to the limit anyway; the test has a relative margin of 1e-9,
   far above round-off, so no hit that survives the clip is ever skipped);
+- for a sonar (:func:`beam_hits`), a primitive whose bounding sphere lies wholly outside the
+  cone round the sonar's axis that holds every beam is skipped for that vehicle
+  (:func:`_outside_cone`: no beam can meet it; the test widens the sphere by
+  :data:`CONE_MARGIN` m, far above round-off, and the cone by :data:`CONE_MARGIN` rad, so a
+  skipped primitive would have lowered no range, and the ranges are those of the unculled cast
+  bit for bit);
 - inactive padding primitives (:func:`~auvbench.envs.obstacles.stack_packed`: radius 0, half
   extents 0) are skipped.
 
@@ -42,6 +48,8 @@ from auvbench.jit import dual
 
 #: Relative margin of the range culling (far above round-off, far below anything physical).
 _CULL = 1.0 + 1e-9
+#: Margin of the cone cull (:func:`_outside_cone`), m on the bounding radius, rad on the cone.
+CONE_MARGIN = 1e-6
 
 
 # --------------------------------------------------------------------------------------------
@@ -193,12 +201,32 @@ def _box_closest(box, m, p0, p1, p2):  # noqa: ANN001, ANN202
 
 
 @dual
-def _cast_spheres(sph, o0, o1, o2, dx, dy, dz, limit, best):  # noqa: ANN001, ANN202
+def _outside_cone(v0, v1, v2, dist2, radius, cone):  # noqa: ANN001, ANN202
+    """Whether a ball (centre ``v`` from the rays' origin, ``dist2 = |v|^2``, ``radius``) lies
+    wholly outside the cone ``cone = (a0, a1, a2, cos t, sin t)`` (unit axis ``a``, half angle
+    ``t``; ``cos t <= 0`` is no cone): then no ray within the cone meets it.
+
+    The rays that meet a ball at distance ``L`` fill a cone of half angle ``b = asin(r / L)``
+    round ``v``; it misses the sonar's cone when ``angle(v, a) > t + b``, that is (with
+    ``t + b < pi``, true for ``t < pi / 2``) ``v . a < L cos(t + b) = cos t sqrt(L^2 - r^2) - sin
+    t r``. The ball is widened by :data:`CONE_MARGIN` (the cone's margin is in ``t``).
+    """
+    if not cone[3] > 0.0:
+        return False
+    r = radius + CONE_MARGIN
+    if dist2 <= r * r:
+        return False
+    along = v0 * cone[0] + v1 * cone[1] + v2 * cone[2]
+    return along < cone[3] * np.sqrt(dist2 - r * r) - cone[4] * r
+
+
+@dual
+def _cast_spheres(sph, o0, o1, o2, dx, dy, dz, limit, best, cone):  # noqa: ANN001, ANN202
     """Lower ``best`` (B,) to the nearest sphere hit of each ray; True if the origin is inside.
 
     With ``c = |o - c|^2 - r^2`` and ``b = d . (o - c)``, the near root is ``t = -s``,
     ``s = sqrt(b^2 - c) + b``: NaN when the ray misses, > 0 when the sphere is behind, <= 0 for
-    a hit ahead.
+    a hit ahead. A sphere outside ``cone`` (:func:`_outside_cone`) is skipped.
     """
     nb = best.shape[0]
     for m in range(sph.shape[0]):
@@ -215,6 +243,8 @@ def _cast_spheres(sph, o0, o1, o2, dx, dy, dz, limit, best):  # noqa: ANN001, AN
         reach = (limit + r) * _CULL
         if oc2 > reach * reach:
             continue
+        if _outside_cone(-ocx, -ocy, -ocz, oc2, r, cone):
+            continue
         for j in range(nb):
             b = ocx * dx[j] + ocy * dy[j] + ocz * dz[j]
             s = np.sqrt(b * b - c) + b
@@ -224,8 +254,9 @@ def _cast_spheres(sph, o0, o1, o2, dx, dy, dz, limit, best):  # noqa: ANN001, AN
 
 
 @dual
-def _cast_boxes(box, o0, o1, o2, dx, dy, dz, limit, best):  # noqa: ANN001, ANN202
-    """Lower ``best`` (B,) to the nearest box hit of each ray (slab method in the box frame).
+def _cast_boxes(box, o0, o1, o2, dx, dy, dz, limit, best, cone):  # noqa: ANN001, ANN202
+    """Lower ``best`` (B,) to the nearest box hit of each ray (slab method in the box frame); a
+    box whose bounding sphere lies outside ``cone`` (:func:`_outside_cone`) is skipped.
 
     A direction component equal to 0 gives x / 0 = +-inf, and 0 / 0 = NaN when the origin lies
     exactly on that slab's plane: such an axis does not constrain, which is right, since a ray
@@ -241,8 +272,12 @@ def _cast_boxes(box, o0, o1, o2, dx, dy, dz, limit, best):  # noqa: ANN001, ANN2
         r0 = o0 - box[m, 0]
         r1 = o1 - box[m, 1]
         r2 = o2 - box[m, 2]
-        reach = (np.sqrt(h0 * h0 + h1 * h1 + h2 * h2) + limit) * _CULL
-        if r0 * r0 + r1 * r1 + r2 * r2 > reach * reach:
+        half = np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        reach = (half + limit) * _CULL
+        d2 = r0 * r0 + r1 * r1 + r2 * r2
+        if d2 > reach * reach:
+            continue
+        if _outside_cone(-r0, -r1, -r2, d2, half, cone):
             continue
         a = _box_axes(box, m)
         l0, l1, l2 = _to_box_frame(a, r0, r1, r2)  # the origin in the box frame
@@ -277,13 +312,14 @@ def _cast_boxes(box, o0, o1, o2, dx, dy, dz, limit, best):  # noqa: ANN001, ANN2
 
 
 @dual
-def _cast_row(sph, box, o0, o1, o2, dx, dy, dz, limit, out):  # noqa: ANN001, ANN202
-    """First hit of each ray from one origin, clipped to ``limit``, into ``out`` (B,)."""
+def _cast_row(sph, box, o0, o1, o2, dx, dy, dz, limit, out, cone):  # noqa: ANN001, ANN202
+    """First hit of each ray from one origin, clipped to ``limit``, into ``out`` (B,); every
+    ray lies within ``cone`` (:func:`_outside_cone`; ``cone[3] = 0``: no cone)."""
     out[:] = limit
-    if _cast_spheres(sph, o0, o1, o2, dx, dy, dz, limit, out):
+    if _cast_spheres(sph, o0, o1, o2, dx, dy, dz, limit, out, cone):
         out[:] = 0.0
         return
-    _cast_boxes(box, o0, o1, o2, dx, dy, dz, limit, out)
+    _cast_boxes(box, o0, o1, o2, dx, dy, dz, limit, out, cone)
 
 
 @dual
@@ -302,6 +338,7 @@ def first_hits(spheres, boxes, origins, directions, limit):  # noqa: ANN001, ANN
     dx = np.empty(nb)
     dy = np.empty(nb)
     dz = np.empty(nb)
+    no_cone = np.zeros(5)
     per_slot = spheres.shape[0] > 1 or boxes.shape[0] > 1
     for i in range(n):
         s = i if per_slot else 0
@@ -311,22 +348,38 @@ def first_hits(spheres, boxes, origins, directions, limit):  # noqa: ANN001, ANN
             dz[j] = directions[i, j, 2]
         _cast_row(
             spheres[s], boxes[s], origins[i, 0], origins[i, 1], origins[i, 2],
-            dx, dy, dz, limit, out[i],
+            dx, dy, dz, limit, out[i], no_cone,
         )  # fmt: skip
     return out
 
 
 @dual
-def beam_hits(spheres, boxes, positions, rotations, body, limit):  # noqa: ANN001, ANN201
+def beam_cone(body):  # noqa: ANN001, ANN201
+    """``(cos t, sin t)`` of the half angle ``t`` of the cone round the body x axis that holds
+    every beam of ``body`` (3, B), widened by :data:`CONE_MARGIN` rad; ``(0, 1)`` (no cone) when
+    ``t`` reaches pi / 2."""
+    lowest = 1.0
+    for j in range(body.shape[1]):
+        lowest = min(lowest, body[0, j])
+    t = np.arccos(min(max(lowest, -1.0), 1.0)) + CONE_MARGIN
+    if t >= 0.5 * np.pi:
+        return 0.0, 1.0
+    return np.cos(t), np.sin(t)
+
+
+@dual
+def beam_hits(spheres, boxes, positions, rotations, body, limit, cull=True):  # noqa: ANN001, ANN201
     """:func:`first_hits` of body-fixed beams (a sonar): the beams ``body`` turned into the
     earth frame by each vehicle's rotation (:func:`rotate_to_earth`, beam by beam, without the
-    (N, B, 3) array).
+    (N, B, 3) array). With ``cull``, the primitives outside each vehicle's beam cone
+    (:func:`beam_cone` round its body x axis) are skipped: the same ranges, bit for bit.
 
     :param positions: (N, 3) ray origins (the sonar heads), m.
     :param rotations: (N, 3, 3) body-to-earth rotations.
     :param body: (3, B) unit beam directions in the body frame, one per column (contiguous rows:
         the rotation loop then vectorises).
     :param limit: range of a beam that hits nothing, m.
+    :param cull: skip the primitives outside the beam cone (False: test every one).
     :return: (N, B) ranges, m.
     """
     n, nb = positions.shape[0], body.shape[1]
@@ -334,15 +387,19 @@ def beam_hits(spheres, boxes, positions, rotations, body, limit):  # noqa: ANN00
     dx = np.empty(nb)
     dy = np.empty(nb)
     dz = np.empty(nb)
+    cone = np.zeros(5)
+    if cull:
+        cone[3], cone[4] = beam_cone(body)
     per_slot = spheres.shape[0] > 1 or boxes.shape[0] > 1
     for i in range(n):
         s = i if per_slot else 0
         r = rotations[i]
+        cone[0], cone[1], cone[2] = _rotate(r, 1.0, 0.0, 0.0)
         for j in range(nb):
             dx[j], dy[j], dz[j] = _rotate(r, body[0, j], body[1, j], body[2, j])
         _cast_row(
             spheres[s], boxes[s], positions[i, 0], positions[i, 1], positions[i, 2],
-            dx, dy, dz, limit, out[i],
+            dx, dy, dz, limit, out[i], cone,
         )  # fmt: skip
     return out
 
@@ -394,6 +451,7 @@ def segments_hit(spheres, boxes, p0, p1):  # noqa: ANN001, ANN201
     dy = np.empty(1)
     dz = np.empty(1)
     t = np.empty(1)
+    no_cone = np.zeros(5)
     per_slot = spheres.shape[0] > 1 or boxes.shape[0] > 1
     for i in range(n):
         s = i if per_slot else 0
@@ -406,7 +464,7 @@ def segments_hit(spheres, boxes, p0, p1):  # noqa: ANN001, ANN201
         else:
             dx[0], dy[0], dz[0] = 1.0, 0.0, 0.0
         _cast_row(
-            spheres[s], boxes[s], p0[i, 0], p0[i, 1], p0[i, 2], dx, dy, dz, np.inf, t,
+            spheres[s], boxes[s], p0[i, 0], p0[i, 1], p0[i, 2], dx, dy, dz, np.inf, t, no_cone,
         )  # fmt: skip
         hits[i] = t[0] <= length
     return hits
