@@ -4,8 +4,10 @@ Each command (a line of a ```bash block, without its trailing comment) must be a
 :data:`COMMANDS`, which says how the test runs it: as written, or with its smallest options
 appended (a long command: training, the reproduce), and which files it must write; or why it is
 not run here. A README line that is not a key fails :func:`test_every_readme_command_is_covered`,
-so a new command is picked up. The commands run in README order in one fresh working folder
-(``plot`` reads the folder ``evaluate`` wrote), with ``auvbench`` as ``python -m auvbench``.
+so a new command is picked up. Each command is a test of its own (so pytest-xdist spreads them),
+run in a fresh working folder with ``auvbench`` as ``python -m auvbench``, after the README
+commands it reads the output of (:attr:`Run.after`: ``plot`` reads the folder ``evaluate``
+wrote), which run first in that folder, in README order.
 """
 
 from __future__ import annotations
@@ -35,6 +37,9 @@ class Run:
     """Files each pattern must match."""
     skip: str = ""
     """Why it is not run here (not run when non-empty)."""
+    after: tuple[str, ...] = ()
+    """README commands (keys of :data:`COMMANDS`, earlier in the README) whose files it reads:
+    they run first in its folder, as the README runs them, their files checked too."""
 
 
 COMMANDS: dict[str, Run] = {
@@ -57,7 +62,9 @@ COMMANDS: dict[str, Run] = {
         )
     ),
     "auvbench plot runs/evaluate/GNRON__apf__0 --out figures": Run(
-        writes=("figures/GNRON__apf__0__seed_*.png",), count=10
+        writes=("figures/GNRON__apf__0__seed_*.png",),
+        count=10,
+        after=("auvbench evaluate --task GNRON --planner apf --episodes 10 --save-paths",),
     ),
     "auvbench video --task UTrap --planner mpf-vs --out utrap.mp4": Run(
         writes=("utrap.mp4",), extra=("--max-steps", "20")
@@ -88,26 +95,40 @@ def test_every_readme_command_is_covered() -> None:
     assert not missing, f"README commands not in tests/test_readme_commands.py COMMANDS: {missing}"
     stale = [c for c in COMMANDS if c not in commands]
     assert not stale, f"COMMANDS no longer in the README: {stale}"
+    # a command's prerequisites are run README commands before it
+    for command, run in COMMANDS.items():
+        for first in run.after:
+            assert first in commands[: commands.index(command)], (command, first)
+            assert not COMMANDS[first].skip, (command, first)
+    # every command not skipped is a case of test_readme_command_runs_in_a_fresh_folder
+    assert RUN == [c for c in commands if not COMMANDS[c].skip]
 
 
-def test_readme_commands_run_in_a_fresh_folder(tmp_path: Path) -> None:
+#: The README commands that run (one test each), in README order; a command not in
+#: :data:`COMMANDS` is left to :func:`test_every_readme_command_is_covered`.
+RUN = [c for c in readme_commands() if c in COMMANDS and not COMMANDS[c].skip]
+
+
+def run_readme_command(command: str, folder: Path) -> None:
+    """Run one README command in ``folder`` and check the files it must write."""
+    run = COMMANDS[command]
+    argv = shlex.split(command)
+    assert argv[0] == "auvbench", command
+    argv = [sys.executable, "-m", "auvbench", *argv[1:], *run.extra]
+    res = subprocess.run(argv, cwd=folder, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, (command, res.stderr[-2000:])
+    for pattern in run.writes:
+        found = [p for p in folder.glob(pattern) if p.stat().st_size > 0]
+        assert len(found) == run.count, (command, pattern, found)
+
+
+@pytest.mark.parametrize("command", RUN, ids=[c.split()[1] + f"-{i}" for i, c in enumerate(RUN)])
+def test_readme_command_runs_in_a_fresh_folder(tmp_path: Path, command: str) -> None:
     for shipped in ("examples", "sweeps"):  # files of the repository the commands read
         shutil.copytree(ROOT / shipped, tmp_path / shipped)
-    ran = 0
-    for command in readme_commands():
-        run = COMMANDS[command]
-        if run.skip:
-            continue
-        argv = shlex.split(command)
-        assert argv[0] == "auvbench", command
-        argv = [sys.executable, "-m", "auvbench", *argv[1:], *run.extra]
-        res = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=600)
-        assert res.returncode == 0, (command, res.stderr[-2000:])
-        for pattern in run.writes:
-            found = [p for p in tmp_path.glob(pattern) if p.stat().st_size > 0]
-            assert len(found) == run.count, (command, pattern, found)
-        ran += 1
-    assert ran == sum(not r.skip for r in COMMANDS.values())
+    for first in COMMANDS[command].after:
+        run_readme_command(first, tmp_path)
+    run_readme_command(command, tmp_path)
 
 
 @pytest.mark.parametrize("folder", ["evaluate", "empty"])
