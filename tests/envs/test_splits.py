@@ -54,8 +54,27 @@ def test_scene_hash_sees_every_part_of_a_scene() -> None:
     assert '"type":"Sphere"' in scene_json(base) and '"type":"MeanderingJet"' in scene_json(base)
 
 
-@pytest.mark.parametrize("family", FAMILIES)
-@pytest.mark.parametrize("level", LEVELS)
+#: The scene sets that take long to draw (a Clutter hard scene takes ~0.5 s, a UTrap hard one
+#: ~0.04 s): their tests are ``expensive``, and the tests that draw the same geometry (a seed's
+#: geometry is the same in every current regime, cached per process) share an ``xdist_group``
+#: so that one worker draws it once.
+SLOW_SCENES = {("UTrap", "hard"), ("Clutter", "hard")}
+
+
+def scene_cases(levels: tuple[str, ...]) -> list:
+    """``(level, family)`` cases, the slow scene sets marked (ids ``level-family``)."""
+    return [
+        pytest.param(
+            level, family, id=f"{level}-{family}",
+            marks=[pytest.mark.expensive, pytest.mark.xdist_group(f"scenes-{family}-{level}")]
+            if (family, level) in SLOW_SCENES else [],
+        )
+        for level in levels
+        for family in FAMILIES
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize(("level", "family"), scene_cases(LEVELS))
 def test_splits_are_disjoint_by_scene_hash(family: str, level: str) -> None:
     regime = "jet-0.7"
     val = [scene_hash(s) for s in split_scenes(family, level, regime, "validation")]
@@ -149,8 +168,7 @@ def test_same_reset_seed_same_scene() -> None:
     assert a.unwrapped.scene != b.unwrapped.scene
 
 
-@pytest.mark.parametrize("family", FAMILIES)
-@pytest.mark.parametrize("level", [*LEVELS, OOD_LEVEL])
+@pytest.mark.parametrize(("level", "family"), scene_cases((*LEVELS, OOD_LEVEL)))
 def test_apf_runs_on_every_family_and_level(family: str, level: str) -> None:
     regime = ["still", "paper-jet", "jet-1.1", "gyre"][(LEVELS + (OOD_LEVEL,)).index(level)]
     task = family_task(family, level, regime)
@@ -165,6 +183,8 @@ def test_apf_runs_on_every_family_and_level(family: str, level: str) -> None:
 # --------------------------------------------------------------------------- mixed tasks
 
 
+@pytest.mark.expensive
+@pytest.mark.xdist_group("scenes-Clutter-hard")  # every family and level's held-out hashes
 def test_mixed_tasks_draw_every_family_and_level_and_never_a_held_out_scene() -> None:
     task = make_task("AllFamilies-mixed")
     assert isinstance(task, MixedFamilyTask) and task.regime == MIXED_REGIME
