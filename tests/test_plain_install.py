@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 #: Top-level modules of the optional extras (``ray``, ``rliable`` with its ``pandas<3`` pin,
 #: ``video``) and of the test tools.
@@ -82,6 +84,7 @@ def test_video_without_its_extra_says_which_in_one_line(tmp_path: Path) -> None:
     assert "auvbench[video]" in lines[0]
 
 
+@pytest.mark.expensive
 def test_the_quick_reproduce_and_the_committed_agents_run_without_the_extras(
     tmp_path: Path,
 ) -> None:

@@ -122,6 +122,7 @@ def run_readme_command(command: str, folder: Path) -> None:
         assert len(found) == run.count, (command, pattern, found)
 
 
+@pytest.mark.expensive
 @pytest.mark.parametrize("command", RUN, ids=[c.split()[1] + f"-{i}" for i, c in enumerate(RUN)])
 def test_readme_command_runs_in_a_fresh_folder(tmp_path: Path, command: str) -> None:
     for shipped in ("examples", "sweeps"):  # files of the repository the commands read

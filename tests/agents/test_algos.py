@@ -331,6 +331,7 @@ ORACLES = {
 }
 
 
+@pytest.mark.expensive
 @pytest.mark.parametrize("algo", sorted(ORACLES))
 def test_short_run_beats_the_untrained_policy(algo: str, tmp_path: Path) -> None:
     """The oracle that each algorithm learns at all through the whole pipeline (envs, replay,

@@ -50,6 +50,7 @@ ORACLE = {
 }
 
 
+@pytest.mark.expensive
 def test_training_reaches_the_goal_and_the_untrained_policy_does_not(tmp_path: Path) -> None:
     """The oracle that PPO learns at all (fails if rewards, observations, normalisation, the
     policy wiring or the export are broken): >= 80% success for at least 2 of 3 training
@@ -70,6 +71,7 @@ def test_training_reaches_the_goal_and_the_untrained_policy_does_not(tmp_path: P
     majority_of_three(trained)
 
 
+@pytest.mark.expensive
 def test_best_validated_agent_is_exported_and_training_stops_early(tmp_path: Path) -> None:
     """``select: best`` exports the policy of the best validation evaluation (success, then
     reward) bit for bit, and ``stop_success`` stops at the first run of ``stop_patience``

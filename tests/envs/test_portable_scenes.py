@@ -87,6 +87,7 @@ def wide_groups_here() -> list[str]:
     return [k for k in groups if features.get(k)]
 
 
+@pytest.mark.expensive
 @pytest.mark.parametrize(
     "switch",
     [

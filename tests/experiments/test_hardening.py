@@ -403,6 +403,7 @@ def test_cleanup_leaves_a_live_jobs_temporaries_alone(tmp_path: Path) -> None:
     assert not tmp.exists()
 
 
+@pytest.mark.expensive
 def test_two_reproduce_runs_on_one_folder_both_finish_with_correct_tables(tmp_path: Path) -> None:
     from tests.experiments.test_reproduce import SMALL, _cli, _no_partial_files, _tables
 

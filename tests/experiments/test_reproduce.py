@@ -41,6 +41,7 @@ def _no_partial_files(*roots: Path) -> None:
         assert bad == [], bad
 
 
+@pytest.mark.expensive
 def test_interrupted_reproduce_resumes_without_redoing_or_losing_anything(tmp_path: Path) -> None:
     runs, out = tmp_path / "runs", tmp_path / "results"
     args = [*SMALL, "--runs", str(runs), "--out", str(out)]
@@ -78,6 +79,7 @@ def test_interrupted_reproduce_resumes_without_redoing_or_losing_anything(tmp_pa
     assert build["host"] == json.loads(json.dumps(host())) and build["versions"] == versions()
 
 
+@pytest.mark.expensive
 def test_ray_backend_gives_the_same_tables(tmp_path: Path) -> None:
     pytest.importorskip("ray", reason="the Ray backend is an optional extra (auvbench[ray])")
     base = [*SMALL[:-1], "2"]

@@ -147,6 +147,7 @@ def test_ray_trains_the_same_agents_as_one_process(
     assert _same(_policies(tmp_path, specs), serial)
 
 
+@pytest.mark.expensive
 def test_a_sweep_killed_in_a_run_and_rerun_finishes_with_the_same_agents(
     tmp_path: Path, serial: list[dict[str, Any]]
 ) -> None:
