@@ -133,18 +133,25 @@ def test_readme_command_runs_in_a_fresh_folder(tmp_path: Path, command: str) -> 
 
 
 @pytest.mark.parametrize("folder", ["evaluate", "empty"])
-def test_plot_of_a_folder_without_paths_exits_2_with_one_line(tmp_path: Path, folder: str) -> None:
+def test_plot_of_a_folder_without_paths_exits_2_with_one_line(
+    tmp_path: Path, folder: str, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the commands through the console script's main(argv), in this process (the script's own
+    # start-up is what the README commands above run)
+    from auvbench.experiments.cli import main
+
+    monkeypatch.chdir(tmp_path)
     runs = tmp_path / "runs"
     if folder == "evaluate":
         argv = ["evaluate", "--task", "GNRON", "--planner", "apf", "--episodes", "1"]
-        subprocess.run([sys.executable, "-m", "auvbench", *argv, "--runs", str(runs)],
-                       cwd=tmp_path, check=True, capture_output=True)  # fmt: skip
+        assert main([*argv, "--runs", str(runs)]) == 0
         target = runs / "GNRON__apf__0"
     else:
         target = runs
         target.mkdir()
-    res = subprocess.run([sys.executable, "-m", "auvbench", "plot", str(target)], cwd=tmp_path,
-                         capture_output=True, text=True)  # fmt: skip
-    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
-    assert ("--save-paths" if folder == "evaluate" else "no complete run folders") in res.stderr
+    capsys.readouterr()
+    code = main(["plot", str(target)])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert ("--save-paths" if folder == "evaluate" else "no complete run folders") in err
     assert not list(tmp_path.rglob("*.png"))

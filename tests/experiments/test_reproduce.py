@@ -1,4 +1,6 @@
-"""reproduce: interrupt-and-resume, backend equivalence and CLI errors (real subprocesses)."""
+"""reproduce: interrupt-and-resume and backend equivalence (real subprocesses), CLI errors
+(``main(argv)`` in this process: the console script's own one-line errors are
+``test_hardening.test_the_console_script_prints_no_traceback``)."""
 
 import json
 import os
@@ -21,6 +23,17 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
         text=True,
         timeout=600,
     )
+
+
+def _main(*args: str, cwd: Path, capsys: pytest.CaptureFixture,
+          monkeypatch: pytest.MonkeyPatch) -> tuple[int, str]:  # fmt: skip
+    """``auvbench *args`` in this process, in ``cwd``: its exit status and stderr."""
+    from auvbench.experiments.cli import main
+
+    monkeypatch.chdir(cwd)
+    capsys.readouterr()
+    code = main(list(args))
+    return code, capsys.readouterr().err
 
 
 def _tables(out: Path) -> dict[str, str]:
@@ -102,19 +115,25 @@ def test_ray_backend_gives_the_same_tables(tmp_path: Path) -> None:
         (["plot", "does/not/exist"], "no such folder"),
     ],
 )  # fmt: skip
-def test_bad_input_is_one_line_and_nonzero(tmp_path: Path, args: list, needle: str) -> None:
-    res = _cli(*args, cwd=tmp_path)
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
+def test_bad_input_is_one_line_and_nonzero(
+    tmp_path: Path, args: list, needle: str, capsys: pytest.CaptureFixture,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    code, err = _main(*args, cwd=tmp_path, capsys=capsys, monkeypatch=monkeypatch)
+    assert code == 2
+    lines = err.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0] and lines[0].startswith("auvbench: error:")
     assert not (tmp_path / "results").exists()
 
 
-def test_corrupt_csv_is_one_line(tmp_path: Path) -> None:
+def test_corrupt_csv_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
     run = tmp_path / "runs" / "GNRON__apf__0"
     run.mkdir(parents=True)
     (run / "episodes.csv").write_text("garbage\n1,2\n")
     (run / "done.json").write_text("{}")
-    res = _cli("plot", str(tmp_path / "runs"), cwd=tmp_path)
-    assert res.returncode == 2
-    assert res.stderr.count("\n") == 1 and "unexpected columns" in res.stderr
+    code, err = _main("plot", str(tmp_path / "runs"), cwd=tmp_path, capsys=capsys,
+                      monkeypatch=monkeypatch)  # fmt: skip
+    assert code == 2
+    assert err.count("\n") == 1 and "unexpected columns" in err
