@@ -127,18 +127,25 @@ def test_best_validated_agent_is_exported_and_training_stops_early(tmp_path: Pat
         )
 
 
-def test_evaluations_do_not_change_what_is_trained(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def run_with_evaluations(tmp_path_factory: pytest.TempPathFactory):  # noqa: ANN201
+    """A short run (seed 1, 2,048 steps) with an evaluation and a validation of 3 episodes every
+    512 steps: trained once for the two tests that read it (neither changes it)."""
+    cfg = quick_config(total_timesteps=2048, eval_freq=512, n_eval_episodes=3)
+    out = tmp_path_factory.mktemp("run_with_evaluations")
+    return train(tiny_task(), 1, config=cfg, out=out, verbose=0, progress_bar=False)
+
+
+@pytest.mark.xdist_group("run_with_evaluations")  # one worker trains it
+def test_evaluations_do_not_change_what_is_trained(tmp_path: Path, run_with_evaluations) -> None:
     """The evaluation and validation runs during training touch none of the training's random
     streams: with or without them, the final policy is the same bit for bit."""
     import torch
 
-    policies = []
-    for k, eval_freq in enumerate((0, 512)):
-        cfg = quick_config(total_timesteps=2048, eval_freq=eval_freq, n_eval_episodes=2)
-        result = train(tiny_task(), 4, config=cfg, out=tmp_path / str(k), verbose=0,
-                       progress_bar=False)  # fmt: skip
-        assert len(result.eval_curve) == (4 if eval_freq else 0)
-        policies.append(result.model.policy.state_dict())
+    cfg = quick_config(total_timesteps=2048, eval_freq=0, n_eval_episodes=3)
+    plain = train(tiny_task(), 1, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
+    assert len(plain.eval_curve) == 0 and len(run_with_evaluations.eval_curve) == 4
+    policies = [r.model.policy.state_dict() for r in (plain, run_with_evaluations)]
     assert all(torch.equal(a, b) for a, b in zip(*(p.values() for p in policies), strict=True))
 
 
@@ -187,12 +194,12 @@ def test_eval_seeds_cycle_in_order_and_rewind() -> None:
     assert env.reset(seed=123)[1]["episode_seed"] == EVAL_SEEDS[0]  # a passed seed is ignored
 
 
-def test_seed_sets_used_by_a_real_run_are_disjoint(tmp_path: Path) -> None:
+@pytest.mark.xdist_group("run_with_evaluations")  # one worker trains it
+def test_seed_sets_used_by_a_real_run_are_disjoint(run_with_evaluations) -> None:
     """What the envs actually used, from the run's own records: every training episode's seed
     (Monitor CSVs) is a training seed; every evaluation ran EVAL_SEEDS[:n] in order (the
     learning curve) and every validation VALIDATION_SEEDS[:n] (the checkpoint choice)."""
-    cfg = quick_config(total_timesteps=2048, eval_freq=512, n_eval_episodes=3)
-    result = train(tiny_task(), 1, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
+    result = run_with_evaluations
     train_seeds = []
     for path in sorted((result.run_dir / "monitor").glob("*.monitor.csv")):
         with open(path) as f:
