@@ -27,6 +27,7 @@ def _dummy(task: str, n: int, seed: int, **kw: Any):
     return venv
 
 
+@pytest.mark.expensive
 def test_sb3_adapter_equals_dummy_vec_env(backend: str) -> None:
     n, steps, seed = 3, 100, 7
     kw = {**SHORT, **NOISY}

@@ -100,7 +100,15 @@ def _curve(run_dir: Path, folder: str) -> list[dict]:
     return [{k: v for k, v in r.items() if k != "eval_seconds"} for r in rows]
 
 
-@pytest.fixture(scope="module", params=sorted(CASES))
+#: Each case's uninterrupted run is trained once (a module fixture), on one worker (its
+#: ``xdist_group``); both cases take over 10 s.
+SESSION_CASES = [
+    pytest.param(c, marks=[pytest.mark.expensive, pytest.mark.xdist_group(f"sessions-{c}")])
+    for c in sorted(CASES)
+]
+
+
+@pytest.fixture(scope="module", params=SESSION_CASES)
 def uninterrupted(request, tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path]:
     algo, vec, extra = CASES[request.param]
     out = tmp_path_factory.mktemp(request.param)
@@ -131,6 +139,8 @@ def test_a_run_killed_mid_way_and_resumed_is_the_uninterrupted_run(
     assert [r["timesteps"] for r in _curve(run_dir, "validation")] == [384, 768, 1152]
 
 
+@pytest.mark.expensive
+@pytest.mark.xdist_group("sessions-ppo-native")  # the uninterrupted run of the test above
 @pytest.mark.parametrize("uninterrupted", ["ppo-native"], indirect=True)
 def test_sessions_are_not_vacuous(uninterrupted: tuple[str, Path], tmp_path: Path) -> None:
     """The control: with another session seed the agent differs, so the equality above is one

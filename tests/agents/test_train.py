@@ -136,6 +136,7 @@ def run_with_evaluations(tmp_path_factory: pytest.TempPathFactory):  # noqa: ANN
     return train(tiny_task(), 1, config=cfg, out=out, verbose=0, progress_bar=False)
 
 
+@pytest.mark.expensive
 @pytest.mark.xdist_group("run_with_evaluations")  # one worker trains it
 def test_evaluations_do_not_change_what_is_trained(tmp_path: Path, run_with_evaluations) -> None:
     """The evaluation and validation runs during training touch none of the training's random
@@ -194,6 +195,7 @@ def test_eval_seeds_cycle_in_order_and_rewind() -> None:
     assert env.reset(seed=123)[1]["episode_seed"] == EVAL_SEEDS[0]  # a passed seed is ignored
 
 
+@pytest.mark.expensive
 @pytest.mark.xdist_group("run_with_evaluations")  # one worker trains it
 def test_seed_sets_used_by_a_real_run_are_disjoint(run_with_evaluations) -> None:
     """What the envs actually used, from the run's own records: every training episode's seed
@@ -298,6 +300,7 @@ def test_native_evaluation_env_plays_the_episodes_of_the_dummy_one() -> None:
             assert len(mine) >= 2 and mine == [chunk[k % len(chunk)] for k in range(len(mine))]
 
 
+@pytest.mark.expensive
 def test_native_training_runs_with_the_curriculum(tmp_path: Path) -> None:
     """The curriculum reaches a native vector env: it starts at 10 m (the goal is 6 m away, so
     every episode succeeds at once and the tolerance must tighten), and every ended episode
@@ -323,6 +326,7 @@ def test_native_training_runs_with_the_curriculum(tmp_path: Path) -> None:
     assert min(tolerances) >= record["curriculum"]["tolerance"]
 
 
+@pytest.mark.expensive
 def test_subproc_envs_match_dummy_envs() -> None:
     cfg = quick_config(n_envs=2)
     dummy = make_train_venv(tiny_task(), cfg, seed=2, vec="dummy")
@@ -342,6 +346,7 @@ def test_subproc_envs_match_dummy_envs() -> None:
         dummy.close()
 
 
+@pytest.mark.expensive
 def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) -> None:
     cfg = quick_config(total_timesteps=512, eval_freq=256, checkpoint_freq=256)
     first = train(
@@ -498,6 +503,7 @@ def test_cli_errors_are_cli_errors(tmp_path: Path) -> None:
         args.func(args)
 
 
+@pytest.mark.expensive
 def test_cli_quick_run_on_a_paper_task(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     args = _parser().parse_args(["train", "--task", "GNRON", "--quick", "--out", str(tmp_path)])
     args.func(args)
@@ -510,6 +516,7 @@ def test_cli_quick_run_on_a_paper_task(tmp_path: Path, capsys: pytest.CaptureFix
     assert agent.meta["training"]["host"] == json.loads(json.dumps(host()))
 
 
+@pytest.mark.expensive
 def test_committed_agents_are_trained_once_resumed_and_exported(tmp_path: Path) -> None:
     models, runs = tmp_path / "models", tmp_path / "runs"
     out = train_committed_agents(models, ["auvbench/GNRON-v0"], quick=True, runs=runs, seeds=(0,))

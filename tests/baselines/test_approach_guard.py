@@ -44,6 +44,7 @@ def _rows(task: Task, name: str, **params) -> list[dict]:
     return [{k: v for k, v in r.items() if "compute" not in k} for r in rows]
 
 
+@pytest.mark.expensive
 @pytest.mark.parametrize("name", ["mpf-vs", "mpf-no-vs"])
 def test_without_the_guard_it_never_holds_and_is_named_so(name: str) -> None:
     task = CELL.task()

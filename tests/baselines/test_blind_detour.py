@@ -122,7 +122,10 @@ def test_the_rate_limited_vehicle_goes_round_the_waypoint_and_reaches_the_goal()
     [
         SuiteCell("GNRON", "easy", "paper-jet"),
         SuiteCell("UTrap", "medium", "jet-1.1"),
-        SuiteCell("Clutter", "medium", "gyre", vehicle="rate-0.5"),
+        pytest.param(
+            SuiteCell("Clutter", "medium", "gyre", vehicle="rate-0.5"),
+            marks=pytest.mark.expensive,
+        ),
     ],
     ids=lambda c: c.name,
 )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import gymnasium as gym
+import pytest
 
 import auvbench  # noqa: F401
 from auvbench.baselines.potential_field import field_force
@@ -13,6 +14,7 @@ from auvbench.envs.tasks import EVAL_SEEDS, make_task
 from auvbench.experiments.registry import make_planner
 
 
+@pytest.mark.expensive
 def test_b_is_exp_of_minus_the_force_at_x_to_the_m_with_no_memory() -> None:
     # At every step: H is |F(X)| of the unrotated field at the vehicle (field_force), and
     # B = exp(-H^m) exactly, whatever B was the step before (no hold, no look-ahead).
