@@ -137,6 +137,7 @@ def test_sonar_mode_sees_only_the_present_scan() -> None:
         assert (p.last["attenuation"] > 0.5) is trap_seen, mode
 
 
+@pytest.mark.expensive
 @pytest.mark.parametrize("max_rate", [None, 1.0])
 @pytest.mark.parametrize("task", ["GNRON", "UTrap", "Clutter"])
 def test_mpf_vs_success_rate_on_randomised_episodes(task: str, max_rate: float | None) -> None:
@@ -167,6 +168,7 @@ def _reference(name: str, **kw) -> Planner:
     return planner
 
 
+@pytest.mark.expensive
 @pytest.mark.parametrize("name", SCRIPTED)
 def test_vectorised_predict_equals_the_per_slot_reference(name: str) -> None:
     # The compiled loop over the slots (PotentialFieldPlanner.predict) against Planner.predict's
