@@ -4,6 +4,7 @@ save/load and checkpoints per algorithm, LSTM state per vehicle, any SB3 model i
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 from pathlib import Path
@@ -48,9 +49,11 @@ def small_config(algo: str, **overrides):
     )  # fmt: skip
 
 
+@functools.cache
 def trained_model(algo: str, steps: int = 256):
     """A model of ``algo`` after ``steps`` training steps on GNRON (its updates made), with its
-    training ``VecNormalize``."""
+    training ``VecNormalize``: trained once per process and shared by the tests that read it
+    (none trains it further or changes it; they share an ``xdist_group``, :func:`per_algo`)."""
     cfg = (
         small_config(algo, learning_starts=64)
         if ALGORITHMS[algo].off_policy
@@ -61,6 +64,12 @@ def trained_model(algo: str, steps: int = 256):
     model = build_model(venv, cfg, 0)
     model.learn(steps)
     return model, venv, cfg
+
+
+def per_algo(algos) -> list:  # noqa: ANN001
+    """``algo`` cases of the tests that read :func:`trained_model`, one ``xdist_group`` an
+    algorithm, so that one worker trains each model once."""
+    return [pytest.param(a, marks=pytest.mark.xdist_group(f"trained_model-{a}")) for a in algos]
 
 
 def test_every_algorithm_has_the_same_budget_and_evaluation_protocol() -> None:
@@ -127,7 +136,7 @@ def _observations(n: int, seed: int = 0) -> dict[str, np.ndarray]:
     return {k: np.stack([r[k] for r in rows]) for k in rows[0]}
 
 
-@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("algo", per_algo(ALGOS))
 def test_safe_round_trip_gives_identical_actions(algo: str, tmp_path: Path) -> None:
     """A trained model saved in the safe format and loaded back acts exactly as the model (the
     recurrent one over a sequence, state and episode starts included); tampering is refused."""
@@ -160,11 +169,11 @@ def test_safe_round_trip_gives_identical_actions(algo: str, tmp_path: Path) -> N
         AgentPlanner(folder)
 
 
-@pytest.mark.parametrize("algo", ["sac", "td3", "recurrentppo"])
+@pytest.mark.parametrize("algo", per_algo(["sac", "td3", "recurrentppo"]))
 def test_agent_of_another_algorithm_is_refused(algo: str, tmp_path: Path) -> None:
     """An agent.json that claims another algorithm (manifest forged to match) is refused before
     any policy is built: the policy class does not match."""
-    model, venv, cfg = trained_model(algo, steps=128)
+    model, venv, cfg = trained_model(algo)
     folder = save_safe(tmp_path / "a", model.policy, cfg.policy_kwargs(), algo=algo)
     meta = json.loads((folder / "agent.json").read_text())
     meta["algo"] = "ppo"
@@ -177,7 +186,7 @@ def test_agent_of_another_algorithm_is_refused(algo: str, tmp_path: Path) -> Non
         save_safe(tmp_path / "b", model.policy, cfg.policy_kwargs(), algo="ppo")
 
 
-@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("algo", per_algo(ALGOS))
 def test_checkpoint_round_trip_restores_every_optimizer(algo: str, tmp_path: Path) -> None:
     """A checkpoint of a trained model restores the policy, every optimizer (SAC: also the
     learned entropy coefficient) and the step counters into a freshly built model; a checkpoint
@@ -205,6 +214,7 @@ def test_checkpoint_round_trip_restores_every_optimizer(algo: str, tmp_path: Pat
         read_checkpoint(folder, 0, None, other)
 
 
+@pytest.mark.xdist_group("trained_model-recurrentppo")
 def test_recurrent_state_is_carried_per_vehicle_and_reset_at_episode_start() -> None:
     """RecurrentPPO through the one rollout: N vehicles at once give exactly the episodes of one
     vehicle after another (the LSTM state is per slot and reset when a slot's episode starts),
