@@ -39,7 +39,8 @@ class Run:
     """Why it is not run here (not run when non-empty)."""
     after: tuple[str, ...] = ()
     """README commands (keys of :data:`COMMANDS`, earlier in the README) whose files it reads:
-    they run first in its folder, as the README runs them, their files checked too."""
+    they run first in its folder, in this process (``main(argv)``; each is a test of its own as
+    written), their files checked too."""
 
 
 COMMANDS: dict[str, Run] = {
@@ -109,14 +110,22 @@ def test_every_readme_command_is_covered() -> None:
 RUN = [c for c in readme_commands() if c in COMMANDS and not COMMANDS[c].skip]
 
 
-def run_readme_command(command: str, folder: Path) -> None:
-    """Run one README command in ``folder`` and check the files it must write."""
+def run_readme_command(command: str, folder: Path, in_process: bool = False) -> None:
+    """Run one README command in ``folder`` (as ``python -m auvbench``, or through the console
+    script's ``main(argv)`` in this process) and check the files it must write."""
     run = COMMANDS[command]
     argv = shlex.split(command)
     assert argv[0] == "auvbench", command
-    argv = [sys.executable, "-m", "auvbench", *argv[1:], *run.extra]
-    res = subprocess.run(argv, cwd=folder, capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0, (command, res.stderr[-2000:])
+    if in_process:
+        from auvbench.experiments.cli import main
+
+        with pytest.MonkeyPatch.context() as mp:
+            mp.chdir(folder)
+            assert main([*argv[1:], *run.extra]) == 0, command
+    else:
+        argv = [sys.executable, "-m", "auvbench", *argv[1:], *run.extra]
+        res = subprocess.run(argv, cwd=folder, capture_output=True, text=True, timeout=600)
+        assert res.returncode == 0, (command, res.stderr[-2000:])
     for pattern in run.writes:
         found = [p for p in folder.glob(pattern) if p.stat().st_size > 0]
         assert len(found) == run.count, (command, pattern, found)
@@ -127,8 +136,8 @@ def run_readme_command(command: str, folder: Path) -> None:
 def test_readme_command_runs_in_a_fresh_folder(tmp_path: Path, command: str) -> None:
     for shipped in ("examples", "sweeps"):  # files of the repository the commands read
         shutil.copytree(ROOT / shipped, tmp_path / shipped)
-    for first in COMMANDS[command].after:
-        run_readme_command(first, tmp_path)
+    for first in COMMANDS[command].after:  # in this process: its own test runs it as written
+        run_readme_command(first, tmp_path, in_process=True)
     run_readme_command(command, tmp_path)
 
 
