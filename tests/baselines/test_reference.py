@@ -128,6 +128,7 @@ def test_ground_speed_is_that_of_velocity_synthesis() -> None:
     assert not ok[0]
 
 
+@pytest.mark.expensive
 def test_segment_time_uniform_current() -> None:
     p0 = np.zeros((3, 3))
     p1 = np.array([[6.0, 4.0, 2.0], [-3.0, 1.0, 0.5], [0.0, 5.0, 1.0]])
@@ -183,6 +184,7 @@ def brute_force(lattice: lat_mod.Lattice, size: int, horizon: float) -> float:
     return math.inf
 
 
+@pytest.mark.expensive
 @pytest.mark.parametrize(
     ("size", "backend"), [(26, "default"), (98, "default"), (26, "numpy")], indirect=["backend"]
 )
@@ -209,6 +211,8 @@ def test_search_matches_brute_force_in_time_varying_current(size: int, backend: 
     assert np.all(np.diff(times) > 0)
 
 
+@pytest.mark.expensive
+@pytest.mark.xdist_group("reference-uniform")  # the module's uniform_result, built once
 def test_lattice_time_within_stencil_bias(uniform_result: ReferenceResult) -> None:
     # Uniform current, no obstacles: the straight line is optimal; every lattice time lies
     # between it and the stencil's worst-case excess in this current, and equals the stencil's
@@ -232,6 +236,8 @@ def test_lattice_time_within_stencil_bias(uniform_result: ReferenceResult) -> No
 # ---------------------------------------------------------------------------------------------
 
 
+@pytest.mark.expensive
+@pytest.mark.xdist_group("reference-uniform")  # the module's uniform_result, built once
 def test_refined_matches_zermelo_straight_line(uniform_result: ReferenceResult) -> None:
     task = small_task()
     t_line = straight_time(np.subtract(task.goal, task.start), SPEED, UNIFORM)
@@ -381,6 +387,7 @@ def test_the_98_stencil_heuristic_serves_the_26_stencil_search() -> None:
     assert t_goal == pytest.approx(brute_force(lattice, 26, horizon), rel=1e-9)
 
 
+@pytest.mark.expensive
 def test_tube_lattices_bound_the_full_lattices_and_equal_them_when_wide() -> None:
     task = sphere_task()
     scene = task.sample(np.random.default_rng(0))

@@ -133,6 +133,8 @@ def test_a_folder_of_other_settings_is_refused_before_any_run(tmp_path: Path) ->
 # --------------------------------------------------------------------------- backends, resume
 
 
+@pytest.mark.expensive
+@pytest.mark.xdist_group("sweep-serial")  # the module's serial runs, trained once
 def test_ray_trains_the_same_agents_as_one_process(
     tmp_path: Path, serial: list[dict[str, Any]]
 ) -> None:
@@ -148,6 +150,7 @@ def test_ray_trains_the_same_agents_as_one_process(
 
 
 @pytest.mark.expensive
+@pytest.mark.xdist_group("sweep-serial")
 def test_a_sweep_killed_in_a_run_and_rerun_finishes_with_the_same_agents(
     tmp_path: Path, serial: list[dict[str, Any]]
 ) -> None:
