@@ -50,6 +50,7 @@ ORACLE = {
 }
 
 
+@pytest.mark.expensive
 def test_training_reaches_the_goal_and_the_untrained_policy_does_not(tmp_path: Path) -> None:
     """The oracle that PPO learns at all (fails if rewards, observations, normalisation, the
     policy wiring or the export are broken): >= 80% success for at least 2 of 3 training
@@ -70,6 +71,7 @@ def test_training_reaches_the_goal_and_the_untrained_policy_does_not(tmp_path: P
     majority_of_three(trained)
 
 
+@pytest.mark.expensive
 def test_best_validated_agent_is_exported_and_training_stops_early(tmp_path: Path) -> None:
     """``select: best`` exports the policy of the best validation evaluation (success, then
     reward) bit for bit, and ``stop_success`` stops at the first run of ``stop_patience``
@@ -125,18 +127,26 @@ def test_best_validated_agent_is_exported_and_training_stops_early(tmp_path: Pat
         )
 
 
-def test_evaluations_do_not_change_what_is_trained(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def run_with_evaluations(tmp_path_factory: pytest.TempPathFactory):  # noqa: ANN201
+    """A short run (seed 1, 2,048 steps) with an evaluation and a validation of 3 episodes every
+    512 steps: trained once for the two tests that read it (neither changes it)."""
+    cfg = quick_config(total_timesteps=2048, eval_freq=512, n_eval_episodes=3)
+    out = tmp_path_factory.mktemp("run_with_evaluations")
+    return train(tiny_task(), 1, config=cfg, out=out, verbose=0, progress_bar=False)
+
+
+@pytest.mark.expensive
+@pytest.mark.xdist_group("run_with_evaluations")  # one worker trains it
+def test_evaluations_do_not_change_what_is_trained(tmp_path: Path, run_with_evaluations) -> None:
     """The evaluation and validation runs during training touch none of the training's random
     streams: with or without them, the final policy is the same bit for bit."""
     import torch
 
-    policies = []
-    for k, eval_freq in enumerate((0, 512)):
-        cfg = quick_config(total_timesteps=2048, eval_freq=eval_freq, n_eval_episodes=2)
-        result = train(tiny_task(), 4, config=cfg, out=tmp_path / str(k), verbose=0,
-                       progress_bar=False)  # fmt: skip
-        assert len(result.eval_curve) == (4 if eval_freq else 0)
-        policies.append(result.model.policy.state_dict())
+    cfg = quick_config(total_timesteps=2048, eval_freq=0, n_eval_episodes=3)
+    plain = train(tiny_task(), 1, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
+    assert len(plain.eval_curve) == 0 and len(run_with_evaluations.eval_curve) == 4
+    policies = [r.model.policy.state_dict() for r in (plain, run_with_evaluations)]
     assert all(torch.equal(a, b) for a, b in zip(*(p.values() for p in policies), strict=True))
 
 
@@ -185,12 +195,13 @@ def test_eval_seeds_cycle_in_order_and_rewind() -> None:
     assert env.reset(seed=123)[1]["episode_seed"] == EVAL_SEEDS[0]  # a passed seed is ignored
 
 
-def test_seed_sets_used_by_a_real_run_are_disjoint(tmp_path: Path) -> None:
+@pytest.mark.expensive
+@pytest.mark.xdist_group("run_with_evaluations")  # one worker trains it
+def test_seed_sets_used_by_a_real_run_are_disjoint(run_with_evaluations) -> None:
     """What the envs actually used, from the run's own records: every training episode's seed
     (Monitor CSVs) is a training seed; every evaluation ran EVAL_SEEDS[:n] in order (the
     learning curve) and every validation VALIDATION_SEEDS[:n] (the checkpoint choice)."""
-    cfg = quick_config(total_timesteps=2048, eval_freq=512, n_eval_episodes=3)
-    result = train(tiny_task(), 1, config=cfg, out=tmp_path, verbose=0, progress_bar=False)
+    result = run_with_evaluations
     train_seeds = []
     for path in sorted((result.run_dir / "monitor").glob("*.monitor.csv")):
         with open(path) as f:
@@ -289,6 +300,7 @@ def test_native_evaluation_env_plays_the_episodes_of_the_dummy_one() -> None:
             assert len(mine) >= 2 and mine == [chunk[k % len(chunk)] for k in range(len(mine))]
 
 
+@pytest.mark.expensive
 def test_native_training_runs_with_the_curriculum(tmp_path: Path) -> None:
     """The curriculum reaches a native vector env: it starts at 10 m (the goal is 6 m away, so
     every episode succeeds at once and the tolerance must tighten), and every ended episode
@@ -314,6 +326,7 @@ def test_native_training_runs_with_the_curriculum(tmp_path: Path) -> None:
     assert min(tolerances) >= record["curriculum"]["tolerance"]
 
 
+@pytest.mark.expensive
 def test_subproc_envs_match_dummy_envs() -> None:
     cfg = quick_config(n_envs=2)
     dummy = make_train_venv(tiny_task(), cfg, seed=2, vec="dummy")
@@ -333,6 +346,7 @@ def test_subproc_envs_match_dummy_envs() -> None:
         dummy.close()
 
 
+@pytest.mark.expensive
 def test_run_folder_records_config_command_commit_and_resumes(tmp_path: Path) -> None:
     cfg = quick_config(total_timesteps=512, eval_freq=256, checkpoint_freq=256)
     first = train(
@@ -489,6 +503,7 @@ def test_cli_errors_are_cli_errors(tmp_path: Path) -> None:
         args.func(args)
 
 
+@pytest.mark.expensive
 def test_cli_quick_run_on_a_paper_task(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     args = _parser().parse_args(["train", "--task", "GNRON", "--quick", "--out", str(tmp_path)])
     args.func(args)
@@ -501,6 +516,7 @@ def test_cli_quick_run_on_a_paper_task(tmp_path: Path, capsys: pytest.CaptureFix
     assert agent.meta["training"]["host"] == json.loads(json.dumps(host()))
 
 
+@pytest.mark.expensive
 def test_committed_agents_are_trained_once_resumed_and_exported(tmp_path: Path) -> None:
     models, runs = tmp_path / "models", tmp_path / "runs"
     out = train_committed_agents(models, ["auvbench/GNRON-v0"], quick=True, runs=runs, seeds=(0,))
