@@ -20,6 +20,7 @@ from auvbench.envs.kinematics import body_to_earth
 from auvbench.envs.rollout import rollout
 from auvbench.envs.tasks import EVAL_SEEDS, make_task
 from auvbench.envs.truth import VehicleTruth
+from auvbench.experiments.evaluate import evaluate
 from auvbench.experiments.registry import PLANNERS, make_planner
 from auvbench.jit import use_backend
 
@@ -143,11 +144,12 @@ def test_sonar_mode_sees_only_the_present_scan() -> None:
 def test_mpf_vs_success_rate_on_randomised_episodes(task: str, max_rate: float | None) -> None:
     # A fixed subset of the evaluation seeds; the 100-episode figures (all of EVAL_SEEDS) are
     # in docs/paper-notes.md (benchmarks/planner_speed.py --episodes 100).
+    # All 50 in one batch: a vector env's slot plays the single env's episode of its seed
+    # (tests/envs/test_vector_env.py), so the rows are those of 50 single-env runs.
     seeds = EVAL_SEEDS[:50]
-    wins = 0
-    for seed in seeds:
-        info, _ = run(make_planner("mpf-vs"), f"auvbench/{task}-v0", seed, max_rate=max_rate)
-        wins += info["success"] and not info["collision"]
+    rows = evaluate(make_planner("mpf-vs"), task, seeds, num_envs=len(seeds), max_rate=max_rate)
+    assert [r["seed"] for r in rows] == list(seeds)
+    wins = sum(bool(r["success"]) and not r["collision"] for r in rows)
     assert wins >= math.ceil(0.95 * len(seeds))
 
 
