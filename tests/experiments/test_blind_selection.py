@@ -56,11 +56,14 @@ def test_the_candidate_family() -> None:
 
 
 def _rows(successes: list[bool], travel: list[float]) -> list[dict[str, Any]]:
-    return [{"success_25cm": s, "success_2cm": s and t < 26, "travel_time": t}
-            for s, t in zip(successes, travel, strict=True)]  # fmt: skip
+    # the time to 0.25 m is the rule's; the travel time to the 0.02 m stop is planted in the
+    # opposite order (the later passage within 0.25 m arrives first at 0.02 m), so a rule on
+    # the travel time would choose otherwise
+    return [{"success_25cm": s, "success_2cm": s and t < 26, "time_to_25cm": t,
+             "travel_time": 200.0 - t} for s, t in zip(successes, travel, strict=True)]  # fmt: skip
 
 
-# per candidate: 4 episodes; the failures' travel times differ (1 s, 100 s), so that a mean over
+# per candidate: 4 episodes; the failures' times differ (1 s, 100 s), so that a mean over
 # all episodes instead of the successful ones would pick (7, 0) over (5, pi)
 FAKE = {
     (0.0, 0.0): _rows([True, False, False, False], [10, 1, 1, 1]),
@@ -75,7 +78,7 @@ FAKE = {
     ("candidates", "expected"),
     [
         ([(0.0, 0.0), (7.0, 0.0)], (7.0, 0.0)),  # higher success
-        ([(7.0, 0.0), (5.0, PI)], (5.0, PI)),  # equal success: lower mean successful travel
+        ([(7.0, 0.0), (5.0, PI)], (5.0, PI)),  # equal success: sooner within 0.25 m
         ([(5.0, PI), (5.0, 0.5)], (5.0, 0.5)),  # and equal travel: the smaller angle
         ([(5.0, 0.5), (3.0, 2.0), (5.0, PI)], (3.0, 2.0)),  # the smaller offset before angle
         (list(FAKE)[::-1], (3.0, 2.0)),  # the order of the list does not count
@@ -114,7 +117,7 @@ def test_the_choice_on_real_train_scenes_is_what_evaluate_gives() -> None:
         planner = make_planner("blind-detour", offset=offset, angle=angle)
         rows = evaluate(planner, cell.task("train"), seeds, scenes=scenes)
         ok = [r for r in rows if r["success_25cm"]]
-        travel = np.mean([r["travel_time"] for r in ok]) if ok else math.inf
+        travel = np.mean([r["time_to_25cm"] for r in ok]) if ok else math.inf
         results[(offset, angle)] = (-len(ok), travel, offset, angle, rows)
     best = min(results.values(), key=lambda v: v[:4])
     assert (row["offset"], row["angle"]) == best[2:4]
@@ -302,7 +305,7 @@ def test_committed_file_covers_every_exact_cell_of_the_default_suite() -> None:
     suite = suites.default_suite()
     rows = read_detour_rows(BLIND_DETOURS)
     exact = [c for c in suite.cells if c.sensing == "exact"]
-    assert len(exact) == 33 and {c.name for c in exact} <= set(rows)
+    assert len(exact) == 42 and {c.name for c in exact} <= set(rows)
     routes = read_detours(BLIND_DETOURS)
     for cell in exact:
         row = rows[cell.name]

@@ -44,17 +44,17 @@ TINY_CELLS = (SuiteCell("GNRON", "easy", "still"), SuiteCell("UTrap", "medium", 
 def test_default_suite_is_valid_and_covers_the_axes() -> None:
     suite = default_suite()
     names = [c.name for c in suite.cells]
-    assert len(names) == len(set(names)) == 42
+    assert len(names) == len(set(names)) == 51
     for fam in ("GNRON", "UTrap", "Clutter"):
         mine = [c for c in suite.cells if c.family == fam]
         assert {c.level for c in mine} == {"easy", "medium", "hard", "ood"}
         assert {c.regime for c in mine} == {"still", "paper-jet", "jet-0.3", "jet-0.7", "jet-1.1",
-                                            "gyre"}  # fmt: skip
+                                            "gyre", "tail-jet"}  # fmt: skip
         assert {c.sensing for c in mine} == {"exact", "noisy", "degraded"}
         assert {c.vehicle for c in mine} == {"paper", "rate-0.5", "rate-2"}
     task = SuiteCell("Clutter", "medium", "jet-0.7", sensing="noisy", vehicle="rate-0.5").task()
     assert task.max_rate == 0.5 and task.sonar.noise_std > 0 and task.split == "test"
-    assert len(suite.scene_sets()) == 27  # sensing and vehicle cells share their scene set
+    assert len(suite.scene_sets()) == 36  # sensing and vehicle cells share their scene set
     # one crossed cell per family, off the axes: level hard under the noisy sonar, which plays
     # the hard level's certified scenes (its scene set)
     crossed = [c for c in suite.cells if c.level != "medium" and c.sensing != "exact"]
@@ -63,6 +63,13 @@ def test_default_suite_is_valid_and_covers_the_axes() -> None:
     ]
     for c in crossed:
         assert c.scene_set == SuiteCell(c.family, "hard", "paper-jet").scene_set
+    # and two crossed current cells per family: level hard where the current helps, and in
+    # still water (the pair of its reference time)
+    off = [c for c in suite.cells if c.level == "hard" and c.regime != "paper-jet"]
+    assert [(c.family, c.regime, c.sensing, c.vehicle) for c in off] == [
+        (fam, r, "exact", "paper") for fam in ("GNRON", "UTrap", "Clutter")
+        for r in ("tail-jet", "still")
+    ]  # fmt: skip
     assert default_suite(quick=True).test_scenes == 3
 
 
@@ -267,6 +274,23 @@ def test_committed_certification_covers_the_default_suite() -> None:
             assert row["scene_hash"] == scene_hash(scenes[seed - VALIDATION_SCENE_BASE])
         validated += len(val)
     assert validated == 3 * 3 * 50  # families x levels x the whole validation split
+
+
+def test_the_helping_current_meets_its_bound_on_the_certified_scenes() -> None:
+    """tail-jet (issue 27): in every family's medium and hard tail-jet cell the reference's median
+    time is at most 0.85 of its still-water time on the same scenes (committed certification,
+    paired by seed: a seed's geometry is the same in every regime), and the current speeds it on
+    nearly every scene."""
+    suite = default_suite()
+    for family in ("GNRON", "UTrap", "Clutter"):
+        for level in ("medium", "hard"):
+            jet = cell_scenes(suite, SuiteCell(family, level, "tail-jet"), CERTIFIED_DIR)
+            still = cell_scenes(suite, SuiteCell(family, level, "still"), CERTIFIED_DIR)
+            both = [s for s in jet.seeds if s in still.reference_time and s not in still.dropped]
+            assert len(both) >= 45, (family, level, len(both))
+            r = np.array([jet.reference_time[s] / still.reference_time[s] for s in both])
+            assert np.median(r) <= 0.85, (family, level, np.median(r))
+            assert np.mean(r < 1.0) >= 0.9, (family, level, r)
 
 
 def test_strong_currents_change_the_optimum_and_velocity_synthesis_matters() -> None:

@@ -5,30 +5,34 @@ A **cell** is a task family at a level in a current regime, with a sensing and a
 (3 families x 4 levels x 6 current regimes x 4 sensing x 5 vehicle regimes) is far more than a
 2-core machine evaluates in minutes, so the default suite (:func:`default_suite`) takes four
 axes through one centre cell per family (level ``medium``, regime ``paper-jet``, exact sonar,
-the paper's vehicle), and one crossed cell off them:
+the paper's vehicle), and three crossed cells off them:
 
 | axis | cells per family | varies |
 |---|---|---|
 | levels | 4 | easy, medium, hard, ood at ``paper-jet`` (a mild moving current) |
-| current regimes | 5 more | still, jet-0.3, jet-0.7, jet-1.1, gyre at level medium |
+| current regimes | 6 more | still, jet-0.3, jet-0.7, jet-1.1, gyre, tail-jet at level medium |
 | sensing | 2 more | sonar ``noisy``, ``degraded`` (medium, paper-jet) |
 | vehicle | 2 more | turn rate 0.5 and 2 rad/s (medium, paper-jet) |
-| crossed | 1 more | level hard with the ``noisy`` sonar (paper-jet) |
+| crossed | 3 more | level hard: ``noisy`` sonar (paper-jet); ``tail-jet``; ``still`` |
 
 The level axis sits in the mild paper jet so that the levels measure geometry: in the strong
 jets MPF-VS often ends circling the goal (its approach guard against drift with the 0.02 m goal
 tolerance), a method result that the current-regime axis shows, but that on the level axis
 would mix a second difficulty into every level.
 
-that is 14 cells per family, 42 in all. Methods: APF, APF-VS, MPF-VS (map and sonar perception),
-MPF without velocity synthesis, MPF-VS with the paper's memoryless B(X) (``mpf-paper-b``), the
-obstacle-blind goal-seeker and the blind detour (probes: a level they solve does not test
-perception; the detour flies one fixed waypoint route per cell, chosen on its train scenes,
-:mod:`.blind`), the approach guard's ablation (``mpf-vs-no-guard``,
-``mpf-no-vs-no-guard``), and, where
-agents exist under ``models/suites/<family>/seed<k>/`` (one per family, trained on its train
-split) or ``models/suites/all/seed<k>/`` (the generalist), the PPO agents with the sonar blanked
-as a second probe, and on train scenes for the generalisation gap.
+``tail-jet`` is the regime where the current helps (its jet flows along each route; the
+reference's median time there is at most 0.85 of its still-water time on the same scenes, read
+from the certification), and the hard ``still`` cell pairs the hard ``tail-jet`` cell's reference
+times. That is 17 cells per family, 51 in all.
+
+Methods: APF, APF-VS, MPF-VS (map and sonar perception), MPF without velocity synthesis, MPF-VS
+with the paper's memoryless B(X) (``mpf-paper-b``), the obstacle-blind goal-seeker and the blind
+detour (probes: a level they solve does not test perception; the detour flies one fixed waypoint
+route per cell, chosen on its train scenes, :mod:`.blind`), the approach guard's ablation
+(``mpf-vs-no-guard``, ``mpf-no-vs-no-guard``), and, where agents exist under
+``models/suites/<family>/seed<k>/`` (one per family, trained on its train split) or
+``models/suites/all/seed<k>/`` (the generalist), the PPO agents with the sonar blanked as a second
+probe, and on train scenes for the generalisation gap.
 
 **Certification** (:func:`certify`): every validation and test scene a suite uses is run by the
 time-optimal reference; certified means it reached the goal. One CSV per scene set

@@ -8,8 +8,10 @@ and offsets 3, 5, 7 and 10 m at 8 angles, 33 in all). Per cell, :func:`choose_de
 every candidate on the cell's first ``train_scenes`` train scenes (scene seeds from 0, a
 held-out hash skipped, each episode seeded with its scene seed, as the suite plays its test
 scenes) and keeps the one with the highest success within 0.25 m (``success_25cm``); ties go to
-the lower mean ``travel_time`` over those successful episodes, then the smaller offset, then the
-smaller angle, so with no success at all the choice is the straight line (the goal-seeker).
+the lower mean time to that radius (``time_to_25cm``, the first passage within 0.25 m: what the
+success is judged on, not the time to the task's 0.02 m stop) over those successful episodes,
+then the smaller offset, then the smaller angle, so with no success at all the choice is the
+straight line (the goal-seeker).
 The choice runs inside :func:`~auvbench.envs.splits.no_test_scenes`: no test scene is ever
 played, and the suite's test scenes then judge the chosen route (:mod:`.jobs`).
 
@@ -44,7 +46,7 @@ from auvbench.envs.splits import check_test_guard, no_test_scenes, split_seeds, 
 from auvbench.envs.tasks import Scene, Task
 from auvbench.experiments.evaluate import evaluate
 from auvbench.experiments.registry import make_planner
-from auvbench.experiments.suites.spec import Suite, SuiteCell, SuiteError
+from auvbench.experiments.suites.spec import Suite, SuiteCell, SuiteError, read_checked_csv
 from auvbench.records import write_atomic
 
 #: The committed choices of the default suite.
@@ -138,10 +140,10 @@ def candidate_score(
     rows: Sequence[dict[str, Any]], offset: float, angle: float
 ) -> tuple[float, float, float, float]:
     """The sort key of a candidate (smallest is best): higher ``success_25cm`` first, then the
-    lower mean ``travel_time`` of the successful episodes (none: infinite), then the smaller
+    lower mean ``time_to_25cm`` of the successful episodes (none: infinite), then the smaller
     offset and angle."""
     success = [r for r in rows if r["success_25cm"]]
-    travel = float(np.mean([r["travel_time"] for r in success])) if success else math.inf
+    travel = float(np.mean([r["time_to_25cm"] for r in success])) if success else math.inf
     return (-len(success) / len(rows), travel, float(offset), float(angle))
 
 
@@ -255,22 +257,11 @@ def read_detour_rows(path: Path) -> dict[str, dict[str, Any]]:
     :raises SuiteError: unexpected columns, a malformed value or a cell twice (names the file
         and line).
     """
-    path = Path(path)
-    if not path.is_file():
-        return {}
     out: dict[str, dict[str, Any]] = {}
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        if tuple(reader.fieldnames or ()) != DETOUR_COLUMNS:
-            raise SuiteError(f"{path}: unexpected columns {reader.fieldnames}")
-        for line, raw in enumerate(reader, start=2):
-            try:
-                row = _parse_detour(raw)
-            except (TypeError, ValueError) as exc:
-                raise SuiteError(f"{path}:{line}: {exc}") from None
-            if row["cell"] in out:
-                raise SuiteError(f"{path}:{line}: cell {row['cell']!r} appears twice")
-            out[row["cell"]] = row
+    for line, row in read_checked_csv(path, DETOUR_COLUMNS, _parse_detour):
+        if row["cell"] in out:
+            raise SuiteError(f"{path}:{line}: cell {row['cell']!r} appears twice")
+        out[row["cell"]] = row
     return out
 
 

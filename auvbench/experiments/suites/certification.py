@@ -21,7 +21,7 @@ from auvbench.envs.splits import (
     train_scene,
 )
 from auvbench.envs.tasks import Scene
-from auvbench.experiments.suites.spec import Suite, SuiteCell, SuiteError
+from auvbench.experiments.suites.spec import Suite, SuiteCell, SuiteError, read_checked_csv
 from auvbench.records import write_atomic
 from auvbench.runner import Job
 
@@ -56,21 +56,8 @@ def read_certification(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
 
     :raises SuiteError: unexpected columns or a malformed value (names the file and line).
     """
-    path = Path(path)
-    if not path.is_file():
-        return {}
-    out: dict[tuple[str, int], dict[str, Any]] = {}
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        if tuple(reader.fieldnames or ()) != CERT_COLUMNS:
-            raise SuiteError(f"{path}: unexpected columns {reader.fieldnames}")
-        for line, raw in enumerate(reader, start=2):
-            try:
-                row = _parse_cert(raw)
-            except (TypeError, ValueError) as exc:
-                raise SuiteError(f"{path}:{line}: {exc}") from None
-            out[(row["split"], row["scene_seed"])] = row
-    return out
+    rows = read_checked_csv(path, CERT_COLUMNS, _parse_cert)
+    return {(row["split"], row["scene_seed"]): row for _, row in rows}
 
 
 def _parse_cert(raw: dict[str, str]) -> dict[str, Any]:

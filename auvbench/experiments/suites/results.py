@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from auvbench.envs.current_regimes import REGIMES
 from auvbench.envs.families import LEVELS, OOD_LEVEL
 from auvbench.experiments.jobs import job_dir
 from auvbench.experiments.profile_figure import method_styles, plot_performance_profiles
@@ -140,7 +141,7 @@ def build_suite_results(
             + ", ".join(missing)
             + ".\n"
         )
-    block = _readme_block(suite, stats, labels)
+    block = _readme_block(suite, stats, scenes, labels)
     learning_md, learning_figures = (
         ("", []) if models is None else build_suite_learning(Path(models), Path(out), seed)
     )
@@ -279,6 +280,8 @@ def _axis_tables(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:
     centre = [c for c in suite.cells if c.sensing == "exact" and c.vehicle == "paper"]
     levels = [(f"{c.family} {c.level}", c) for c in centre if c.regime == CENTRE_REGIME]
     regimes = [(f"{c.family} {c.regime}", c) for c in centre if c.level == CENTRE_LEVEL]
+    crossed = [(f"{c.family} {c.level} {c.regime}", c) for c in centre
+               if c.level != CENTRE_LEVEL and c.regime != CENTRE_REGIME]  # fmt: skip
     other = [
         (f"{c.family}{'' if c.level == CENTRE_LEVEL else ' ' + c.level} "
          f"{c.sensing if c.sensing != 'exact' else c.vehicle}", c)
@@ -289,6 +292,7 @@ def _axis_tables(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:
     for title, cols in (
         (f"Success by level (current regime {CENTRE_REGIME})", levels),
         (f"Success by current regime (level {CENTRE_LEVEL})", regimes),
+        ("Success in the crossed current cells (exact sonar)", crossed),
         (
             f"Success by sensing and vehicle regime ({CENTRE_REGIME}; level {CENTRE_LEVEL} unless "
             "named: the crossed cells)",
@@ -404,9 +408,10 @@ def _still_ratio(suite: Suite, cell: SuiteCell, scenes: dict) -> tuple[str, str]
 
 
 def _strong_current(suite: Suite, stats: dict, scenes: dict) -> list[str]:
-    """Per current regime (level medium, exact sensing, paper vehicle): how far the reference is
-    from the still-water straight-line time and from its own still-water time on the same
-    scenes, and MPF-VS against MPF without velocity synthesis (paired by scene)."""
+    """Per current cell (level medium and the crossed current cells; exact sensing, paper
+    vehicle): how far the reference is from the still-water straight-line time and from its own
+    still-water time on the same scenes, and MPF-VS against MPF without velocity synthesis
+    (paired by scene)."""
     lines = [
         "| cell | scenes | median abs(ref / straight - 1) | scenes >= 20% | median ref / "
         "ref(still) | scenes ref < ref(still) | interval over | mpf-vs success | mpf-no-vs "
@@ -414,9 +419,9 @@ def _strong_current(suite: Suite, stats: dict, scenes: dict) -> list[str]:
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in suite.cells:
-        if c.level != CENTRE_LEVEL or c.sensing != "exact" or c.vehicle != "paper":
+        if c.sensing != "exact" or c.vehicle != "paper" or c.name not in scenes:
             continue
-        if c.name not in scenes:
+        if c.level != CENTRE_LEVEL and c.regime == CENTRE_REGIME:  # the level axis
             continue
         sc = scenes[c.name]
         d = np.array([abs(sc.reference_time[s] / sc.straight_time[s] - 1.0) for s in sc.seeds])
@@ -520,7 +525,8 @@ def _report(
     """``suites.md``; ``figures``: the profile and the success-against-radius figure (or None)."""
     figure, radius_figure = figures
     counted = _counted(stats)
-    md = ["# Benchmark suites", "", _legend(suite, scenes), "", *_findings(suite, stats, labels)]
+    md = ["# Benchmark suites", "", _legend(suite, scenes), ""]
+    md += _findings(suite, stats, scenes, labels)
     md += _axis_tables(suite, stats, labels)
     md += ["", "### Aggregates over all cells (success)", "",
            "IQM, mean and optimality gap (1 - mean) over the cells of each cell's success point "
@@ -654,6 +660,34 @@ def _synthesis_in_current(suite: Suite, stats: dict, seed: int) -> str:
             + " | ".join(parts) + ".")  # fmt: skip
 
 
+def _helping_current(suite: Suite, stats: dict, scenes: dict, labels: Sequence[str]) -> list[str]:
+    """Per cell of a regime whose current flows with the route (``along_route``; exact sensing,
+    paper vehicle): how much the current speeds the reference (its median time over its
+    still-water time on the same scenes), the best ranked row there, and velocity synthesis
+    against none (paired by scene)."""
+    out = []
+    for c in suite.cells:
+        if not REGIMES[c.regime].along_route or c.sensing != "exact" or c.vehicle != "paper":
+            continue
+        ratio, helped = _still_ratio(suite, c, scenes)
+        own = {m: stats[(c.name, m)]["success"] for m in _ranked(suite, labels)
+               if (c.name, m) in stats}  # fmt: skip
+        if ratio == "-" or not own:
+            continue
+        best = max(own, key=lambda m: own[m].value)
+        text = (f"**{c.family} {c.level} in {c.regime}** (the current helps): the reference "
+                f"takes a median {ratio} of its still-water time on the same scenes (faster on "
+                f"{helped}); the best method, {best}, solves {_percent(own[best])}")  # fmt: skip
+        vs, no_vs = (stats.get((c.name, m)) for m in ("mpf-vs", "mpf-no-vs"))
+        if vs is not None and no_vs is not None:
+            text += (f"; mpf-vs - mpf-no-vs {_points(success_difference(vs, no_vs))} points, "
+                     f"time to the {PAPER_RADIUS:g} m stop / ref "
+                     f"{format_estimate(vs['time_ratio'], 2)} against "
+                     f"{format_estimate(no_vs['time_ratio'], 2)}")  # fmt: skip
+        out.append(text + ".")
+    return out
+
+
 def _perception_at_hard(suite: Suite, stats: dict, labels: Sequence[str]) -> list[str]:
     """Per family's hard centre cell: the best blind row (probes, sonar-blanked agents) against
     the best sighted method."""
@@ -697,25 +731,28 @@ def _sensing_at_hard(suite: Suite, stats: dict, labels: Sequence[str]) -> list[s
     return out
 
 
-def _findings(suite: Suite, stats: dict, labels: Sequence[str], seed: int = 0) -> list[str]:
+def _findings(
+    suite: Suite, stats: dict, scenes: dict, labels: Sequence[str], seed: int = 0
+) -> list[str]:
     """The suite's answers, generated from its tables: which method leads each family, whether
-    velocity synthesis helps in current, whether each family's hard level needs perception, and
-    what its crossed cell's sensing costs (all at the headline radius; intervals as their tables
-    say)."""
+    velocity synthesis helps in current, what a helping current gives, whether each family's
+    hard level needs perception, and what its crossed cell's sensing costs (all at the headline
+    radius; intervals as their tables say)."""
     lines = [
         f"What the tables show, within {HEADLINE_RADIUS:g} m (generated from them; [a, b] "
         "over cells for means over cells, over seeds x scenes or scenes for one cell):",
         "",
     ]
     items = [*_leaders(suite, stats, labels, seed), _synthesis_in_current(suite, stats, seed),
+             *_helping_current(suite, stats, scenes, labels),
              *_perception_at_hard(suite, stats, labels),
              *_sensing_at_hard(suite, stats, labels)]  # fmt: skip
     return lines + [f"- {t}" for t in items if t]
 
 
-def _readme_block(suite: Suite, stats: dict, labels: Sequence[str]) -> str:
+def _readme_block(suite: Suite, stats: dict, scenes: dict, labels: Sequence[str]) -> str:
     md = [f"#### Suite `{suite.name}`: findings, success by level ({CENTRE_REGIME}), aggregates"]
-    md += ["", *_findings(suite, stats, labels)]
+    md += ["", *_findings(suite, stats, scenes, labels)]
     centre = [c for c in suite.cells if c.sensing == "exact" and c.vehicle == "paper"]
     levels = [(f"{c.family} {c.level}", c) for c in centre if c.regime == CENTRE_REGIME]
     md += ["", *_pivot(stats, labels, levels)]

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import csv
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,6 +35,31 @@ CENTRE_REGIME = "paper-jet"
 
 class SuiteError(ValueError):
     """An invalid suite definition or certification file (names the field or the file)."""
+
+
+def read_checked_csv(
+    path: Path, columns: tuple[str, ...], parse: Callable[[dict[str, Any]], dict[str, Any]]
+) -> list[tuple[int, dict[str, Any]]]:
+    """The rows of a committed CSV file (a certification or a blind-detour file), each parsed by
+    ``parse`` and paired with its line number; none if the file does not exist.
+
+    :raises SuiteError: columns other than ``columns``, or a row that ``parse`` refuses with a
+        ``TypeError`` or ``ValueError`` (names the file and the line).
+    """
+    path = Path(path)
+    if not path.is_file():
+        return []
+    out = []
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        if tuple(reader.fieldnames or ()) != columns:
+            raise SuiteError(f"{path}: unexpected columns {reader.fieldnames}")
+        for line, raw in enumerate(reader, start=2):
+            try:
+                out.append((line, parse(raw)))
+            except (TypeError, ValueError) as exc:
+                raise SuiteError(f"{path}:{line}: {exc}") from None
+    return out
 
 
 @dataclass(frozen=True)
@@ -199,14 +225,17 @@ class Suite:
 def axis_cells(
     families: Sequence[str] = FAMILIES,
     levels: Sequence[str] = (*LEVELS, OOD_LEVEL),
-    regimes: Sequence[str] = ("still", "jet-0.3", "jet-0.7", "jet-1.1", "gyre"),
+    regimes: Sequence[str] = ("still", "jet-0.3", "jet-0.7", "jet-1.1", "gyre", "tail-jet"),
     sensing: Sequence[str] = ("noisy", "degraded"),
     vehicles: Sequence[str] = ("rate-0.5", "rate-2"),
     crossed: Sequence[tuple[str, str]] = (("hard", "noisy"),),
+    crossed_currents: Sequence[tuple[str, str]] = (("hard", "tail-jet"), ("hard", "still")),
 ) -> tuple[SuiteCell, ...]:
     """The cells of the four axes through each family's centre cell (module docstring), then
     the ``crossed`` cells: ``(level, sensing)`` off the axes, in :data:`CENTRE_REGIME` (the
-    hard level under the noisy sonar: does a method's hard-level score survive its sensing?)."""
+    hard level under the noisy sonar: does a method's hard-level score survive its sensing?),
+    and the ``crossed_currents`` cells: ``(level, regime)`` off the axes (the hard level where
+    the current helps, and in still water, which its reference time is paired with)."""
     cells: list[SuiteCell] = []
     for fam in families:
         cells += [SuiteCell(fam, lv, CENTRE_REGIME) for lv in levels]
@@ -214,12 +243,13 @@ def axis_cells(
         cells += [SuiteCell(fam, CENTRE_LEVEL, CENTRE_REGIME, sensing=s) for s in sensing]
         cells += [SuiteCell(fam, CENTRE_LEVEL, CENTRE_REGIME, vehicle=v) for v in vehicles]
         cells += [SuiteCell(fam, lv, CENTRE_REGIME, sensing=s) for lv, s in crossed]
+        cells += [SuiteCell(fam, lv, r) for lv, r in crossed_currents]
     return tuple(cells)
 
 
 def default_suite(quick: bool = False) -> Suite:
-    """The suite of ``auvbench reproduce``: the four axes and the crossed cell of every family
-    (42 cells), all 50 test scenes of each; ``quick``: the same cells on their first 3 test
+    """The suite of ``auvbench reproduce``: the four axes and the crossed cells of every family
+    (51 cells), all 50 test scenes of each; ``quick``: the same cells on their first 3 test
     scenes."""
     if quick:
         return Suite("quick", axis_cells(), test_scenes=3, validation_scenes=0, train_scenes=3)
