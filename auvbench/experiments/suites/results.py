@@ -64,8 +64,10 @@ from auvbench.records import atomic_file, write_atomic, write_block
 
 SUITE_README_START = "<!-- suites:start -->"
 SUITE_README_END = "<!-- suites:end -->"
-#: A level "tests perception" from medium up when the blind goal-seeker solves at most this share.
-PROBE_LIMIT = 0.5
+#: A level "tests perception" from medium up when no blind row (the probes, the sonar-blanked
+#: agents) solves more than this share: issue 27's bar for a level that needs perception (it was
+#: one half until 2026-12-25).
+PROBE_LIMIT = 0.2
 #: The strong-current check: the reference differs from the still-water straight-line time by at
 #: least this fraction.
 STRONG_CURRENT_DIFFERENCE = 0.20
